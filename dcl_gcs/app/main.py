@@ -1,0 +1,57 @@
+"""`dcl-gcs`: one entry point, one module per command (each exposes `add_parser` and `run`).
+
+A known error (DclError) prints one line and exits 2; anything else keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+from dcl_gcs import __version__
+from dcl_gcs.errors import DclError
+
+# command name -> module under dcl_gcs.app (imported lazily so `--help` stays instant)
+COMMANDS: dict[str, str] = {
+    "simulate": "simulate_cmd",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="dcl-gcs",
+        description="Range-only swarm localization ground station (DCL-Sparse and friends).",
+        epilog="Run `dcl-gcs COMMAND --help` for a command's options and examples.",
+    )
+    parser.add_argument("--version", action="version", version=f"dcl-gcs {__version__}")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, module in COMMANDS.items():
+        importlib.import_module(f"dcl_gcs.app.{module}").add_parser(sub, name)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    try:
+        return int(args.run(args) or 0)
+    except DclError as exc:
+        print(f"dcl-gcs {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

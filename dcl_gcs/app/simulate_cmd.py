@@ -1,0 +1,132 @@
+"""`dcl-gcs simulate`: run methods on a scenario over seeds; a table, JSON or a figure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import numpy as np
+
+from dcl_gcs.app.options import (
+    add_method_option,
+    add_scenario_options,
+    add_solver_options,
+    methods_from,
+    parse_seeds,
+    scenario_from,
+    solver_from,
+)
+from dcl_gcs.methods import METHODS
+from dcl_gcs.trials import TrialResult, run_batch
+
+EXAMPLES = """examples:
+  dcl-gcs simulate                                   # the paper's default: 25-robot lattice, R=0.4
+  dcl-gcs simulate --radius 0.67 --seeds 0-19
+  dcl-gcs simulate --methods baseline,dcl-sparse --noise 0.05 --plot formation.png
+  dcl-gcs simulate --formation my_swarm.csv --radius 2.5 --json > runs.json
+"""
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(
+        name,
+        help="run localization methods on a simulated swarm",
+        description="Run each method on the scenario for every seed, from the seed's random start.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_scenario_options(p)
+    add_method_option(p)
+    add_solver_options(p)
+    p.add_argument("--seeds", default="0-9", help="seeds: 0-9, 5, or 1,4,7 (default 0-9)")
+    p.add_argument(
+        "--plot", metavar="OUT.png", help="truth beside each method's aligned estimate (first seed)"
+    )
+    p.add_argument("--json", action="store_true", help="print every run as JSON on stdout")
+    p.set_defaults(run=run)
+
+
+def simulate(args: argparse.Namespace) -> tuple[dict[str, Any], list[TrialResult], list[Any]]:
+    """Run every method on every seed; returns (scenario summary, results, scenarios)."""
+    seeds = parse_seeds(args.seeds)
+    methods = methods_from(args)
+    cfg = solver_from(args)
+    scenarios = [scenario_from(args, s) for s in seeds]
+    results: list[TrialResult] = []
+    from tqdm import tqdm
+
+    for name in tqdm(
+        methods, desc="methods", unit="method", file=sys.stderr, disable=args.json, delay=1.0
+    ):
+        results.extend(run_batch(scenarios, name, cfg))
+    summary = {
+        **scenarios[0].describe(),
+        "seeds": seeds,
+        "alpha": cfg.alpha,
+        "beta": cfg.beta,
+        "order": cfg.order,
+    }
+    return summary, results, scenarios
+
+
+def to_json(
+    summary: dict[str, Any], results: list[TrialResult], scenarios: list[Any]
+) -> dict[str, Any]:
+    truth = {s.seed: s.truth_m for s in scenarios}
+    return {
+        "scenario": summary,
+        "runs": [
+            {
+                "method": r.method,
+                "seed": r.seed,
+                "ale": None if r.diverged else r.ale,
+                "rmse_m": None if r.diverged else r.rmse_m,
+                "iterations": r.iterations,
+                "diverged": r.diverged,
+                "truth": truth[r.seed].tolist(),
+                "estimate": r.estimate_m.tolist(),
+            }
+            for r in results
+        ],
+    }
+
+
+def table(results: list[TrialResult]) -> str:
+    rows = ["method        median ALE   median RMSE (m)   diverged   runs"]
+    for name in dict.fromkeys(r.method for r in results):
+        mine = [r for r in results if r.method == name]
+        ok = [r for r in mine if not r.diverged]
+        ale = np.median([r.ale for r in ok]) if ok else float("nan")
+        rmse = np.median([r.rmse_m for r in ok]) if ok else float("nan")
+        rows.append(
+            f"{name:<12} {ale:>11.3f}   {rmse:>15.4f}   {len(mine) - len(ok):>8}   {len(mine):>4}"
+        )
+    return "\n".join(rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    summary, results, scenarios = simulate(args)
+    if args.json:
+        json.dump(to_json(summary, results, scenarios), sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        s = summary
+        print(
+            f"{s['formation']} of {s['robots']} robots, side {s['side_m']} m, R = {s['radius_m']} m "
+            f"(GGR threshold {s['ggr_threshold_m']:.3f}), noise {s['noise_std_m']} m, UAV node {s['emitter']}, "
+            f"{len(s['seeds'])} seeds"
+        )
+        print(table(results))
+    if args.plot:
+        from dcl_gcs.app.plots import plot_formation
+
+        first = scenarios[0]
+        mine = [r for r in results if r.seed == first.seed]
+        plot_formation(first, mine, args.plot)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0
+
+
+__all__ = ["METHODS", "add_parser", "run"]

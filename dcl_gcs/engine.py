@@ -1,0 +1,202 @@
+"""The incremental engine: the latest range of each edge in, warm-started estimates out.
+
+The service and replay drive the same `Localizer` with the same calls; given the same
+sequence of calls it returns bit-identical estimates (time is whatever the caller passes,
+never the wall clock, and every random draw comes from the engine's own seeded stream).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
+from dcl_gcs.events import Estimate, RangeReport
+from dcl_gcs.graph import RangeGraph
+from dcl_gcs.methods import build_problem, get_method
+from dcl_gcs.solver import SolverConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """method: a registered method name; radius_m: the sensing radius (S1 gate, and the
+    length below which a UAV's range counts as an ordinary unit-disk edge); edge_ttl_s: an
+    edge not heard from for this long is dropped; init_span_m: new robots start uniform in
+    [0, init_span_m]^2."""
+
+    method: str = "dcl-sparse"
+    solver: SolverConfig = field(default_factory=lambda: SolverConfig(iterations=20))
+    radius_m: float = 0.4
+    edge_ttl_s: float = 5.0
+    init_span_m: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        get_method(self.method)
+        if not self.radius_m > 0:
+            raise ConfigError(f"radius must be positive, got {self.radius_m}")
+        if not self.edge_ttl_s > 0:
+            raise ConfigError(f"edge TTL must be positive, got {self.edge_ttl_s}")
+        if not self.init_span_m > 0:
+            raise ConfigError(f"init span must be positive, got {self.init_span_m}")
+
+
+@dataclass
+class _Edge:
+    range_m: float
+    std_m: float
+    t_ns: int
+
+
+@dataclass(frozen=True)
+class EdgeView:
+    """An edge as the engine holds it: ids a < b, latest range, its age at `now_ns`."""
+
+    a: int
+    b: int
+    range_m: float
+    std_m: float
+    age_s: float
+
+
+class Localizer:
+    """Holds robots, the latest measurement per edge, and the current estimates."""
+
+    def __init__(self, config: EngineConfig | None = None) -> None:
+        self.config = config or EngineConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every robot, edge and estimate; restart the random stream."""
+        self._rng = np.random.default_rng([self.config.seed, 0x10CA])
+        self._ids: list[int] = []
+        self._index: dict[int, int] = {}
+        self._uav: set[int] = set()
+        self._pos = np.empty((0, 2))
+        self._edges: dict[tuple[int, int], _Edge] = {}
+        self.tick = 0
+        self.iterations = 0
+        self.divergences = 0
+        self.residual_m = 0.0
+
+    # -- events -------------------------------------------------------------------------
+    def add_robot(self, robot_id: int, is_uav: bool = False) -> None:
+        """Make a robot known (idempotent); a UAV's long ranges act as emitter edges."""
+        if robot_id not in self._index:
+            self._index[robot_id] = len(self._ids)
+            self._ids.append(robot_id)
+            start = self._rng.uniform(0.0, self.config.init_span_m, size=(1, 2))
+            self._pos = np.vstack([self._pos, start])
+        if is_uav:
+            self._uav.add(robot_id)
+        else:
+            self._uav.discard(robot_id)
+
+    def remove_robot(self, robot_id: int) -> None:
+        """Forget a robot, its edges and its estimate."""
+        if robot_id not in self._index:
+            raise UnknownRobotError(f"robot {robot_id} is not known")
+        k = self._index.pop(robot_id)
+        self._ids.pop(k)
+        self._pos = np.delete(self._pos, k, axis=0)
+        self._index = {rid: i for i, rid in enumerate(self._ids)}
+        self._uav.discard(robot_id)
+        self._edges = {key: e for key, e in self._edges.items() if robot_id not in key}
+
+    def add_range(self, report: RangeReport) -> None:
+        """Keep `report` as the latest measurement of its edge (both robots become known)."""
+        why = report.problem()
+        if why is not None:
+            raise ConfigError(f"unusable range report ({why}): {report}")
+        for rid in (report.source_id, report.target_id):
+            if rid not in self._index:
+                self.add_robot(rid)
+        key = (min(report.source_id, report.target_id), max(report.source_id, report.target_id))
+        old = self._edges.get(key)
+        if old is None or report.t_ns >= old.t_ns:
+            self._edges[key] = _Edge(report.range_m, report.std_m, report.t_ns)
+
+    def reconfigure(self, config: EngineConfig) -> None:
+        """Change method or gains, keeping robots, edges and estimates (a warm restart)."""
+        self.config = config
+
+    # -- queries ------------------------------------------------------------------------
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        return tuple(self._ids)
+
+    @property
+    def uav_ids(self) -> tuple[int, ...]:
+        return tuple(r for r in self._ids if r in self._uav)
+
+    def edges(self, now_ns: int) -> list[EdgeView]:
+        return [
+            EdgeView(a, b, e.range_m, e.std_m, (now_ns - e.t_ns) / 1e9)
+            for (a, b), e in sorted(self._edges.items())
+        ]
+
+    def estimate(self, now_ns: int) -> Estimate:
+        """The current estimates, without iterating."""
+        newest = max((e.t_ns for e in self._edges.values()), default=-1)
+        return Estimate(
+            t_ns=now_ns,
+            tick=self.tick,
+            method=self.config.method,
+            robot_ids=tuple(self._ids),
+            position_m=self._pos.copy(),
+            iterations=self.iterations,
+            residual_m=self.residual_m,
+            n_edges=len(self._edges),
+            newest_report_ns=newest,
+            uav_ids=self.uav_ids,
+        )
+
+    # -- the tick -----------------------------------------------------------------------
+    def expire(self, now_ns: int) -> int:
+        """Drop edges older than the TTL; returns how many were dropped."""
+        cutoff = now_ns - int(self.config.edge_ttl_s * 1e9)
+        stale = [k for k, e in self._edges.items() if e.t_ns < cutoff]
+        for k in stale:
+            del self._edges[k]
+        return len(stale)
+
+    def graph(self) -> RangeGraph:
+        """The held edges as a RangeGraph over the engine's node order."""
+        items = sorted(self._edges.items())
+        n_e = len(items)
+        ei = np.empty(n_e, dtype=np.int64)
+        ej = np.empty(n_e, dtype=np.int64)
+        z = np.empty(n_e)
+        via = np.zeros(n_e, dtype=bool)
+        for k, ((a, b), e) in enumerate(items):
+            ia, ib = self._index[a], self._index[b]
+            ei[k], ej[k] = min(ia, ib), max(ia, ib)
+            z[k] = e.range_m
+            via[k] = (a in self._uav or b in self._uav) and e.range_m > self.config.radius_m
+        return RangeGraph(len(self._ids), ei, ej, z, via)
+
+    def step(self, k: int, now_ns: int) -> Estimate:
+        """Expire stale edges, run k iterations warm-started, and return the estimate."""
+        self.expire(now_ns)
+        cfg = self.config
+        method = get_method(cfg.method)
+        if self._edges and k > 0:
+            solver = replace(cfg.solver, iterations=k)
+            problem = build_problem(self.graph(), method, solver, cfg.radius_m)
+            try:
+                res = method.solve(problem, self._pos, solver, k)
+            except DivergenceError as exc:
+                self.divergences += 1
+                log.warning("engine diverged (%s); restarting from random estimates", exc)
+                n = len(self._ids)
+                self._pos = self._rng.uniform(0.0, cfg.init_span_m, size=(n, 2))
+            else:
+                self._pos = res.estimate_m
+                self.residual_m = res.residual_m
+                self.iterations += k
+        self.tick += 1
+        return self.estimate(now_ns)

@@ -1,0 +1,85 @@
+"""Domain values that travel between the rooms: what the bridge reports, what the engine says."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dcl_gcs.errors import ConfigError
+
+MAX_RANGE_M = 10_000.0
+
+
+@dataclass(frozen=True)
+class RangeReport:
+    """One range measured by `source_id` to `target_id` (MAVLink system ids).
+
+    t_ns: receive time (ns, the clock of whoever feeds the engine); std_m: 1-sigma.
+    """
+
+    t_ns: int
+    source_id: int
+    target_id: int
+    range_m: float
+    std_m: float = 0.0
+    link: str = ""
+
+    def problem(self) -> str | None:
+        """Why this report is unusable, or None if it is fine."""
+        if self.source_id == self.target_id:
+            return "self_range"
+        if not math.isfinite(self.range_m):
+            return "non_finite"
+        if self.range_m < 0:
+            return "negative"
+        if self.range_m > MAX_RANGE_M:
+            return "absurd"
+        if not (math.isfinite(self.std_m) and self.std_m >= 0):
+            return "bad_std"
+        return None
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The engine's estimate after a tick.
+
+    robot_ids: (n,) ids in the engine's node order; position_m: (n, 2) in the swarm's frame.
+    newest_report_ns: receive time of the newest range the tick used (-1 if none).
+    """
+
+    t_ns: int
+    tick: int
+    method: str
+    robot_ids: tuple[int, ...]
+    position_m: np.ndarray
+    iterations: int
+    residual_m: float
+    n_edges: int
+    newest_report_ns: int = -1
+    uav_ids: tuple[int, ...] = field(default=())
+
+    def as_dict(self) -> dict[int, tuple[float, float]]:
+        return {
+            rid: (float(x), float(y))
+            for rid, (x, y) in zip(self.robot_ids, self.position_m, strict=True)
+        }
+
+
+def horizontal_range(
+    slant_m: float, dh_m: float, slant_std_m: float, dh_std_m: float = 0.0
+) -> tuple[float, float]:
+    """Project a slant range onto the plane: sqrt(z^2 - dh^2), with first-order uncertainty.
+
+    sigma_h^2 = (z/h)^2 sigma_z^2 + (dh/h)^2 sigma_dh^2. When |dh| > z (noise), the pair is
+    taken as vertically stacked: horizontal range 0 with the slant's uncertainty.
+    """
+    if not (math.isfinite(slant_m) and math.isfinite(dh_m)):
+        raise ConfigError("slant range and height difference must be finite")
+    h2 = slant_m * slant_m - dh_m * dh_m
+    if h2 <= 0.0:
+        return 0.0, max(slant_std_m, dh_std_m)
+    h = math.sqrt(h2)
+    var = (slant_m / h) ** 2 * slant_std_m**2 + (dh_m / h) ** 2 * dh_std_m**2
+    return h, math.sqrt(var)

@@ -1,0 +1,108 @@
+"""The localization methods, by name, and how each turns a measured graph into a Problem.
+
+| name        | UAV ranges to all | S1 edges | paper                          |
+|-------------|-------------------|----------|--------------------------------|
+| baseline    | no                | no       | eq. 1 (Calafiore et al. 2012)  |
+| emitter     | yes               | no       | "Emitter-based localization"   |
+| s1          | no                | yes      | "S1-Edge localization"         |
+| dcl-sparse  | yes               | yes      | Alg. 1                         |
+
+Without the UAV's long edges the UAV node is an ordinary robot of the swarm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.graph import RangeGraph, S1Edges, s1_edges
+from dcl_gcs.solver import Problem, SolverConfig, SolveResult, iterate
+
+SolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None], SolveResult]
+
+
+@dataclass(frozen=True)
+class Method:
+    """A named method: which edges it uses and the solver that runs it.
+
+    batchable: its solver is the synchronous kernel, so many trials can run as one
+    disjoint-union problem (see `dcl_gcs.trials`).
+    """
+
+    name: str
+    uses_emitter: bool
+    uses_s1: bool
+    summary: str
+    solve: SolveFn = iterate
+    batchable: bool = True
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("baseline", False, False, "gradient on measured ranges (paper eq. 1)"),
+        Method("emitter", True, False, "baseline plus the UAV's ranges to every robot"),
+        Method("s1", False, True, "baseline plus shadow 1-hop edges"),
+        Method("dcl-sparse", True, True, "UAV ranges and S1 edges (paper Alg. 1)"),
+    )
+}
+PAPER_METHODS = ("baseline", "emitter", "s1", "dcl-sparse")
+
+
+def register(method: Method) -> None:
+    """Add a method to the registry (used by methods beyond the paper)."""
+    METHODS[method.name] = method
+
+
+def get_method(name: str) -> Method:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ConfigError(f"unknown method {name!r}; choose from {', '.join(METHODS)}") from None
+
+
+def parse_methods(text: str) -> list[str]:
+    """`all` or a comma list of method names, validated."""
+    names = (
+        list(METHODS)
+        if text.strip() == "all"
+        else [t.strip() for t in text.split(",") if t.strip()]
+    )
+    if not names:
+        raise ConfigError("no method given")
+    for name in names:
+        get_method(name)
+    return names
+
+
+def build_problem(
+    graph: RangeGraph, method: Method, cfg: SolverConfig, radius_m: float, s1: S1Edges | None = None
+) -> Problem:
+    """The edges `method` uses on `graph`, with their gains.
+
+    graph: measured with the UAV's edges where the scenario has a UAV; methods that do not
+    use them drop them here. s1: precomputed S1 edges of `graph` (computed if None).
+    """
+    g = graph if method.uses_emitter else graph.ground()
+    ei, ej, tgt = [g.edge_i], [g.edge_j], [g.range_m]
+    gain = [np.full(g.n_edges, cfg.alpha)]
+    gated = [np.zeros(g.n_edges, dtype=bool)]
+    if method.uses_s1:
+        s = s1_edges(graph) if s1 is None else s1
+        ei.append(s.edge_i)
+        ej.append(s.edge_k)
+        tgt.append(s.zhat_m)
+        gain.append(np.full(s.n_edges, cfg.beta))
+        gated.append(np.ones(s.n_edges, dtype=bool))
+    return Problem(
+        n_nodes=graph.n_nodes,
+        edge_i=np.concatenate(ei),
+        edge_j=np.concatenate(ej),
+        target_m=np.concatenate(tgt),
+        gain=np.concatenate(gain),
+        gated=np.concatenate(gated),
+        radius_m=float(radius_m),
+    )

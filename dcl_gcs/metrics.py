@@ -1,0 +1,69 @@
+"""Accuracy metrics: the paper's ALE, aligned RMSE, and the anchor-free Cramér–Rao bound."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dcl_gcs.graph import RangeGraph
+
+
+def pairwise_distances(pos_m: np.ndarray) -> np.ndarray:
+    """(n, n) Euclidean distances of (n, 2) positions."""
+    diff = pos_m[:, None, :] - pos_m[None, :, :]
+    return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+
+
+def ale(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+    """The paper's ALE: sum over ordered pairs i != j of | |x_i - x_j| - |xh_i - xh_j| |.
+
+    truth_m, estimate_m: (n, 2). n(n-1) terms (600 for 25 robots); the diagonal is zero.
+    """
+    return float(np.abs(pairwise_distances(truth_m) - pairwise_distances(estimate_m)).sum())
+
+
+def align_rigid(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
+    """The estimate moved by the best rigid motion onto the truth (reflection allowed, no
+    scale): orthogonal Procrustes. Both (n, 2); returns (n, 2)."""
+    mt, me = truth_m.mean(axis=0), estimate_m.mean(axis=0)
+    a, b = estimate_m - me, truth_m - mt
+    u, _, vt = np.linalg.svd(a.T @ b)
+    return a @ (u @ vt) + mt
+
+
+def aligned_rmse(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+    """RMS position error (m) after `align_rigid`."""
+    err = align_rigid(truth_m, estimate_m) - truth_m
+    return float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
+
+
+def aligned_errors(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
+    """(n,) per-robot position error (m) after `align_rigid`."""
+    return np.linalg.norm(align_rigid(truth_m, estimate_m) - truth_m, axis=1)
+
+
+def fisher_information(
+    truth_m: np.ndarray, edge_i: np.ndarray, edge_j: np.ndarray, std_m: float
+) -> np.ndarray:
+    """(2n, 2n) Fisher information of range-only measurements on the given edges:
+    J = sigma^-2 * A^T A, where row e of A (m, 2n) is u_ij at i and -u_ij at j."""
+    n, m = truth_m.shape[0], edge_i.shape[0]
+    u = truth_m[edge_i] - truth_m[edge_j]
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    rows = np.arange(m)
+    a = np.zeros((m, 2 * n))
+    for c in range(2):
+        a[rows, 2 * edge_i + c] = u[:, c]
+        a[rows, 2 * edge_j + c] = -u[:, c]
+    return (a.T @ a) / (std_m * std_m)
+
+
+def crlb_rmse(truth_m: np.ndarray, graph: RangeGraph, std_m: float) -> float:
+    """Anchor-free Cramér–Rao bound on per-robot RMSE (m): sqrt(tr(pinv(J)) / n).
+
+    The pseudo-inverse removes the 3 gauge freedoms (translation, rotation) that range
+    measurements cannot see. Returns 0 for noise-free ranges.
+    """
+    if std_m <= 0:
+        return 0.0
+    fim = fisher_information(truth_m, graph.edge_i, graph.edge_j, std_m)
+    return float(np.sqrt(np.trace(np.linalg.pinv(fim, hermitian=True)) / truth_m.shape[0]))

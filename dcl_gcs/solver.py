@@ -1,0 +1,230 @@
+"""The gradient kernel shared by the paper's four methods.
+
+Every method minimises the stress `f = 1/4 * sum_e g_e * (|x_i - x_j|^2 - z_e^2)^2` over a set
+of edges; the paper's update `x_i += alpha * sum_j Lambda_ij (x_j - x_i)` is a gradient step on
+it. A fixed `alpha` diverges from random starts: the step grows with the cube of the
+distances, and the UAV's long edges dominate. We therefore scale each node's step by a bound
+on its own curvature (a Jacobi/diagonal preconditioner):
+
+    c_i = sum over i's active edges of (3 |x_i - x_j|^2 + z_e^2)
+    x_i += (alpha * sum_direct Lambda (x_j - x_i) + beta * sum_S1 S Lambda (x_k - x_i)) / c_i
+
+`3 d^2 + z^2` bounds the norm of the edge's Hessian block, so by Gershgorin the scaled
+Hessian has eigenvalues in [0, 2] and any gain below 1 is locally stable; far from the
+solution the step grows only linearly with distance. `alpha` and `beta` are therefore
+dimensionless fractions of a safe step (defaults 0.5, the paper's beta). Runs that still
+leave the finite range (gains above 1 can) are detected and reported, never returned.
+
+Positions inside the kernel are (2, n) arrays ("xy layout": a row per coordinate), which
+keeps the gathers contiguous; the public functions take and return (n, 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+from dcl_gcs.errors import ConfigError, DivergenceError
+
+Order = Literal["synchronous", "sequential"]
+CHECK_EVERY = 100
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Gains and schedule. alpha: direct-edge gain; beta: S1-edge gain (both in (0, 2))."""
+
+    alpha: float = 0.5
+    beta: float = 0.5
+    iterations: int = 2000
+    order: Order = "synchronous"
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.alpha < 2.0:
+            raise ConfigError(
+                f"alpha must be in (0, 2) (a fraction of a safe step), got {self.alpha}"
+            )
+        if not 0.0 <= self.beta < 2.0:
+            raise ConfigError(
+                f"beta must be in [0, 2) (a fraction of a safe step), got {self.beta}"
+            )
+        if self.iterations < 0:
+            raise ConfigError(f"iterations must be >= 0, got {self.iterations}")
+        if self.order not in ("synchronous", "sequential"):
+            raise ConfigError(f"order must be synchronous or sequential, got {self.order!r}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The edges one solve works on.
+
+    edge_i, edge_j: (m,) int64 endpoints; target_m: (m,) the range each edge pulls towards;
+    gain: (m,) alpha or beta per edge; gated: (m,) True for S1 edges, which act only while
+    the estimates put their ends closer than radius_m.
+    """
+
+    n_nodes: int
+    edge_i: np.ndarray
+    edge_j: np.ndarray
+    target_m: np.ndarray
+    gain: np.ndarray
+    gated: np.ndarray
+    radius_m: float
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edge_i.shape[0])
+
+    @cached_property
+    def target_sq(self) -> np.ndarray:
+        return self.target_m * self.target_m
+
+    @cached_property
+    def incidence(self) -> sp.csr_matrix:
+        """(n, m) sparse: +1 at (edge_i, e), -1 at (edge_j, e)."""
+        m = self.n_edges
+        cols = np.arange(m)
+        data = np.concatenate([np.ones(m), -np.ones(m)])
+        return sp.csr_matrix(
+            (data, (np.concatenate([self.edge_i, self.edge_j]), np.concatenate([cols, cols]))),
+            shape=(self.n_nodes, m),
+        )
+
+    @cached_property
+    def incidence_abs(self) -> sp.csr_matrix:
+        """(n, m) sparse: +1 at both ends of each edge."""
+        inc = self.incidence.copy()
+        inc.data = np.abs(inc.data)
+        return inc
+
+    @cached_property
+    def any_gated(self) -> bool:
+        return bool(self.gated.any())
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges."""
+
+    estimate_m: np.ndarray
+    iterations: int
+    residual_m: float
+
+
+def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
+    """One synchronous (Jacobi) iteration; the gains are in `p.gain`. xy: (2, n), in place."""
+    i, j = p.edge_i, p.edge_j
+    x, y = xy[0], xy[1]
+    dx = x.take(j) - x.take(i)
+    dy = y.take(j) - y.take(i)
+    sq = dx * dx + dy * dy
+    lam = sq - p.target_sq
+    curv = 3.0 * sq + p.target_sq
+    if p.any_gated:
+        active = ~p.gated | (sq < p.radius_m * p.radius_m)
+        lam = np.where(active, lam, 0.0)
+        curv = np.where(active, curv, 0.0)
+    w = p.gain * lam
+    c = p.incidence_abs @ curv + _EPS
+    x += (p.incidence @ (w * dx)) / c
+    y += (p.incidence @ (w * dy)) / c
+    return xy
+
+
+@dataclass(frozen=True)
+class _NodeEdges:
+    """For each node: its incident edge ids and, per edge, the other end."""
+
+    starts: np.ndarray
+    edge: np.ndarray
+    other: np.ndarray
+
+
+def _node_edges(p: Problem) -> _NodeEdges:
+    own = np.concatenate([p.edge_i, p.edge_j])
+    other = np.concatenate([p.edge_j, p.edge_i])
+    edge = np.concatenate([np.arange(p.n_edges), np.arange(p.n_edges)])
+    order = np.argsort(own, kind="stable")
+    starts = np.searchsorted(own[order], np.arange(p.n_nodes + 1))
+    return _NodeEdges(starts, edge[order], other[order])
+
+
+def step_sequential(xy: np.ndarray, p: Problem, adj: _NodeEdges) -> np.ndarray:
+    """One Gauss-Seidel sweep (Alg. 1's order): node by node, each using the newest estimates.
+
+    Alg. 1 also updates x_i after every single neighbour; we update once per node with the
+    same normalised step, which keeps the sweep stable for the same gains.
+    """
+    r2 = p.radius_m * p.radius_m
+    for node in range(p.n_nodes):
+        lo, hi = adj.starts[node], adj.starts[node + 1]
+        if lo == hi:
+            continue
+        e, o = adj.edge[lo:hi], adj.other[lo:hi]
+        dx = xy[0, o] - xy[0, node]
+        dy = xy[1, o] - xy[1, node]
+        sq = dx * dx + dy * dy
+        zsq = p.target_sq[e]
+        active = ~p.gated[e] | (sq < r2)
+        lam = np.where(active, sq - zsq, 0.0)
+        c = float(np.sum(np.where(active, 3.0 * sq + zsq, 0.0))) + _EPS
+        w = p.gain[e] * lam
+        xy[0, node] += float(np.dot(w, dx)) / c
+        xy[1, node] += float(np.dot(w, dy)) / c
+    return xy
+
+
+def divergence_limit(x0_m: np.ndarray, p: Problem) -> float:
+    """Coordinates past this are divergence: 1e3 times the problem's own length scale."""
+    scale = max(
+        float(np.ptp(x0_m, axis=0).max()) if x0_m.size else 0.0,
+        float(p.target_m.max()) if p.n_edges else 0.0,
+        p.radius_m,
+    )
+    return 1e3 * scale
+
+
+def residual_rms(estimate_m: np.ndarray, p: Problem) -> float:
+    """RMS of |x_i - x_j| - z over the ungated (measured) edges; 0 when there are none."""
+    keep = ~p.gated
+    if not keep.any():
+        return 0.0
+    d = np.linalg.norm(estimate_m[p.edge_j[keep]] - estimate_m[p.edge_i[keep]], axis=1)
+    return float(np.sqrt(np.mean((d - p.target_m[keep]) ** 2)))
+
+
+def iterate(
+    p: Problem, x0_m: np.ndarray, cfg: SolverConfig, iterations: int | None = None
+) -> SolveResult:
+    """Run the kernel from x0_m (n, 2) for `iterations` (default cfg.iterations).
+
+    Raises DivergenceError if the estimates leave the finite range.
+    """
+    k = cfg.iterations if iterations is None else iterations
+    xy = np.array(x0_m, dtype=float).T.copy()
+    limit = divergence_limit(x0_m, p)
+    adj = _node_edges(p) if cfg.order == "sequential" else None
+    with np.errstate(over="ignore", invalid="ignore"):
+        for it in range(k):
+            if adj is None:
+                step_sync(xy, p)
+            else:
+                step_sequential(xy, p, adj)
+            if (it + 1) % CHECK_EVERY == 0 or it + 1 == k:
+                _check(xy, limit, it + 1, cfg)
+    est = xy.T.copy()
+    return SolveResult(est, k, residual_rms(est, p))
+
+
+def _check(xy: np.ndarray, limit: float, it: int, cfg: SolverConfig) -> None:
+    peak = float(np.max(np.abs(xy))) if xy.size else 0.0
+    if not np.isfinite(peak) or peak > limit:
+        raise DivergenceError(
+            f"estimates diverged by iteration {it} (alpha={cfg.alpha}, beta={cfg.beta}); "
+            "lower the gains (below 1 is locally stable)"
+        )

@@ -1,0 +1,57 @@
+import json
+
+import pytest
+
+from dcl_gcs.app.main import main
+
+
+def test_json_contract(capsys):
+    assert main(["simulate", "--seeds", "0-1", "--iterations", "200", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["scenario"]["robots"] == 25 and doc["scenario"]["radius_m"] == 0.4
+    runs = doc["runs"]
+    assert {r["method"] for r in runs} >= {"baseline", "emitter", "s1", "dcl-sparse"}
+    for r in runs:
+        assert set(r) >= {"method", "seed", "ale", "rmse_m", "iterations", "truth", "estimate"}
+        assert len(r["truth"]) == len(r["estimate"]) == 25 and len(r["truth"][0]) == 2
+        assert isinstance(r["ale"], float) and r["iterations"] == 200
+    assert {r["seed"] for r in runs} == {0, 1}
+
+
+def test_table_and_plot(capsys, tmp_path):
+    out = tmp_path / "f.png"
+    assert (
+        main(
+            [
+                "simulate",
+                "--seeds",
+                "0",
+                "--iterations",
+                "100",
+                "--methods",
+                "baseline,dcl-sparse",
+                "--plot",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "dcl-sparse" in text and "median ALE" in text
+    assert out.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--methods", "magic"],
+        ["simulate", "--seeds", "9-1"],
+        ["simulate", "--robots", "7"],
+        ["simulate", "--alpha", "3"],
+        ["simulate", "--formation", "/no/such.csv"],
+    ],
+)
+def test_bad_input_is_one_clear_line(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("dcl-gcs simulate: error:")
