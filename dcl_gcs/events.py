@@ -42,6 +42,32 @@ class RangeReport:
 
 
 @dataclass(frozen=True)
+class VehicleSeen:
+    """A vehicle announced itself (MAVLink HEARTBEAT); is_uav from its HEARTBEAT type."""
+
+    t_ns: int
+    robot_id: int
+    is_uav: bool
+    link: str = ""
+
+
+@dataclass(frozen=True)
+class TruthSample:
+    """Ground truth of one robot from a source that knows it (the emulator's marked stream).
+
+    Used only to score estimates; the engine never sees it.
+    """
+
+    t_ns: int
+    robot_id: int
+    x_m: float
+    y_m: float
+
+
+Event = RangeReport | VehicleSeen | TruthSample
+
+
+@dataclass(frozen=True)
 class Estimate:
     """The engine's estimate after a tick.
 
