@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from dcl_gcs.scenario import Scenario
 
@@ -44,41 +45,46 @@ class RangeGraph:
 
 
 def unit_disk_pairs(truth_m: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j) arrays of all pairs i < j with |p_i - p_j| <= R.  truth_m: (n, 2)."""
-    n = truth_m.shape[0]
-    i, j = np.triu_indices(n, k=1)
-    dist = np.linalg.norm(truth_m[i] - truth_m[j], axis=1)
-    keep = dist <= radius_m
-    return i[keep].astype(np.int64), j[keep].astype(np.int64)
+    """(i, j) arrays of all pairs i < j with |p_i - p_j| <= R, sorted by (i, j).
+
+    truth_m: (n, 2). A k-d tree keeps this O(n log n) for large swarms.
+    """
+    pairs = cKDTree(truth_m).query_pairs(radius_m, output_type="ndarray").astype(np.int64)
+    if pairs.size == 0:
+        empty = np.empty(0, dtype=np.int64)
+        return empty, empty
+    pairs.sort(axis=1)
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    return pairs[order, 0], pairs[order, 1]
 
 
 def measure(scenario: Scenario, with_emitter: bool) -> RangeGraph:
     """Draw the measured graph of a scenario.
 
-    Noise model (left open by the paper): each unordered pair gets one Gaussian draw,
-    z = |p_i - p_j| + N(0, sigma^2), clipped at 0, shared by both ends. Every pair's draw
-    is taken whether or not the pair is an edge, so adding the UAV's edges does not shift
-    the noise of the ground edges: all four methods see the same ground measurements.
+    Noise model (left open by the paper): each measured pair gets one Gaussian draw,
+    z = |p_i - p_j| + N(0, sigma^2), clipped at 0, shared by both ends. Ground edges and
+    the UAV's long edges draw from separate streams, so adding the UAV does not shift the
+    noise of the ground edges: all four methods see the same ground measurements.
     """
     truth = scenario.truth_m
-    n = scenario.n_nodes
-    iu, ju = np.triu_indices(n, k=1)
-    true_d = np.linalg.norm(truth[iu] - truth[ju], axis=1)
-    noise = scenario.rng("noise").normal(0.0, 1.0, size=true_d.shape) * scenario.noise_std_m
-    z = np.maximum(true_d + noise, 0.0)
-    in_disk = true_d <= scenario.radius_m
-    via_e = np.zeros_like(in_disk)
+    gi, gj = unit_disk_pairs(truth, scenario.radius_m)
+    ei, ej = [gi], [gj]
+    noise = [scenario.rng("noise").normal(0.0, 1.0, size=gi.size)]
+    via = [np.zeros(gi.size, dtype=bool)]
     if with_emitter and scenario.emitter is not None:
         e = scenario.emitter
-        via_e = ((iu == e) | (ju == e)) & ~in_disk
-    keep = in_disk | via_e
-    return RangeGraph(
-        n_nodes=n,
-        edge_i=iu[keep].astype(np.int64),
-        edge_j=ju[keep].astype(np.int64),
-        range_m=z[keep],
-        via_emitter=via_e[keep],
-    )
+        near = np.concatenate([gj[gi == e], gi[gj == e]])
+        others = np.setdiff1d(np.arange(scenario.n_nodes), np.append(near, e))
+        ei.append(np.minimum(others, e))
+        ej.append(np.maximum(others, e))
+        noise.append(scenario.rng("noise-uav").normal(0.0, 1.0, size=others.size))
+        via.append(np.ones(others.size, dtype=bool))
+    i, j = np.concatenate(ei), np.concatenate(ej)
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
+    true_d = np.linalg.norm(truth[i] - truth[j], axis=1)
+    z = np.maximum(true_d + np.concatenate(noise)[order] * scenario.noise_std_m, 0.0)
+    return RangeGraph(scenario.n_nodes, i, j, z, np.concatenate(via)[order])
 
 
 @dataclass(frozen=True)
@@ -120,36 +126,28 @@ def s1_edges(graph: RangeGraph) -> S1Edges:
     if g.n_edges == 0:
         empty = np.empty(0, dtype=np.int64)
         return S1Edges(empty, empty, empty, np.empty(0))
-    # Directed adjacency lists as arrays: for each ordered (a, b) with a range.
-    src = np.concatenate([g.edge_i, g.edge_j])
-    dst = np.concatenate([g.edge_j, g.edge_i])
+    # Directed edges (middle j -> end), grouped by j.
+    mid = np.concatenate([g.edge_i, g.edge_j])
+    end = np.concatenate([g.edge_j, g.edge_i])
     rng_ = np.concatenate([g.range_m, g.range_m])
-    order = np.lexsort((dst, src))
-    src, dst, rng_ = src[order], dst[order], rng_[order]
-    starts = np.searchsorted(src, np.arange(n + 1))
-    # Two-hop paths i - j - k: for every j, all pairs of its neighbours.
-    ii, kk, jj, zz = [], [], [], []
-    for j in range(n):
-        lo, hi = starts[j], starts[j + 1]
-        nb = dst[lo:hi]
-        if nb.size < 2:
-            continue
-        a, b = np.triu_indices(nb.size, k=1)
-        ii.append(nb[a])
-        kk.append(nb[b])
-        jj.append(np.full(a.size, j, dtype=np.int64))
-        zz.append(zhat(rng_[lo:hi][a], rng_[lo:hi][b]))
-    if not ii:
+    order = np.lexsort((end, mid))
+    mid, end, rng_ = mid[order], end[order], rng_[order]
+    starts = np.searchsorted(mid, np.arange(n + 1))
+    deg = np.diff(starts)
+    # Every two-hop path i - j - k: pair each directed edge with each edge of the same j.
+    rep = deg[mid]
+    e1 = np.repeat(np.arange(mid.size), rep)
+    e2 = starts[mid[e1]] + (np.arange(e1.size) - np.repeat(np.cumsum(rep) - rep, rep))
+    keep = end[e1] < end[e2]
+    e1, e2 = e1[keep], e2[keep]
+    if e1.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return S1Edges(empty, empty, empty, np.empty(0))
-    pi, pk = np.concatenate(ii), np.concatenate(kk)
-    lo_, hi_ = np.minimum(pi, pk), np.maximum(pi, pk)
-    pj, pz = np.concatenate(jj), np.concatenate(zz)
+    lo_, hi_, pj = end[e1], end[e2], mid[e1]
+    pz = zhat(rng_[e1], rng_[e2])
     # Drop pairs that are direct edges.
-    direct = set(zip(g.edge_i.tolist(), g.edge_j.tolist(), strict=True))
     key = lo_ * n + hi_
-    direct_keys = np.fromiter((a * n + b for a, b in direct), dtype=np.int64, count=len(direct))
-    not_direct = ~np.isin(key, direct_keys)
+    not_direct = ~np.isin(key, g.edge_i * n + g.edge_j)
     key, lo_, hi_, pj, pz = (
         key[not_direct],
         lo_[not_direct],

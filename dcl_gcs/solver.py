@@ -66,6 +66,8 @@ class Problem:
     edge_i, edge_j: (m,) int64 endpoints; target_m: (m,) the range each edge pulls towards;
     gain: (m,) alpha or beta per edge; gated: (m,) True for S1 edges, which act only while
     the estimates put their ends closer than radius_m.
+    emitter_edge: optional (m,) bool, True for the UAV's long (range-to-everyone) edges; set
+    by `build_problem`, used by methods beyond the paper (None: unknown).
     """
 
     n_nodes: int
@@ -75,6 +77,7 @@ class Problem:
     gain: np.ndarray
     gated: np.ndarray
     radius_m: float
+    emitter_edge: np.ndarray | None = None
 
     @property
     def n_edges(self) -> int:
@@ -96,6 +99,11 @@ class Problem:
         )
 
     @cached_property
+    def gather(self) -> sp.csr_matrix:
+        """(m, n) sparse: row e gives x[edge_j] - x[edge_i] (one pass instead of two takes)."""
+        return (-self.incidence.T).tocsr()
+
+    @cached_property
     def incidence_abs(self) -> sp.csr_matrix:
         """(n, m) sparse: +1 at both ends of each edge."""
         inc = self.incidence.copy()
@@ -105,6 +113,19 @@ class Problem:
     @cached_property
     def any_gated(self) -> bool:
         return bool(self.gated.any())
+
+    @cached_property
+    def gated_from(self) -> int:
+        """Index of the first gated edge if the gated edges are exactly a tail, else -1."""
+        k = int(np.count_nonzero(~self.gated))
+        if not self.any_gated or self.gated[:k].any():
+            return -1
+        return k
+
+    @cached_property
+    def workspace(self) -> _Workspace:
+        m = self.n_edges
+        return _Workspace(*(np.empty(m) for _ in range(6)))
 
 
 @dataclass(frozen=True)
@@ -117,23 +138,48 @@ class SolveResult:
 
 
 def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
-    """One synchronous (Jacobi) iteration; the gains are in `p.gain`. xy: (2, n), in place."""
-    i, j = p.edge_i, p.edge_j
+    """One synchronous (Jacobi) iteration; the gains are in `p.gain`. xy: (2, n), in place.
+
+    Written with preallocated buffers (`out=`): at batch sizes the kernel is bound by
+    memory traffic, not arithmetic.
+    """
+    w = p.workspace
+    dx, dy, sq, lam, curv, tmp = w.dx, w.dy, w.sq, w.lam, w.curv, w.tmp
     x, y = xy[0], xy[1]
-    dx = x.take(j) - x.take(i)
-    dy = y.take(j) - y.take(i)
-    sq = dx * dx + dy * dy
-    lam = sq - p.target_sq
-    curv = 3.0 * sq + p.target_sq
-    if p.any_gated:
-        active = ~p.gated | (sq < p.radius_m * p.radius_m)
-        lam = np.where(active, lam, 0.0)
-        curv = np.where(active, curv, 0.0)
-    w = p.gain * lam
-    c = p.incidence_abs @ curv + _EPS
-    x += (p.incidence @ (w * dx)) / c
-    y += (p.incidence @ (w * dy)) / c
+    dx[:] = p.gather @ x
+    dy[:] = p.gather @ y
+    np.multiply(dx, dx, out=sq)
+    sq += np.multiply(dy, dy, out=tmp)
+    np.subtract(sq, p.target_sq, out=lam)
+    np.multiply(sq, 3.0, out=curv)
+    curv += p.target_sq
+    if p.gated_from >= 0:  # S1 edges are a contiguous tail: gate only that slice
+        off = sq[p.gated_from :] >= p.radius_m * p.radius_m
+        np.multiply(lam[p.gated_from :], ~off, out=lam[p.gated_from :])
+        np.multiply(curv[p.gated_from :], ~off, out=curv[p.gated_from :])
+    elif p.any_gated:
+        off = p.gated & (sq >= p.radius_m * p.radius_m)
+        lam[off] = 0.0
+        curv[off] = 0.0
+    lam *= p.gain
+    inv_c = 1.0 / (p.incidence_abs @ curv + _EPS)
+    dx *= lam
+    dy *= lam
+    x += (p.incidence @ dx) * inv_c
+    y += (p.incidence @ dy) * inv_c
     return xy
+
+
+@dataclass(frozen=True)
+class _Workspace:
+    """Scratch arrays of the kernel, (m,) each."""
+
+    dx: np.ndarray
+    dy: np.ndarray
+    sq: np.ndarray
+    lam: np.ndarray
+    curv: np.ndarray
+    tmp: np.ndarray
 
 
 @dataclass(frozen=True)
