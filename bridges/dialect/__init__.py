@@ -1,0 +1,1 @@
+"""The dcl-gcs MAVLink dialect: `dcl.xml` (includes common.xml) and its generated module."""

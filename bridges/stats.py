@@ -1,0 +1,154 @@
+"""Link statistics as ground-station users expect them (MAVProxy's `link` report).
+
+Per vehicle and per (vehicle, link): packets, lost (from each sender's sequence gaps),
+loss %, rate, last seen, CRC errors, unknown messages, rejected values, signing results.
+Everything is computed from the receive times the caller passes, never the wall clock.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass, field
+from typing import Any
+
+NS = 1_000_000_000
+RATE_WINDOW_S = 5
+
+
+@dataclass(slots=True)
+class RateCounter:
+    """Packets per whole second over the last RATE_WINDOW_S seconds of receive time."""
+
+    buckets: deque[list[int]] = field(default_factory=lambda: deque(maxlen=RATE_WINDOW_S + 1))
+
+    def hit(self, t_ns: int) -> None:
+        sec = t_ns // NS
+        b = self.buckets
+        if b and b[-1][0] == sec:
+            b[-1][1] += 1
+        else:
+            b.append([sec, 1])
+
+    def rate_hz(self, now_ns: int, first_ns: int) -> float:
+        now_s = now_ns // NS
+        lo = now_s - RATE_WINDOW_S
+        n = sum(c for s, c in self.buckets if lo < s <= now_s)
+        span = min(RATE_WINDOW_S, max(1, now_s - first_ns // NS + 1))
+        return n / span
+
+
+def loss_pct(packets: int, lost: int) -> float:
+    total = packets + lost
+    return round(100.0 * lost / total, 3) if total else 0.0
+
+
+@dataclass(slots=True)
+class SeqCounter:
+    """Lost packets of one sender on one link, from its 8-bit sequence numbers (per component)."""
+
+    packets: int = 0
+    lost: int = 0
+    out_of_order: int = 0
+    last_seq: dict[int, int] = field(default_factory=dict)
+
+    def see(self, component_id: int, seq: int) -> int:
+        """Count one packet; returns how many were lost just before it."""
+        self.packets += 1
+        last = self.last_seq.get(component_id)
+        gap = 0 if last is None else (seq - last - 1) & 0xFF
+        if gap >= 128:  # a duplicate or a late packet, not ~200 lost ones
+            self.out_of_order += 1
+            return 0
+        self.last_seq[component_id] = seq
+        self.lost += gap
+        return gap
+
+
+@dataclass(slots=True)
+class VehicleStats:
+    system_id: int
+    is_vehicle: bool = False
+    is_uav: bool = False
+    mav_type: int | None = None
+    sent_truth: bool = False
+    packets: int = 0
+    lost: int = 0
+    ranges: int = 0
+    crc_errors: int = 0
+    unknown_messages: int = 0
+    signing_accepted: int = 0
+    signing_rejected: int = 0
+    rejected: Counter[str] = field(default_factory=Counter)
+    first_ns: int = -1
+    last_ns: int = -1
+    altitude_m: float | None = None
+    rate: RateCounter = field(default_factory=RateCounter)
+    per_link: dict[str, SeqCounter] = field(default_factory=dict)
+
+    def report(self, now_ns: int, down_after_s: float) -> dict[str, Any]:
+        heard = self.last_ns >= 0
+        age_s = (now_ns - self.last_ns) / NS if heard else None
+        return {
+            "system_id": self.system_id,
+            "is_uav": self.is_uav,
+            "mav_type": self.mav_type,
+            "up": heard and age_s is not None and age_s <= down_after_s,
+            "packets": self.packets,
+            "lost": self.lost,
+            "loss_pct": loss_pct(self.packets, self.lost),
+            "out_of_order": sum(s.out_of_order for s in self.per_link.values()),
+            "rate_hz": round(self.rate.rate_hz(now_ns, self.first_ns), 3) if heard else 0.0,
+            "last_seen_s": None if age_s is None else round(age_s, 6),
+            "ranges": self.ranges,
+            "altitude_m": self.altitude_m,
+            "crc_errors": self.crc_errors,
+            "unknown_messages": self.unknown_messages,
+            "rejected": dict(sorted(self.rejected.items())),
+            "signing_accepted": self.signing_accepted,
+            "signing_rejected": self.signing_rejected,
+            "links": {
+                name: {
+                    "packets": s.packets,
+                    "lost": s.lost,
+                    "loss_pct": loss_pct(s.packets, s.lost),
+                }
+                for name, s in sorted(self.per_link.items())
+            },
+        }
+
+
+@dataclass(slots=True)
+class LinkStats:
+    name: str
+    datagrams: int = 0
+    bytes: int = 0
+    packets: int = 0
+    lost: int = 0
+    noise_bytes: int = 0
+    crc_errors: int = 0
+    unknown_messages: int = 0
+    signing_rejected: int = 0
+    rejected: Counter[str] = field(default_factory=Counter)
+    first_ns: int = -1
+    last_ns: int = -1
+    rate: RateCounter = field(default_factory=RateCounter)
+
+    def report(self, now_ns: int, down_after_s: float) -> dict[str, Any]:
+        heard = self.last_ns >= 0
+        age_s = (now_ns - self.last_ns) / NS if heard else None
+        return {
+            "name": self.name,
+            "up": heard and age_s is not None and age_s <= down_after_s,
+            "reads": self.datagrams,
+            "bytes": self.bytes,
+            "packets": self.packets,
+            "lost": self.lost,
+            "loss_pct": loss_pct(self.packets, self.lost),
+            "rate_hz": round(self.rate.rate_hz(now_ns, self.first_ns), 3) if heard else 0.0,
+            "last_seen_s": None if age_s is None else round(age_s, 6),
+            "noise_bytes": self.noise_bytes,
+            "crc_errors": self.crc_errors,
+            "unknown_messages": self.unknown_messages,
+            "signing_rejected": self.signing_rejected,
+            "rejected": dict(sorted(self.rejected.items())),
+        }
