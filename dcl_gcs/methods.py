@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dcl_gcs import central, dcl_mds
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.graph import RangeGraph, S1Edges, s1_edges
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, iterate
@@ -57,6 +58,28 @@ def register(method: Method) -> None:
     METHODS[method.name] = method
 
 
+register(
+    Method(
+        "central",
+        True,
+        False,
+        "centralized reference: MDS-MAP then Levenberg-Marquardt with non-neighbour hinges",
+        solve=central.solve,
+        batchable=False,
+    )
+)
+register(
+    Method(
+        "dcl-mds",
+        True,
+        True,
+        "distributed stress majorization: DV start, 2-hop hinges, flip repair (beyond the paper)",
+        solve=dcl_mds.solve,
+        batchable=False,
+    )
+)
+
+
 def get_method(name: str) -> Method:
     try:
         return METHODS[name]
@@ -90,6 +113,7 @@ def build_problem(
     ei, ej, tgt = [g.edge_i], [g.edge_j], [g.range_m]
     gain = [np.full(g.n_edges, cfg.alpha)]
     gated = [np.zeros(g.n_edges, dtype=bool)]
+    emitter_edge = [np.asarray(g.via_emitter, dtype=bool)]
     if method.uses_s1:
         s = s1_edges(graph) if s1 is None else s1
         ei.append(s.edge_i)
@@ -97,6 +121,7 @@ def build_problem(
         tgt.append(s.zhat_m)
         gain.append(np.full(s.n_edges, cfg.beta))
         gated.append(np.ones(s.n_edges, dtype=bool))
+        emitter_edge.append(np.zeros(s.n_edges, dtype=bool))
     return Problem(
         n_nodes=graph.n_nodes,
         edge_i=np.concatenate(ei),
@@ -105,4 +130,5 @@ def build_problem(
         gain=np.concatenate(gain),
         gated=np.concatenate(gated),
         radius_m=float(radius_m),
+        emitter_edge=np.concatenate(emitter_edge),
     )

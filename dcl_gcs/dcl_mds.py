@@ -1,0 +1,371 @@
+"""`dcl-mds`: distributed stress majorization with the unit-disk hinge, a DV-distance start
+and flip repair. Beyond the paper; reaches the centralized optimum where DCL-Sparse stalls.
+
+What each robot i uses: its own ranges z_ij (ground neighbours and the UAV), messages from
+its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot).
+
+1. Distributed start (DV-distance, Niculescu & Nath 2003, with the UAV as the first anchor).
+   The UAV is the origin; every robot knows its range r_i to it. The UAV names landmark L1
+   (the robot with the largest r_i, which the UAV measured itself). Bellman-Ford flooding
+   over the ground graph gives every robot its path length to the UAV and to L1 (one float
+   per source per round, until no value changes). Robots send their path length to the UAV;
+   the UAV computes the detour factor c = sum r_i / sum path_i and names landmark L2 (the
+   robot farthest from both), whose flood follows. Each robot then knows distances to three
+   anchors at known frame positions (UAV (0, 0), L1 on the +x axis, L2 above it) and solves
+   the 2x2 linear multilateration, then moves onto its exact UAV circle |x_i| = r_i.
+   Without a UAV, robot 0 plays the origin and r_i is its path length too.
+2. Which start: every robot sends the UAV its local cost under the warm start x0 and under
+   the DV start (distances only, so the frames need not agree); the UAV keeps the cheaper
+   and broadcasts one bit. A converged warm start keeps its frame tick after tick.
+3. Refinement, one synchronous iteration (all robots at once):
+       x_i += alpha * sum_e w_e (1 - t_e / d_e) (x_j - x_i) / sum_e w_e
+   over i's active terms: every measured range (t = z_ij, w = 1) and every hinge pair
+   (t = R, w = HINGE_WEIGHT) of a 2-hop non-neighbour k estimated closer than R. With
+   alpha = 1 this is the local Guttman transform of distributed weighted MDS (Costa, Patwari
+   & Hero 2006); since the graph Laplacian is at most twice its diagonal, alpha = 1/2 (the
+   default) minimises a true majorizer of the stress, so the range stress cannot increase,
+   and a step never leaves the neighbours' hull by more than the longest range: it cannot
+   blow up. The fixed point is the least-squares (Gaussian ML) estimate on the ranges, the
+   objective `central` minimises; only the hinge differs (2-hop pairs here, all pairs there).
+4. Flip repair, every FLIP_EVERY iterations: each robot tries two mirror images of itself
+   (across the line UAV-centroid of its neighbours, which keeps its UAV range, and across
+   its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
+   moves to one if its local cost drops and its gain beats every neighbour's (so two
+   adjacent robots never flip at once).
+
+Communication per iteration, each robot (floats; d = its ground degree):
+
+| method     | to its 1-hop neighbours           | with the UAV                     |
+|------------|-----------------------------------|----------------------------------|
+| dcl-sparse | 2 (position) + 2d (relayed, S1)   | sends 2, receives 2              |
+| dcl-mds    | 2 (position) + 2d (relayed, hinge)| sends 2, receives 2              |
+|            | + 1 flip gain every FLIP_EVERY    |                                  |
+
+Per solve call (one service tick) dcl-mds adds its start: about 3 * h floats per robot over
+h Bellman-Ford rounds (h is at most the hop diameter), 3 floats to the UAV, 2 bits back.
+Not batchable: the start picks landmarks per connected swarm, and the start choice is one
+decision per swarm, so a disjoint union of trials would couple them.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
+
+log = logging.getLogger(__name__)
+
+HINGE_WEIGHT = 1.0
+FLIP_EVERY = 25
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class Topology:
+    """The problem's edges by role. ground: (g,) pairs measured by robots within R (the UAV's
+    unit-disk edges included); emitter: the UAV's long edges; hinge: 2-hop non-neighbours."""
+
+    n_nodes: int
+    ground_i: np.ndarray
+    ground_j: np.ndarray
+    ground_z: np.ndarray
+    range_i: np.ndarray
+    range_j: np.ndarray
+    range_z: np.ndarray
+    hinge_i: np.ndarray
+    hinge_j: np.ndarray
+    radius_m: float
+    uav: int | None
+
+    @cached_property
+    def ground_adj(self) -> sp.csr_matrix:
+        """(n, n) 0/1 adjacency of the ground graph."""
+        n = self.n_nodes
+        ones = np.ones(2 * self.ground_i.size)
+        r = np.concatenate([self.ground_i, self.ground_j])
+        c = np.concatenate([self.ground_j, self.ground_i])
+        return sp.csr_matrix((ones, (r, c)), shape=(n, n))
+
+    @cached_property
+    def terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """All stress terms: (i, j, target, weight) arrays and the count of range terms."""
+        k = self.range_i.size
+        i = np.concatenate([self.range_i, self.hinge_i])
+        j = np.concatenate([self.range_j, self.hinge_j])
+        t = np.concatenate([self.range_z, np.full(self.hinge_i.size, self.radius_m)])
+        w = np.concatenate([np.ones(k), np.full(self.hinge_i.size, HINGE_WEIGHT)])
+        return i, j, t, w, k
+
+    @cached_property
+    def incidence(self) -> sp.csr_matrix:
+        """(n, terms) +1 at i, -1 at j."""
+        i, j, _, _, _ = self.terms
+        m = i.size
+        cols = np.arange(m)
+        data = np.concatenate([np.ones(m), -np.ones(m)])
+        return sp.csr_matrix(
+            (data, (np.concatenate([i, j]), np.concatenate([cols, cols]))),
+            shape=(self.n_nodes, m),
+        )
+
+    @cached_property
+    def incidence_abs(self) -> sp.csr_matrix:
+        inc = self.incidence.copy()
+        inc.data = np.abs(inc.data)
+        return inc
+
+
+def topology(p: Problem) -> Topology:
+    """Split a dcl-mds Problem (direct edges, the UAV's edges, S1 pairs) into roles."""
+    direct = ~p.gated
+    emit = p.emitter_edge if p.emitter_edge is not None else direct & (p.target_m > p.radius_m)
+    emit = np.asarray(emit, dtype=bool) & direct
+    ground = direct & ~emit
+    uav: int | None = None
+    if emit.any():
+        counts = np.bincount(np.concatenate([p.edge_i[emit], p.edge_j[emit]]), minlength=p.n_nodes)
+        uav = int(np.argmax(counts))
+    return Topology(
+        n_nodes=p.n_nodes,
+        ground_i=p.edge_i[ground],
+        ground_j=p.edge_j[ground],
+        ground_z=p.target_m[ground],
+        range_i=p.edge_i[direct],
+        range_j=p.edge_j[direct],
+        range_z=p.target_m[direct],
+        hinge_i=p.edge_i[p.gated],
+        hinge_j=p.edge_j[p.gated],
+        radius_m=p.radius_m,
+        uav=uav,
+    )
+
+
+# -- 1. the distributed start ------------------------------------------------------------
+def flood_distances(top: Topology, sources: list[int]) -> tuple[np.ndarray, int]:
+    """Bellman-Ford over the ground graph, as the robots run it: (n, len(sources)) path
+    lengths (inf if unreachable) and the number of rounds until nothing changed."""
+    n = top.n_nodes
+    d = np.full((n, len(sources)), np.inf)
+    d[sources, np.arange(len(sources))] = 0.0
+    if top.ground_i.size == 0:
+        return d, 0
+    src = np.concatenate([top.ground_i, top.ground_j])
+    dst = np.concatenate([top.ground_j, top.ground_i])
+    w = np.concatenate([top.ground_z, top.ground_z])
+    order = np.lexsort((src, dst))  # arcs grouped by receiving robot
+    src, dst, w = src[order], dst[order], w[:, None][order]
+    heads = np.flatnonzero(np.r_[True, dst[1:] != dst[:-1]])
+    receivers = dst[heads]
+    rounds = 0
+    while rounds < n:
+        rounds += 1
+        best_in = np.minimum.reduceat(d[src] + w, heads, axis=0)
+        new = d.copy()
+        new[receivers] = np.minimum(d[receivers], best_in)
+        if np.array_equal(new, d):
+            break
+        d = new
+    return d, rounds
+
+
+def _uav_ranges(top: Topology, origin: int) -> np.ndarray:
+    """(n,) each robot's range to the origin node: measured where it has one, else a path."""
+    r, _ = flood_distances(top, [origin])
+    r = r[:, 0]
+    touch_i = top.range_i == origin
+    touch_j = top.range_j == origin
+    r[top.range_j[touch_i]] = top.range_z[touch_i]
+    r[top.range_i[touch_j]] = top.range_z[touch_j]
+    r[origin] = 0.0
+    finite = np.isfinite(r)
+    return np.where(finite, r, 2.0 * float(r[finite].max()) if finite.any() else 1.0)
+
+
+def dv_start(top: Topology) -> np.ndarray:
+    """(n, 2) DV-distance start in the UAV frame (UAV at the origin)."""
+    n = top.n_nodes
+    x = np.zeros((n, 2))
+    if n < 2:
+        return x
+    u = top.uav if top.uav is not None else 0
+    r = _uav_ranges(top, u)
+    r_others = r.copy()
+    r_others[u] = -1.0
+    l1 = int(np.argmax(r_others))
+    paths, _ = flood_distances(top, [u, l1])
+    to_u, to_1 = paths[:, 0], paths[:, 1]
+    ok = np.isfinite(to_u) & (to_u > _EPS)
+    c = float(r[ok].sum() / to_u[ok].sum()) if ok.any() else 1.0
+    d1 = np.minimum(c * to_1, r + r[l1])
+    far = np.minimum(r, d1)
+    far[[u, l1]] = -1.0
+    l2 = int(np.argmax(far))
+    to_2, _ = flood_distances(top, [l2])
+    d2 = np.minimum(c * to_2[:, 0], r + r[l2])
+    r1 = max(float(r[l1]), _EPS)
+    a, b = float(r[l2]), float(d1[l2])
+    x2 = (r1 * r1 + a * a - b * b) / (2.0 * r1)
+    y2 = float(np.sqrt(max(a * a - x2 * x2, 0.0)))
+    rhs1 = 0.5 * (r1 * r1 + r * r - d1 * d1)
+    if y2 > 1e-6 * r1:
+        rhs2 = 0.5 * (x2 * x2 + y2 * y2 + r * r - d2 * d2)
+        x[:, 0] = rhs1 / r1
+        x[:, 1] = (rhs2 - x2 * x[:, 0]) / y2
+    else:  # the anchors are collinear: only the side of the x axis is lost
+        x[:, 0] = rhs1 / r1
+        x[:, 1] = np.sqrt(np.maximum(r * r - x[:, 0] ** 2, 0.0))
+    norm = np.linalg.norm(x, axis=1)
+    on = norm > _EPS
+    x[on] *= (r[on] / norm[on])[:, None]
+    x[u] = 0.0
+    return x
+
+
+# -- 2./3. cost and the majorization step -------------------------------------------------
+def _residuals(top: Topology, x: np.ndarray) -> np.ndarray:
+    """(terms,) weighted residuals: range terms d - z, hinge terms max(0, R - d)."""
+    i, j, t, w, k = top.terms
+    d = np.linalg.norm(x[j] - x[i], axis=1)
+    r = d - t
+    r[k:] = np.minimum(r[k:], 0.0)
+    return np.sqrt(w) * r
+
+
+def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
+    """(n,) each robot's cost: half the sum of its terms' squared residuals."""
+    r = _residuals(top, x)
+    return 0.5 * (top.incidence_abs @ (r * r))
+
+
+def step(top: Topology, xy: np.ndarray, alpha: float) -> np.ndarray:
+    """One synchronous majorization iteration. xy: (2, n), updated in place."""
+    i, j, t, w, k = top.terms
+    x, y = xy[0], xy[1]
+    dx = x[j] - x[i]
+    dy = y[j] - y[i]
+    d = np.sqrt(dx * dx + dy * dy)
+    active = w.copy()
+    if t.size > k:
+        active[k:] = np.where(d[k:] < t[k:], w[k:], 0.0)
+    g = active * (1.0 - t / np.maximum(d, _EPS))
+    g = np.where(d > _EPS, g, 0.0)
+    denom = top.incidence_abs @ active + _EPS
+    x += alpha * (top.incidence @ (g * dx)) / denom
+    y += alpha * (top.incidence @ (g * dy)) / denom
+    return xy
+
+
+# -- 4. flip repair ------------------------------------------------------------------------
+def _reflect(x: np.ndarray, base: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(n, 2) mirror images of x across the lines base + s * direction (all (n, 2))."""
+    u = direction / np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), _EPS)
+    rel = x - base
+    along = np.einsum("ij,ij->i", rel, u)[:, None] * u
+    return base + 2.0 * along - rel
+
+
+def flip_repair(top: Topology, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """Move robots to a mirror image that lowers their local cost; returns (x, flips)."""
+    adj = top.ground_adj
+    deg = np.asarray(adj.sum(axis=1)).ravel()
+    has = deg > 0
+    if not has.any():
+        return x, 0
+    safe = np.maximum(deg, 1.0)[:, None]
+    centroid = (adj @ x) / safe
+    cov_xx = (adj @ (x[:, 0] ** 2)) / safe[:, 0] - centroid[:, 0] ** 2
+    cov_yy = (adj @ (x[:, 1] ** 2)) / safe[:, 0] - centroid[:, 1] ** 2
+    cov_xy = (adj @ (x[:, 0] * x[:, 1])) / safe[:, 0] - centroid[:, 0] * centroid[:, 1]
+    angle = 0.5 * np.arctan2(2.0 * cov_xy, cov_xx - cov_yy)
+    axis = np.column_stack([np.cos(angle), np.sin(angle)])
+    candidates = [_reflect(x, centroid, axis)]
+    if top.uav is not None:
+        candidates.append(_reflect(x, np.broadcast_to(x[top.uav], x.shape), centroid - x[top.uav]))
+    now = local_costs(top, x)
+    best_gain = np.zeros(top.n_nodes)
+    best = x.copy()
+    for cand in candidates:
+        gain = np.empty(top.n_nodes)
+        # each robot evaluates its own move with everyone else held still
+        for_all = _moved_costs(top, x, cand)
+        gain[:] = now - for_all
+        better = has & (gain > best_gain + 1e-12 * (1.0 + now))
+        if top.uav is not None:
+            better[top.uav] = False
+        best_gain = np.where(better, gain, best_gain)
+        best[better] = cand[better]
+    mover = best_gain > 0
+    if not mover.any():
+        return x, 0
+    # a robot moves only if its gain beats every ground neighbour's (ties: lower index)
+    rows = np.concatenate([top.ground_i, top.ground_j])
+    cols = np.concatenate([top.ground_j, top.ground_i])
+    beaten = (best_gain[cols] > best_gain[rows]) | (
+        (best_gain[cols] == best_gain[rows]) & (cols < rows)
+    )
+    blocked = np.zeros(top.n_nodes, dtype=bool)
+    blocked[rows[beaten]] = True
+    go = mover & ~blocked
+    out = x.copy()
+    out[go] = best[go]
+    return out, int(go.sum())
+
+
+def _moved_costs(top: Topology, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(n,) robot i's local cost if i alone moved to cand[i]."""
+    i, j, t, w, k = top.terms
+    d_i = np.linalg.norm(x[j] - cand[i], axis=1)  # i moved, j still
+    d_j = np.linalg.norm(cand[j] - x[i], axis=1)  # j moved, i still
+    r_i, r_j = d_i - t, d_j - t
+    r_i[k:] = np.minimum(r_i[k:], 0.0)
+    r_j[k:] = np.minimum(r_j[k:], 0.0)
+    out = np.zeros(top.n_nodes)
+    np.add.at(out, i, w * r_i * r_i)
+    np.add.at(out, j, w * r_j * r_j)
+    return 0.5 * out
+
+
+# -- the solve -----------------------------------------------------------------------------
+def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
+    """(n, 2): x0_m, or the DV start if the robots' summed local cost says it is better."""
+    x0 = np.asarray(x0_m, dtype=float)
+    if x0.shape != (top.n_nodes, 2):
+        raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
+    dv = dv_start(top)
+    if not np.isfinite(x0).all():
+        return dv
+    return x0.copy() if local_costs(top, x0).sum() <= local_costs(top, dv).sum() else dv
+
+
+def solve(
+    p: Problem, x0_m: np.ndarray, cfg: SolverConfig, iterations: int | None = None
+) -> SolveResult:
+    """Start (warm or DV), then `iterations` (default cfg.iterations) majorization
+    iterations with flip repair every FLIP_EVERY. x0_m: (n, 2). alpha is the relaxation
+    (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused."""
+    k = cfg.iterations if iterations is None else iterations
+    top = topology(p)
+    x = start_point(top, x0_m)
+    xy = x.T.copy()
+    scale = max(float(np.ptp(x, axis=0).max()) if x.size else 0.0, p.radius_m)
+    if p.n_edges:
+        scale = max(scale, float(p.target_m.max()))
+    alpha = min(cfg.alpha, 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for it in range(k):
+            step(top, xy, alpha)
+            done = it + 1
+            if done % FLIP_EVERY == 0 and done < k:
+                xy = flip_repair(top, xy.T)[0].T.copy()
+            if done % CHECK_EVERY == 0 or done == k:
+                peak = float(np.max(np.abs(xy))) if xy.size else 0.0
+                if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
+                    raise DivergenceError(f"dcl-mds left the finite range by iteration {done}")
+    est = xy.T.copy()
+    return SolveResult(est, k, residual_rms(est, p))

@@ -1,0 +1,153 @@
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import shortest_path
+
+from dcl_gcs import dcl_mds
+from dcl_gcs.engine import EngineConfig, Localizer
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.events import RangeReport
+from dcl_gcs.methods import build_problem, get_method
+from dcl_gcs.metrics import ale, crlb_rmse
+from dcl_gcs.scenario import make_scenario
+from dcl_gcs.solver import SolverConfig
+from dcl_gcs.trials import initial_estimates, measured_graph, run_trial
+
+SEC = 1_000_000_000
+CFG = SolverConfig()
+
+
+def problem_of(sc):
+    return build_problem(measured_graph(sc), get_method("dcl-mds"), CFG, sc.radius_m)
+
+
+def test_dense_noise_free_graph_converges_to_the_truth():
+    sc = make_scenario("random", 16, radius_m=1.5, seed=4)
+    res = run_trial(sc, "dcl-mds", CFG)
+    assert res.ale < 1e-6 and res.rmse_m < 1e-8
+
+
+def test_same_inputs_give_bit_identical_estimates():
+    sc = make_scenario(radius_m=0.4, noise_std_m=0.05, seed=2)
+    x0 = initial_estimates(sc)
+    a = dcl_mds.solve(problem_of(sc), x0, CFG, 300).estimate_m
+    b = dcl_mds.solve(problem_of(sc), x0.copy(), CFG, 300).estimate_m
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_and_degenerate_starts_give_finite_estimates(seed):
+    sc = make_scenario("random", 25, radius_m=0.4, noise_std_m=0.1, seed=seed)
+    p = problem_of(sc)
+    rng = np.random.default_rng(seed)
+    for x0 in (rng.normal(0, 100, (25, 2)), np.zeros((25, 2)), np.full((25, 2), np.nan)):
+        est = dcl_mds.solve(p, x0, SolverConfig(alpha=1.0), 200).estimate_m
+        assert np.isfinite(est).all()
+
+
+def test_the_topology_finds_the_uav_and_the_hinge_pairs():
+    sc = make_scenario(radius_m=0.4, seed=0)
+    top = dcl_mds.topology(problem_of(sc))
+    assert top.uav == sc.emitter
+    d = np.linalg.norm(sc.truth_m[top.hinge_i] - sc.truth_m[top.hinge_j], axis=1)
+    assert top.hinge_i.size > 0 and (d > sc.radius_m).all()  # 2-hop non-neighbours only
+
+
+def test_a_step_pushes_apart_only_hinge_pairs_closer_than_r():
+    sc = make_scenario(radius_m=0.4, seed=0)
+    top = dcl_mds.topology(problem_of(sc))
+    a, b = int(top.hinge_i[0]), int(top.hinge_j[0])
+    x = sc.truth_m.copy()
+    x[b] = x[a] + [0.05, 0.0]  # a fold: b estimated 5 cm from a non-neighbour
+    moved = dcl_mds.step(top, x.T.copy(), 0.5).T
+    assert np.linalg.norm(moved[b] - moved[a]) > 0.05
+    exact = dcl_mds.step(top, sc.truth_m.T.copy(), 0.5).T  # the truth is a fixed point
+    assert np.abs(exact - sc.truth_m).max() < 1e-12
+
+
+def test_a_robot_update_uses_only_its_two_hop_neighbourhood():
+    """Distributed for real: moving a robot more than two hops away changes nothing."""
+    sc = make_scenario(radius_m=0.4, seed=0)
+    top = dcl_mds.topology(problem_of(sc))
+    rng = np.random.default_rng(1)
+    x = sc.truth_m + rng.normal(0, 0.05, sc.truth_m.shape)
+    hop = shortest_path(top.ground_adj, unweighted=True)
+    robot = next(i for i in range(sc.n_nodes) if i != top.uav and (hop[i] > 2).any())
+    far = int(np.flatnonzero((hop[robot] > 2) & (np.arange(sc.n_nodes) != top.uav))[0])
+    y = x.copy()
+    y[far] += [3.0, -2.0]
+    a = dcl_mds.step(top, x.T.copy(), 0.5).T[robot]
+    b = dcl_mds.step(top, y.T.copy(), 0.5).T[robot]
+    assert np.array_equal(a, b)
+
+
+def test_flood_distances_match_shortest_paths():
+    sc = make_scenario("random", 30, radius_m=0.35, seed=3)
+    top = dcl_mds.topology(problem_of(sc))
+    d, rounds = dcl_mds.flood_distances(top, [0, 7])
+    adj = sp.csr_matrix((top.ground_z, (top.ground_i, top.ground_j)), shape=(30, 30))
+    ref = shortest_path(adj, directed=False, indices=[0, 7]).T
+    assert np.allclose(d, ref, rtol=1e-12) and 1 < rounds < 30
+
+
+def test_flip_repair_restores_a_mirrored_robot():
+    sc = make_scenario(radius_m=0.4, seed=0)
+    top = dcl_mds.topology(problem_of(sc))
+    x = sc.truth_m.copy()
+    robot = 4  # a boundary robot away from the UAV
+    assert top.uav is not None
+    uav = top.uav
+    nb = top.ground_adj[robot].indices
+    c = x[nb].mean(axis=0)
+    x[robot] = dcl_mds._reflect(x[[robot]], x[[uav]], (c - x[uav])[None, :])[0]
+    assert np.linalg.norm(x[robot] - sc.truth_m[robot]) > 0.05
+    fixed, flips = dcl_mds.flip_repair(top, x)
+    assert flips >= 1 and np.linalg.norm(fixed[robot] - sc.truth_m[robot]) < 1e-9
+
+
+def test_wrong_start_shape_is_a_config_error():
+    sc = make_scenario(radius_m=0.4, seed=0)
+    with pytest.raises(ConfigError, match="start estimate"):
+        dcl_mds.solve(problem_of(sc), np.zeros((3, 2)), CFG, 10)
+
+
+def drive(eng, sc, ticks, k=20):
+    eng.add_robot(sc.emitter + 1, is_uav=True)
+    g = measured_graph(sc)
+    est = None
+    for t in range(ticks):
+        now = t * SEC // 10
+        for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
+            eng.add_range(RangeReport(now, int(i) + 1, int(j) + 1, float(z), 0.05, "t"))
+        est = eng.step(k, now)
+    return est
+
+
+def test_warm_start_through_the_localizer_converges_and_keeps_its_frame():
+    sc = make_scenario(radius_m=0.4, noise_std_m=0.02, seed=5)
+    eng = Localizer(EngineConfig(method="dcl-mds", radius_m=0.4))
+    est = drive(eng, sc, ticks=60)
+    truth = sc.truth_m[[r - 1 for r in est.robot_ids]]
+    ref = run_trial(sc, "central", CFG).ale
+    assert ale(truth, est.position_m) <= 1.05 * ref
+    again = drive(eng, sc, ticks=1)
+    assert np.abs(again.position_m - est.position_m).max() < 1e-3  # the warm start is kept
+
+
+def test_targets_on_a_few_seeds():
+    """The issue's targets, quickly (the benchmark runs them on 20 seeds)."""
+    short = SolverConfig(iterations=1000)
+    new0, base0, new, ref, rmse, bound = [], [], [], [], [], []
+    for seed in range(3):
+        sc0 = make_scenario(radius_m=0.4, seed=seed)
+        new0.append(run_trial(sc0, "dcl-mds", short).ale)
+        base0.append(run_trial(sc0, "baseline", short).ale)
+        sc = make_scenario(radius_m=0.4, noise_std_m=0.05, seed=seed)
+        new.append(run_trial(sc, "dcl-mds", short).ale)
+        ref.append(run_trial(sc, "central", CFG).ale)
+        dense = make_scenario(radius_m=1.5, noise_std_m=0.05, seed=seed)
+        rmse.append(run_trial(dense, "dcl-mds", short).rmse_m)
+        bound.append(crlb_rmse(dense.truth_m, measured_graph(dense), 0.05))
+    assert np.median(new0) <= 0.05 * np.median(base0)
+    assert np.median(new) <= 1.25 * np.median(ref)
+    assert np.median(rmse) <= 1.2 * np.median(bound)
