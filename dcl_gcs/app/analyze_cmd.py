@@ -1,0 +1,75 @@
+"""`dcl-gcs analyze`: accuracy over time of recorded sessions with truth; PNGs and a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+EXAMPLES = """examples:
+  dcl-gcs analyze sessions/session-20250101T120000.000000Z.mcap
+  dcl-gcs analyze live.mcap replay-baseline.mcap -o report/     # side by side
+  dcl-gcs analyze run.mcap --converge 0.01 --flip 0.2
+"""
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(
+        name,
+        help="ALE, aligned RMSE, CRLB, convergence and flips of recorded sessions",
+        description=(
+            "Score every recorded estimate against the recorded ground truth: ALE and aligned "
+            "RMSE over time, per-robot error, the CRLB, time to converge, flipped robots, link "
+            "statistics. Writes report.md, figures.json and PNG plots."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("files", nargs="+", metavar="FILE", help="session files (MCAP)")
+    p.add_argument(
+        "-o",
+        "--output",
+        default="analysis",
+        metavar="DIR",
+        help="output folder (default analysis/)",
+    )
+    p.add_argument(
+        "--converge",
+        type=float,
+        default=0.02,
+        metavar="M",
+        help="converged once ALE/(n(n-1)) stays below this, m (default 0.02)",
+    )
+    p.add_argument(
+        "--flip",
+        type=float,
+        default=0.1,
+        metavar="M",
+        help="flipped: final aligned error above this, m (default 0.1)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from logs.analysis import AnalysisOptions, analyze
+    from logs.report import write_report
+
+    opts = AnalysisOptions(
+        converge_pair_error_m=args.converge, flip_error_m=args.flip, progress=not args.no_progress
+    )
+    files = analyze(args.files, opts)
+    written = write_report(files, opts, Path(args.output))
+    for f in files:
+        for note in f.notes:
+            print(f"{f.path.name}: {note}", file=sys.stderr)
+        for r in f.runs:
+            conv = "never" if r.converge_s is None else f"{r.converge_s:.2f} s"
+            crlb = "-" if r.crlb_rmse_m is None else f"{r.crlb_rmse_m:.4g} m"
+            print(
+                f"{f.path.name} [{r.method}]: final ALE {r.final_ale:.4g}, RMSE {r.final_rmse_m:.4g} m, "
+                f"CRLB {crlb}, converged {conv}, flipped {len(r.flipped)}"
+            )
+    print(f"wrote {', '.join(str(p) for p in written)}", file=sys.stderr)
+    return 0

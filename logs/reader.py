@@ -1,0 +1,105 @@
+"""Reading a recorded session: metadata and decoded messages in recorded order.
+
+`open_session(path)` validates the file (LogError on a missing, empty or non-MCAP file);
+`messages()` yields every complete message, also from a file cut mid-write (then
+`truncated` is True after the iteration and `damage` says why).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from logs.scan import McapScan
+
+log = logging.getLogger(__name__)
+
+_U32 = 1 << 32
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """One decoded message. seq: the recorder's counter (uint32 wrap undone); payload: JSON."""
+
+    topic: str
+    log_time_ns: int
+    seq: int
+    payload: dict[str, Any]
+
+
+class SessionLog:
+    """A session file opened for reading (see `open_session`)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self._scan = McapScan(path)
+        self.bad_payloads = 0
+
+    @property
+    def path(self) -> Path:
+        return self._scan.path
+
+    @property
+    def metadata(self) -> dict[str, dict[str, str]]:
+        return self._scan.metadata
+
+    @property
+    def complete(self) -> bool:
+        """The file was finished (footer and summary readable)."""
+        return self._scan.complete
+
+    @property
+    def truncated(self) -> bool:
+        """After iterating: the file ended (or broke) before its end-of-data record."""
+        return self._scan.truncated
+
+    @property
+    def damage(self) -> str | None:
+        return self._scan.damage
+
+    @property
+    def message_count(self) -> int | None:
+        """Messages according to the summary (None for an unfinished file)."""
+        return self._scan.message_count
+
+    @property
+    def summary_counts(self) -> dict[str, int]:
+        return dict(self._scan.summary_counts)
+
+    def messages(
+        self, topics: Iterable[str] | None = None, progress: Callable[[], object] | None = None
+    ) -> Iterator[LogMessage]:
+        """Decoded messages in recorded order (optionally only `topics`); `progress()` is
+        called once per message read, wanted or not (for a progress bar)."""
+        wanted = frozenset(topics) if topics is not None else None
+        wraps = 0
+        last = -1
+        self._scan.on_skip = progress
+        for raw in self._scan.messages(wanted):
+            seq = raw.sequence + wraps * _U32
+            if seq < last and last - seq > _U32 // 2:
+                wraps += 1
+                seq += _U32
+            last = seq
+            if progress is not None:
+                progress()
+            if raw.message_encoding != "json":
+                continue
+            try:
+                payload = json.loads(raw.data)
+            except (ValueError, UnicodeDecodeError):
+                self.bad_payloads += 1
+                log.warning("%s: message %d on %s is not JSON; skipped", self.path, seq, raw.topic)
+                continue
+            if not isinstance(payload, dict):
+                self.bad_payloads += 1
+                continue
+            yield LogMessage(raw.topic, raw.log_time_ns, seq, payload)
+
+
+def open_session(path: str | Path) -> SessionLog:
+    """Open a session file; LogError (one clear line) if it is not a readable MCAP file."""
+    return SessionLog(path)

@@ -1,0 +1,183 @@
+"""The recorded session as a source of timed events, for replay and analysis.
+
+`iter_session_events(path)` yields, in recorded order, what replay feeds through the bridge
+and the engine: RawFrame (MAVLink bytes as received), Tick, Control, and RecordedEstimate
+(to compare with). With `include_events=True` it also yields the recorded domain events
+(RangeReport, VehicleSeen, TruthSample), for sessions recorded without raw frames.
+"""
+
+from __future__ import annotations
+
+import binascii
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from logs import schemas as s
+from logs.errors import LogError
+from logs.reader import LogMessage, SessionLog, open_session
+
+
+@dataclass(frozen=True)
+class RawFrame:
+    """MAVLink bytes as received on `link` at `t_ns`."""
+
+    t_ns: int
+    link: str
+    data: bytes
+
+
+@dataclass(frozen=True)
+class Tick:
+    """The engine ran `iterations` at `t_ns`."""
+
+    t_ns: int
+    iterations: int
+
+
+@dataclass(frozen=True)
+class Control:
+    """An operator action ("reconfigure", "reset", ...) and the engine config after it."""
+
+    t_ns: int
+    action: str
+    config: dict[str, Any] = field(hash=False)
+
+
+@dataclass(frozen=True)
+class RecordedEstimate:
+    """An estimate as recorded. robot_ids: (n,); position_m: (n, 2) float64, bit-exact."""
+
+    t_ns: int
+    tick: int
+    method: str
+    robot_ids: tuple[int, ...]
+    position_m: np.ndarray = field(hash=False, compare=False)
+    iterations: int
+    residual_m: float
+    n_edges: int
+    newest_report_ns: int
+    uav_ids: tuple[int, ...]
+
+    def as_estimate(self) -> Estimate:
+        return Estimate(
+            t_ns=self.t_ns,
+            tick=self.tick,
+            method=self.method,
+            robot_ids=self.robot_ids,
+            position_m=self.position_m.copy(),
+            iterations=self.iterations,
+            residual_m=self.residual_m,
+            n_edges=self.n_edges,
+            newest_report_ns=self.newest_report_ns,
+            uav_ids=self.uav_ids,
+        )
+
+    def differences(self, est: Estimate) -> list[str]:
+        """Names of the fields where `est` differs from this one, bit for bit ([] if same)."""
+        diff = [
+            name
+            for name in (
+                "t_ns",
+                "tick",
+                "method",
+                "iterations",
+                "n_edges",
+                "newest_report_ns",
+            )
+            if getattr(est, name) != getattr(self, name)
+        ]
+        if tuple(est.robot_ids) != self.robot_ids:
+            diff.append("robot_ids")
+        if tuple(est.uav_ids) != self.uav_ids:
+            diff.append("uav_ids")
+        if not _same_bits(np.float64(est.residual_m), np.float64(self.residual_m)):
+            diff.append("residual_m")
+        pos = np.asarray(est.position_m, dtype=np.float64)
+        if pos.shape != self.position_m.shape or not _same_bits(pos, self.position_m):
+            diff.append("position_m")
+        return diff
+
+
+def _same_bits(a: np.ndarray | np.floating, b: np.ndarray | np.floating) -> bool:
+    return bool(np.array_equal(np.asarray(a).view(np.uint64), np.asarray(b).view(np.uint64)))
+
+
+SessionEvent = (
+    RawFrame | Tick | Control | RecordedEstimate | RangeReport | VehicleSeen | TruthSample
+)
+
+_REPLAY_TOPICS = (s.RAW, s.TICKS, s.CONTROL, s.ESTIMATES)
+_EVENT_TOPICS = (s.RANGES, s.VEHICLES, s.TRUTH)
+
+
+def decode_estimate(p: dict[str, Any]) -> RecordedEstimate:
+    pos = np.asarray(p["position_m"], dtype=np.float64).reshape(-1, 2)
+    return RecordedEstimate(
+        t_ns=int(p["t_ns"]),
+        tick=int(p["tick"]),
+        method=str(p["method"]),
+        robot_ids=tuple(int(r) for r in p["robot_ids"]),
+        position_m=pos,
+        iterations=int(p["iterations"]),
+        residual_m=float(p["residual_m"]),
+        n_edges=int(p["n_edges"]),
+        newest_report_ns=int(p["newest_report_ns"]),
+        uav_ids=tuple(int(r) for r in p.get("uav_ids", ())),
+    )
+
+
+def decode_message(m: LogMessage) -> SessionEvent | None:
+    """The domain value of one message (None for a topic replay does not use)."""
+    p = m.payload
+    try:
+        if m.topic == s.RAW:
+            return RawFrame(int(p["t_ns"]), str(p["link"]), s.decode_raw_data(p))
+        if m.topic == s.TICKS:
+            return Tick(int(p["t_ns"]), int(p["iterations"]))
+        if m.topic == s.CONTROL:
+            return Control(int(p["t_ns"]), str(p["action"]), dict(p.get("config") or {}))
+        if m.topic == s.ESTIMATES:
+            return decode_estimate(p)
+        if m.topic == s.RANGES:
+            return s.decode_range(p)
+        if m.topic == s.VEHICLES:
+            return s.decode_vehicle(p)
+        if m.topic == s.TRUTH:
+            return s.decode_truth(p)
+    except (KeyError, TypeError, ValueError, binascii.Error) as exc:
+        raise LogError(f"message {m.seq} on {m.topic} has a bad payload ({exc!r})") from None
+    return None
+
+
+def iter_session_events(
+    path: str | Path | SessionLog, *, include_events: bool = False
+) -> Iterator[SessionEvent]:
+    """RawFrame | Tick | Control | RecordedEstimate (and the domain events if asked), in
+    recorded order. A cut file yields every complete message and then stops."""
+    log = path if isinstance(path, SessionLog) else open_session(path)
+    topics = _REPLAY_TOPICS + (_EVENT_TOPICS if include_events else ())
+    for m in log.messages(topics):
+        ev = decode_message(m)
+        if ev is not None:
+            yield ev
+
+
+def read_estimates(path: str | Path | SessionLog) -> list[RecordedEstimate]:
+    """Every recorded estimate, in order."""
+    log = path if isinstance(path, SessionLog) else open_session(path)
+    return [
+        e
+        for m in log.messages([s.ESTIMATES])
+        if isinstance(e := decode_message(m), RecordedEstimate)
+    ]
+
+
+def read_truth(path: str | Path | SessionLog) -> list[TruthSample]:
+    """Every recorded truth sample, in order."""
+    log = path if isinstance(path, SessionLog) else open_session(path)
+    return [e for m in log.messages([s.TRUTH]) if isinstance(e := decode_message(m), TruthSample)]
