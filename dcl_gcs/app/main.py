@@ -17,6 +17,12 @@ from dcl_gcs.errors import DclError
 # command name -> module under dcl_gcs.app (imported lazily so `--help` stays instant)
 COMMANDS: dict[str, str] = {
     "simulate": "simulate_cmd",
+    "emulate": "emulate_cmd",
+    "logs": "logs_cmd",
+    "analyze": "analyze_cmd",
+    "sweep": "sweep_cmd",
+    "serve": "serve_cmd",
+    "demo": "demo_cmd",
 }
 
 

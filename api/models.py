@@ -1,0 +1,110 @@
+"""Request and response models of the HTTP API (pydantic; they never leave `api/`)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+class ErrorBody(BaseModel):
+    detail: Any
+
+
+class Health(BaseModel):
+    status: Literal["ok", "degraded"]
+    uptime_s: float
+    ticks: int
+    recording: dict[str, Any]
+    problems: list[str]
+
+
+class Ready(BaseModel):
+    ready: bool
+    reason: str
+
+
+class Robot(BaseModel):
+    id: int
+    kind: Literal["UGV", "UAV"]
+    up: bool
+    last_seen_s: float | None
+    link: dict[str, Any]
+
+
+class Edge(BaseModel):
+    a: int
+    b: int
+    range_m: float
+    std_m: float
+    age_s: float
+
+
+class Graph(BaseModel):
+    t_ns: int
+    radius_m: float
+    edges: list[Edge]
+
+
+class Position(BaseModel):
+    id: int
+    x_m: float
+    y_m: float
+    kind: Literal["UGV", "UAV"]
+
+
+class Estimates(BaseModel):
+    t_ns: int
+    tick: int
+    method: str
+    frame: Literal["swarm"]
+    robots: list[Position]
+    aligned_to_truth: list[Position] | None = Field(
+        description="the estimate moved by the best rigid motion onto the truth, when the source gives truth"
+    )
+
+
+class Metrics(BaseModel):
+    ticks: int
+    iterations: int
+    residual_m: float
+    ale: float | None
+    rmse_m: float | None
+    robots: int
+    edges: int
+    divergences: int
+    counters: dict[str, int]
+    rejected: dict[str, int]
+    websocket: dict[str, int]
+
+
+class SessionInfo(BaseModel):
+    engine: dict[str, Any]
+    iterations_per_tick: int
+    tick_hz: float
+    links: list[str]
+    recording: dict[str, Any]
+    version: str
+
+
+class ConfigChange(Strict):
+    """Fields to change; the others keep their values."""
+
+    method: str | None = None
+    alpha: float | None = Field(default=None, gt=0, lt=2)
+    beta: float | None = Field(default=None, ge=0, lt=2)
+    iterations_per_tick: int | None = Field(default=None, ge=1, le=10_000)
+    radius_m: float | None = Field(default=None, gt=0, le=1e5)
+    edge_ttl_s: float | None = Field(default=None, gt=0, le=1e6)
+
+
+class Recording(BaseModel):
+    active: bool
+    path: str | None
+    ok: bool
+    error: str | None
+    messages: int

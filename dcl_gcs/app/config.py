@@ -1,0 +1,154 @@
+"""Service configuration: defaults < TOML file < environment (DCL_GCS_*) < command-line flags."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from dcl_gcs.engine import EngineConfig
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.solver import SolverConfig
+
+ENV_PREFIX = "DCL_GCS_"
+DEFAULT_LINK = "udpin:0.0.0.0:14550"
+DEFAULT_HTTP_PORT = 8000
+DEFAULT_MAVLINK_PORT = 14550
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """Everything `dcl-gcs serve` needs. Field names are the TOML keys and, upper-cased
+    with the DCL_GCS_ prefix, the environment variables (lists comma-separated)."""
+
+    links: tuple[str, ...] = (DEFAULT_LINK,)
+    host: str = "127.0.0.1"
+    port: int = DEFAULT_HTTP_PORT
+    tick_hz: float = 10.0
+    iterations_per_tick: int = 20
+    method: str = "dcl-sparse"
+    alpha: float = 0.5
+    beta: float = 0.5
+    radius_m: float = 0.4
+    edge_ttl_s: float = 5.0
+    init_span_m: float = 1.0
+    seed: int = 0
+    record: bool = True
+    record_dir: str = "recordings"
+    token: str | None = field(default=None, repr=False)
+    token_file: str | None = None
+    protect_reads: bool = False
+    signing_key_file: str | None = None
+    signing_key_env: str | None = None
+    down_after_s: float = 5.0
+    downlink: bool = False
+    ws_queue: int = 16
+    stats_every_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (self.tick_hz > 0 and self.tick_hz <= 1000):
+            raise ConfigError(f"tick rate must be in (0, 1000] Hz, got {self.tick_hz}")
+        if self.iterations_per_tick < 1:
+            raise ConfigError(f"iterations per tick must be >= 1, got {self.iterations_per_tick}")
+        if not 0 <= self.port <= 65535:
+            raise ConfigError(f"HTTP port must be in 0..65535, got {self.port}")
+        if not self.links:
+            raise ConfigError("at least one MAVLink link is needed")
+        if self.ws_queue < 1:
+            raise ConfigError("the WebSocket queue holds at least 1 message")
+        self.engine()  # validates method, gains, radius
+
+    def engine(self) -> EngineConfig:
+        return EngineConfig(
+            method=self.method,
+            solver=SolverConfig(
+                alpha=self.alpha, beta=self.beta, iterations=self.iterations_per_tick
+            ),
+            radius_m=self.radius_m,
+            edge_ttl_s=self.edge_ttl_s,
+            init_span_m=self.init_span_m,
+            seed=self.seed,
+        )
+
+    def public(self) -> dict[str, Any]:
+        """The configuration without secrets (for the API and the recording's metadata)."""
+        d = dataclasses.asdict(self)
+        d["token"] = "***" if self.token else None
+        d["links"] = list(self.links)
+        return d
+
+
+FIELDS = {f.name: f for f in dataclasses.fields(ServiceConfig)}
+
+
+def _coerce(name: str, value: Any, source: str) -> Any:
+    kind = FIELDS[name].type
+    try:
+        if name == "links":
+            items = value.split(",") if isinstance(value, str) else list(value)
+            return tuple(s.strip() for s in items if s.strip())
+        if kind in ("bool",) or isinstance(FIELDS[name].default, bool):
+            if isinstance(value, bool):
+                return value
+            text = str(value).strip().lower()
+            if text in ("1", "true", "yes", "on"):
+                return True
+            if text in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(value)
+        default = FIELDS[name].default
+        if isinstance(default, int) and not isinstance(default, bool):
+            if isinstance(value, float | bool):
+                raise ValueError(value)
+            return int(value)
+        if isinstance(default, float):
+            if isinstance(value, bool):
+                raise ValueError(value)
+            return float(value)
+        return None if value is None else str(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: {name} has an invalid value {value!r}") from None
+
+
+def from_toml(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"config file not found: {p}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+    table = doc.get("service", doc)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{p}: [service] must be a table")
+    unknown = sorted(set(table) - set(FIELDS))
+    if unknown:
+        raise ConfigError(f"{p}: unknown setting(s) {', '.join(unknown)}")
+    return {k: _coerce(k, v, str(p)) for k, v in table.items()}
+
+
+def from_env(environ: Mapping[str, str]) -> dict[str, Any]:
+    out = {}
+    for name in FIELDS:
+        key = ENV_PREFIX + name.upper()
+        if key in environ:
+            out[name] = _coerce(name, environ[key], key)
+    return out
+
+
+def load_config(
+    toml_path: str | None, environ: Mapping[str, str] | None, flags: Mapping[str, Any]
+) -> ServiceConfig:
+    """Merge the layers; flags that are None were not given and do not override."""
+    values: dict[str, Any] = {}
+    if toml_path:
+        values.update(from_toml(toml_path))
+    values.update(from_env(os.environ if environ is None else environ))
+    values.update(
+        {k: _coerce(k, v, "--" + k.replace("_", "-")) for k, v in flags.items() if v is not None}
+    )
+    return ServiceConfig(**values)

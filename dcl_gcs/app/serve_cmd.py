@@ -1,0 +1,133 @@
+"""`dcl-gcs serve`: the localization service (MAVLink links in, REST/WebSocket/live page out)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import signal
+import sys
+from typing import Any
+
+from dcl_gcs.app.config import DEFAULT_LINK, ServiceConfig, load_config
+from dcl_gcs.methods import METHODS
+
+EXAMPLES = f"""examples:
+  dcl-gcs serve                                  # {DEFAULT_LINK}, http://127.0.0.1:8000
+  dcl-gcs serve --link udpin:0.0.0.0:14550 --link tcpin:0.0.0.0:5760 --method central
+  dcl-gcs serve --config gcs.toml --token-file token.txt
+  DCL_GCS_TICK_HZ=20 dcl-gcs serve --no-record
+
+Settings come from defaults < --config TOML ([service] table) < DCL_GCS_* environment
+variables (e.g. DCL_GCS_METHOD, DCL_GCS_LINKS=a,b) < flags. Changes through the API
+(PUT /api/v1/engine/config, reset, recording) need the bearer token.
+"""
+
+
+def add_service_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("service")
+    g.add_argument("--config", metavar="FILE.toml", help="settings file ([service] table)")
+    g.add_argument(
+        "--link",
+        dest="links",
+        action="append",
+        metavar="URL",
+        help=f"MAVLink link, repeatable (default {DEFAULT_LINK})",
+    )
+    g.add_argument("--host", help="HTTP bind address (default 127.0.0.1)")
+    g.add_argument("--port", type=int, help="HTTP port (default 8000; 0 picks a free one)")
+    g.add_argument("--tick-hz", type=float, help="engine ticks per second (default 10)")
+    g.add_argument(
+        "--iterations-per-tick", type=int, help="solver iterations per tick (default 20)"
+    )
+    g.add_argument(
+        "--method", choices=list(METHODS), help="localization method (default dcl-sparse)"
+    )
+    g.add_argument("--alpha", type=float, help="direct-edge gain (default 0.5)")
+    g.add_argument("--beta", type=float, help="S1-edge gain (default 0.5)")
+    g.add_argument(
+        "--radius", dest="radius_m", type=float, help="sensing radius R, m (default 0.4)"
+    )
+    g.add_argument(
+        "--edge-ttl",
+        dest="edge_ttl_s",
+        type=float,
+        help="drop an edge unheard for this long, s (default 5)",
+    )
+    g.add_argument(
+        "--record",
+        dest="record",
+        action="store_true",
+        default=None,
+        help="record the session to MCAP (default)",
+    )
+    g.add_argument("--no-record", dest="record", action="store_false", help="do not record")
+    g.add_argument("--record-dir", help="where recordings go (default ./recordings)")
+    g.add_argument("--token-file", help="file holding the API bearer token (or set DCL_GCS_TOKEN)")
+    g.add_argument(
+        "--protect-reads", action="store_true", default=None, help="reads need the token too"
+    )
+    g.add_argument(
+        "--signing-key-file", help="32-byte MAVLink 2 signing key (raw or hex); enables signing"
+    )
+    g.add_argument(
+        "--signing-key-env", metavar="VAR", help="environment variable holding the signing key"
+    )
+    g.add_argument(
+        "--down-after",
+        dest="down_after_s",
+        type=float,
+        help="a vehicle is down after this much silence, s (default 5)",
+    )
+    g.add_argument(
+        "--downlink",
+        action="store_true",
+        default=None,
+        help="send each vehicle its estimate (VISION_POSITION_ESTIMATE)",
+    )
+
+
+def config_from(args: argparse.Namespace, **overrides: Any) -> ServiceConfig:
+    keys = (
+        "links", "host", "port", "tick_hz", "iterations_per_tick", "method", "alpha", "beta", "radius_m",
+        "edge_ttl_s", "record", "record_dir", "token_file", "protect_reads", "signing_key_file",
+        "signing_key_env", "down_after_s", "downlink",
+    )  # fmt: skip
+    flags = {k: getattr(args, k, None) for k in keys}
+    flags.update(overrides)
+    return load_config(args.config, None, flags)
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(
+        name,
+        help="run the localization service",
+        description="Listen on MAVLink links, localize the swarm every tick, serve REST, WebSocket and a live map.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_service_options(p)
+    p.set_defaults(run=run)
+
+
+async def serve(config: ServiceConfig, announce: bool = True) -> int:
+    from dcl_gcs.app.service import Service
+
+    service = Service(config)
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    task = await service.start(stop)
+    if announce:
+        rec = service.recorder.path if service.recorder else "off"
+        print(
+            f"dcl-gcs serving http://{config.host}:{service.http_port}/  links: {', '.join(config.links)}  recording: {rec}",
+            flush=True,
+        )
+    await task
+    print("dcl-gcs: stopped cleanly", file=sys.stderr, flush=True)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    return asyncio.run(serve(config_from(args)))
