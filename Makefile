@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test lint typecheck pytest bench browser clean
+.PHONY: setup demo test test-fast lint typecheck pytest bench browser clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -38,6 +38,10 @@ pytest: $(STAMP) browser
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 
 test: lint typecheck pytest
+
+## The quick loop: no slow end-to-end tests.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m 'not slow' -q
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py

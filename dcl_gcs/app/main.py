@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "sweep": "sweep_cmd",
     "serve": "serve_cmd",
     "demo": "demo_cmd",
+    "replay": "replay_cmd",
 }
 
 

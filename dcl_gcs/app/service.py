@@ -202,20 +202,29 @@ class Service:
                 self.recorder.stats(t_ns, self.session.stats(t_ns))
                 last_stats = t_ns
 
-    async def run(self, stop: asyncio.Event, started: asyncio.Event | None = None) -> None:
-        """Serve until `stop` is set, then shut down cleanly."""
+    def attach(self, session: Session) -> None:
+        """Serve another session (replay builds its own)."""
+        self.session = session
+        session.subscribers.append(self._publish)
+
+    async def run(
+        self, stop: asyncio.Event, started: asyncio.Event | None = None, live: bool = True
+    ) -> None:
+        """Serve until `stop` is set, then shut down cleanly. live=False: HTTP only (no links,
+        no ticks, no recording): someone else drives the session (replay --serve)."""
         from dcl_gcs.app.backend import ServiceBackend
 
-        if self.config.record:
+        if self.config.record and live:
             self.start_recording()
         tick_task: asyncio.Task[None] | None = None
         try:
-            for url in self.config.links:
+            for url in self.config.links if live else ():
                 self.links.append(await open_link(url, self._on_data))
             app = create_app(ServiceBackend(self), self.hub, self.token, self.config.protect_reads)
             self.http = _Server(app, self.config.host, self.config.port)
             await self.http.start()
-            tick_task = asyncio.create_task(self._tick_loop())
+            if live:
+                tick_task = asyncio.create_task(self._tick_loop())
             log.info(
                 "serving on http://%s:%d, links %s",
                 self.config.host,
@@ -236,10 +245,10 @@ class Service:
                 await link.close()
             self.stop_recording()
 
-    async def start(self, stop: asyncio.Event) -> asyncio.Task[None]:
+    async def start(self, stop: asyncio.Event, live: bool = True) -> asyncio.Task[None]:
         """Run in a task and return it once serving; raises what made start-up fail."""
         started = asyncio.Event()
-        task = asyncio.create_task(self.run(stop, started))
+        task = asyncio.create_task(self.run(stop, started, live))
         waiter = asyncio.create_task(started.wait())
         await asyncio.wait([task, waiter], return_when=asyncio.FIRST_COMPLETED)
         if not started.is_set():
