@@ -11,6 +11,7 @@ Targets (dcl-mds; `central` is listed beside it):
      noise 0.05 -> ALE <= 1.25 x central's; and always ALE <= dcl-sparse's.
 
     .venv/bin/python benchmarks/bench_accuracy.py [--seeds 20] [--iterations 2000] [--out DIR]
+        [--tick-robots 200]   # also: one service tick (Localizer.step(20, now)) per method
 
 Exit status 0 when every target passes, 1 otherwise.
 """
@@ -82,12 +83,50 @@ def check(
     return f"{text}  ratio {ratio} (limit {factor:g})", ok
 
 
+def tick_cost_ms(method: str, robots: int, ticks: int = 40) -> tuple[float, float]:
+    """(median ms of the last half of the ticks, ALE per ordered pair at the end) of the
+    engine fed like the service: both ends report every edge each tick, 20 iterations."""
+    from dcl_gcs.engine import EngineConfig, Localizer
+    from dcl_gcs.events import RangeReport
+    from dcl_gcs.metrics import ale
+
+    side = float(np.sqrt(robots / 25.0))  # the paper's density: 25 robots per unit square
+    sc = make_scenario("random", robots, side, 0.4, 0.01, seed=1)
+    g = measured_graph(sc)
+    eng = Localizer(EngineConfig(method=method, radius_m=0.4, init_span_m=side))
+    if sc.emitter is not None:
+        eng.add_robot(sc.emitter + 1, is_uav=True)
+    times = []
+    est = eng.estimate(0)
+    for t in range(ticks):
+        now = t * 100_000_000
+        for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
+            eng.add_range(RangeReport(now, int(i) + 1, int(j) + 1, float(z), 0.01))
+            eng.add_range(RangeReport(now, int(j) + 1, int(i) + 1, float(z), 0.01))
+        t0 = time.perf_counter()
+        est = eng.step(20, now)
+        times.append(time.perf_counter() - t0)
+    truth = sc.truth_m[[r - 1 for r in est.robot_ids]]
+    return 1e3 * float(np.median(times[ticks // 2 :])), ale(truth, est.position_m) / (
+        robots * (robots - 1)
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--iterations", type=int, default=2000)
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--tick-robots", type=int, default=0, help="also time a service tick")
     args = ap.parse_args(argv)
+    if args.tick_robots:
+        ref_ms, _ = tick_cost_ms("dcl-sparse", args.tick_robots)
+        print(f"service tick, {args.tick_robots} robots, Localizer.step(20, now):")
+        for name in ("dcl-sparse", "central", "dcl-mds"):
+            ms, per_pair = tick_cost_ms(name, args.tick_robots)
+            print(
+                f"  {name:<11} {ms:6.2f} ms ({ms / ref_ms:4.2f} x dcl-sparse)  ALE/pair {per_pair:.4f}"
+            )
     cfg = SolverConfig(iterations=args.iterations)
     cells = [
         Cell("lattice", 25, 0.4, 0.0),

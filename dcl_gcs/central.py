@@ -4,19 +4,28 @@
    measured graph (the UAV's long edges included: a path through the UAV is still an upper
    bound of the true distance), then classical MDS (double centring, the top two
    eigenvectors). Pairs in different components get twice the largest finite distance.
-2. Levenberg-Marquardt (`scipy.optimize.least_squares`) on the residuals
-   `|x_i - x_j| - z_ij` of every measured edge, plus hinge residuals
-   `HINGE_WEIGHT * max(0, R - |x_i - x_k|)` on every pair that is NOT an edge: the unit-disk
-   graph says such a pair is farther apart than R, and the hinge pushes apart the pairs
-   estimated closer. The hinge set is an active set (pairs within R of each other at the
-   current estimate), refreshed between LM rounds, so the Jacobian stays sparse.
+2. Levenberg-Marquardt on the residuals `|x_i - x_j| - z_ij` of every measured edge, plus
+   hinge residuals `HINGE_WEIGHT * max(0, R - |x_i - x_k|)` on every pair that is NOT an
+   edge: the unit-disk graph says such a pair is farther apart than R, and the hinge pushes
+   apart the pairs estimated closer. The hinge set is an active set (pairs within R of each
+   other at the current estimate), refreshed between LM rounds, so the Jacobian stays sparse.
 
-Warm start (the incremental engine): the MDS-MAP estimate is aligned (rigid Procrustes) to
-`x0_m` and whichever of the two has the lower cost starts LM, so a converged estimate keeps
-its frame tick after tick and a random start is replaced by MDS-MAP. `iterations` bounds the
-function evaluations of LM (`max_nfev`) per call; None runs to convergence (at most
-`cfg.iterations` evaluations per round, MAX_ROUNDS active-set rounds). Everything here is
-deterministic (no random draws; LAPACK and MINPACK give the same bits for the same inputs).
+Warm start (the incremental engine): a warm start that is already settled (`is_settled`:
+range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
+computed at all; otherwise the MDS-MAP estimate is aligned (rigid Procrustes) to `x0_m` and
+whichever of the two has the lower cost starts LM. So a converged estimate keeps its frame
+tick after tick, a tick costs only the LM evaluations, and a random start is replaced by
+MDS-MAP. `iterations` bounds the function evaluations of LM per call; None runs to
+convergence (at most `cfg.iterations` evaluations per round, MAX_ROUNDS active-set rounds).
+
+Bit-for-bit determinism. Every reduction here runs in numpy's or scipy.sparse's own
+single-threaded loops (fixed order) or in SuperLU on small supernodes: no multithreaded
+dense BLAS/LAPACK call (OpenBLAS `dgemm`, `dpotrf`, `dsyevd` give different bits with 1 and
+2 threads from about 130 unknowns up). Measured on this machine with OpenBLAS 0.3.31:
+scipy's MINPACK LM gave estimates that differed from call to call (up to 0.4 m after the
+gauge freedom amplified a 3e-13 step difference), and `np.linalg.eigh` of a 250 x 250 matrix
+differed between OPENBLAS_NUM_THREADS=1 and 2. Hence our own LM (sparse normal equations,
+SuperLU) and a subspace iteration for the top MDS eigenvectors (`top_eigenvectors`).
 """
 
 from __future__ import annotations
@@ -25,7 +34,7 @@ import logging
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import least_squares
+import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import shortest_path
 
 from dcl_gcs.errors import ConfigError, DivergenceError
@@ -36,7 +45,12 @@ log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 MAX_ROUNDS = 6
-DENSE_MAX_NODES = 120  # above this the Jacobian is sparse and LM runs as scipy's "trf"
+SETTLED_RMS_FRACTION = 0.25  # a warm start with range RMS residual <= 0.25 R ...
+SETTLED_HINGE_FRACTION = 0.5  # ... and no non-neighbour closer than R / 2 skips MDS-MAP
+EIGEN_BLOCK = 6  # subspace size of the MDS eigen solver (converges as (l_7 / l_2)^k)
+EIGEN_MAX_ITER = 300
+EIGEN_TOL = 1e-10
+LM_TOL = 1e-12  # relative cost change, relative step, gradient: LM stops below any
 _EPS = 1e-12
 
 
@@ -56,6 +70,76 @@ def non_neighbour_pairs(p: Problem) -> tuple[np.ndarray, np.ndarray]:
     return a[keep].astype(np.int64), b[keep].astype(np.int64)
 
 
+# -- MDS-MAP --------------------------------------------------------------------------------
+def _orthonormal(w: np.ndarray) -> np.ndarray:
+    """(n, k) modified Gram-Schmidt of the columns of w (n, k); a null column becomes a unit
+    vector orthogonal to the others (deterministic: the first canonical one that works)."""
+    n, k = w.shape
+    q = np.zeros((n, k))
+    for c in range(k):
+        v = w[:, c].copy()
+        for _ in range(2):  # twice is enough (Kahan)
+            for d in range(c):
+                v -= np.sum(q[:, d] * v) * q[:, d]
+        norm = float(np.sqrt(np.sum(v * v)))
+        if norm <= _EPS * (1.0 + float(np.sqrt(np.sum(w * w)))):
+            for e in range(n):
+                v = np.zeros(n)
+                v[e] = 1.0
+                for d in range(c):
+                    v -= q[e, d] * q[:, d]
+                norm = float(np.sqrt(np.sum(v * v)))
+                if norm > 0.5:
+                    break
+        q[:, c] = v / norm
+    return q
+
+
+def top_eigenvectors(b: np.ndarray, k: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The k largest eigenvalues (k,) and eigenvectors (n, k) of a symmetric b (n, n).
+
+    Block subspace iteration with Rayleigh-Ritz, started from pivoted columns of b, with
+    products in numpy's own loops (`einsum`, no BLAS): same bits for the same b whatever the
+    BLAS threads. Stops when the top-k Ritz residual is below EIGEN_TOL * |b|.
+    """
+    n = b.shape[0]
+    k = min(k, n)
+    if n <= EIGEN_BLOCK:
+        vals, vecs = np.linalg.eigh(b)  # tiny: LAPACK runs unblocked on one thread
+        top = np.argsort(vals)[::-1][:k]
+        return vals[top], vecs[:, top]
+    p = EIGEN_BLOCK
+    diag = np.diag(b).copy()
+    cols = []
+    energy = np.abs(diag)
+    for _ in range(p):  # greedy pivots: the columns that add the most energy
+        c = int(np.argmax(energy))
+        cols.append(c)
+        energy[c] = -np.inf
+    v = _orthonormal(b[:, cols])
+    scale = float(np.sqrt(np.sum(b * b))) or 1.0
+    vals = np.zeros(p)
+    for _ in range(EIGEN_MAX_ITER):
+        w = np.einsum("ij,jk->ik", b, v)
+        h = np.einsum("ik,il->kl", v, w)
+        h = 0.5 * (h + h.T)
+        vals, rot = np.linalg.eigh(h)  # (p, p): unblocked LAPACK
+        order = np.argsort(vals)[::-1]
+        vals, rot = vals[order], rot[:, order]
+        ritz = np.einsum("ik,kl->il", v, rot)
+        wr = np.einsum("ik,kl->il", w, rot)
+        resid = wr[:, :k] - ritz[:, :k] * vals[:k]
+        if float(np.sqrt(np.sum(resid * resid))) <= EIGEN_TOL * scale:
+            v = ritz
+            break
+        v = _orthonormal(wr)
+    vecs = v[:, :k].copy()
+    for c in range(k):  # a sign convention, so the output is a function of b alone
+        if vecs[int(np.argmax(np.abs(vecs[:, c]))), c] < 0:
+            vecs[:, c] = -vecs[:, c]
+    return vals[:k], vecs
+
+
 def mds_map(p: Problem) -> np.ndarray:
     """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances."""
     n = p.n_nodes
@@ -70,70 +154,166 @@ def mds_map(p: Problem) -> np.ndarray:
     d = np.where(finite, d, max(big, p.radius_m))
     sq = d * d
     centred = sq - sq.mean(axis=0) - sq.mean(axis=1)[:, None] + sq.mean()
-    vals, vecs = np.linalg.eigh(-0.5 * centred)
-    top = np.argsort(vals)[::-1][:2]
-    coords = vecs[:, top] * np.sqrt(np.maximum(vals[top], 0.0))
+    vals, vecs = top_eigenvectors(-0.5 * centred, 2)
+    coords = vecs * np.sqrt(np.maximum(vals, 0.0))
     if coords.shape[1] < 2:
         coords = np.hstack([coords, np.zeros((n, 2 - coords.shape[1]))])
     return np.asarray(coords)
 
 
+# -- residuals and cost ---------------------------------------------------------------------
 class _Residuals:
     """Range residuals of the measured edges plus hinge residuals of `hinge` pairs."""
 
     def __init__(self, p: Problem, hinge_a: np.ndarray, hinge_b: np.ndarray, weight: float) -> None:
         ei, ej, z = measured_edges(p)
         self.n = p.n_nodes
-        self.i = np.concatenate([ei, hinge_a])
-        self.j = np.concatenate([ej, hinge_b])
+        self.i = np.concatenate([ei, hinge_a]).astype(np.int64)
+        self.j = np.concatenate([ej, hinge_b]).astype(np.int64)
         self.m_edges = ei.size
         self.z = z
         self.radius_m = p.radius_m
         self.weight = weight
         m = self.i.size
-        rows = np.repeat(np.arange(m), 4)
-        cols = np.column_stack([2 * self.i, 2 * self.i + 1, 2 * self.j, 2 * self.j + 1]).ravel()
-        self._rows, self._cols = rows, cols
-        self.dense = self.n <= DENSE_MAX_NODES
+        self._cols = np.column_stack(
+            [2 * self.i, 2 * self.i + 1, 2 * self.j, 2 * self.j + 1]
+        ).ravel()
+        self._indptr = np.arange(0, 4 * m + 1, 4)
 
-    def _geometry(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _geometry(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x = flat.reshape(-1, 2)
-        diff = x[self.j] - x[self.i]
-        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        return diff, dist
+        dx = x[self.j, 0] - x[self.i, 0]
+        dy = x[self.j, 1] - x[self.i, 1]
+        return dx, dy, np.sqrt(dx * dx + dy * dy)
 
     def fun(self, flat: np.ndarray) -> np.ndarray:
-        _, dist = self._geometry(flat)
+        _, _, dist = self._geometry(flat)
         k = self.m_edges
         return np.concatenate(
             [dist[:k] - self.z, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)]
         )
 
-    def jac(self, flat: np.ndarray) -> np.ndarray | sp.csr_matrix:
-        diff, dist = self._geometry(flat)
-        u = diff / np.maximum(dist, _EPS)[:, None]
+    def jac(self, flat: np.ndarray) -> sp.csr_matrix:
+        """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
+        dx, dy, dist = self._geometry(flat)
         k = self.m_edges
-        scale = np.ones(dist.size)
-        scale[k:] = np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
-        u = u * scale[:, None]
-        vals = np.column_stack([-u[:, 0], -u[:, 1], u[:, 0], u[:, 1]]).ravel()
-        mat = sp.csr_matrix((vals, (self._rows, self._cols)), shape=(dist.size, 2 * self.n))
-        return mat.toarray() if self.dense else mat
+        scale = 1.0 / np.maximum(dist, _EPS)
+        scale[k:] *= np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
+        ux, uy = dx * scale, dy * scale
+        vals = np.column_stack([-ux, -uy, ux, uy]).ravel()
+        return sp.csr_matrix((vals, self._cols, self._indptr), shape=(dist.size, 2 * self.n))
+
+
+def _half_sq(r: np.ndarray) -> float:
+    return 0.5 * float(np.sum(r * r))  # numpy's pairwise sum: fixed order, one thread
 
 
 def cost(p: Problem, x_m: np.ndarray, weight: float = HINGE_WEIGHT) -> float:
     """Half the sum of squared range residuals plus hinge residuals over ALL non-neighbours."""
     a, b = non_neighbour_pairs(p)
-    r = _Residuals(p, a, b, weight).fun(np.asarray(x_m, dtype=float).ravel())
-    return 0.5 * float(r @ r)
+    return _half_sq(_Residuals(p, a, b, weight).fun(np.asarray(x_m, dtype=float).ravel()))
+
+
+def is_settled(p: Problem, x_m: np.ndarray) -> bool:
+    """True if x_m (n, 2) needs no MDS-MAP restart: the RMS range residual is at most
+    SETTLED_RMS_FRACTION * R and no non-neighbour pair sits closer than
+    (1 - SETTLED_HINGE_FRACTION) * R. A function of the inputs alone.
+
+    A converged estimate passes (its residual is the range noise); a random start (residual
+    about R) and a fold (non-neighbours on top of each other) fail. MDS-MAP alone, before LM,
+    has a larger cost than a converged estimate in every measured cell (docs/METHODS.md)."""
+    x = np.asarray(x_m, dtype=float)
+    if not np.isfinite(x).all():
+        return False
+    ei, ej, z = measured_edges(p)
+    if ei.size == 0:
+        return False
+    d = np.sqrt(np.sum((x[ej] - x[ei]) ** 2, axis=1))
+    rms = float(np.sqrt(np.sum((d - z) ** 2) / ei.size))
+    if rms > SETTLED_RMS_FRACTION * p.radius_m:
+        return False
+    a, b = non_neighbour_pairs(p)
+    if a.size == 0:
+        return True
+    dn = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
+    return bool(float(dn.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * p.radius_m)
 
 
 def _active_hinges(
     x_m: np.ndarray, a: np.ndarray, b: np.ndarray, radius_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    d = np.linalg.norm(x_m[b] - x_m[a], axis=1)
+    d = np.sqrt(np.sum((x_m[b] - x_m[a]) ** 2, axis=1))
     close = d < radius_m
     return a[close], b[close]
+
+
+# -- Levenberg-Marquardt ----------------------------------------------------------------------
+def _damped_step(a: sp.csc_matrix, g: np.ndarray, damp: np.ndarray) -> np.ndarray | None:
+    """Solve (a + diag(damp)) step = -g with SuperLU; None if the factorization fails."""
+    m = (a + sp.diags(damp)).tocsc()
+    try:
+        lu = spl.splu(m, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0)
+    except RuntimeError:
+        return None
+    step = lu.solve(-g)
+    return step if np.isfinite(step).all() else None
+
+
+def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
+    """(n, 2): Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update)
+    from x_m on res, at most max_nfev residual evaluations. Normal equations J^T J are
+    formed sparse and solved by SuperLU; the rigid-motion null space is damped away."""
+    x = np.asarray(x_m, dtype=float).ravel().copy()
+    r = res.fun(x)
+    f = _half_sq(r)
+    nfev = 1
+    lam = 1e-3  # relative to the diagonal of J^T J (Marquardt)
+    nu = 2.0
+    while nfev < max_nfev and f > 0.0:
+        jac = res.jac(x)
+        jt = jac.T.tocsr()
+        g = jt @ r
+        if float(np.max(np.abs(g))) <= LM_TOL:
+            break
+        a = (jt @ jac).tocsc()
+        diag = a.diagonal()
+        dscale = np.maximum(diag, _EPS * (1.0 + float(diag.max())))
+        accepted = False
+        while nfev < max_nfev:
+            step = _damped_step(a, g, lam * dscale)
+            if step is None:
+                lam *= nu
+                nu *= 2.0
+                if lam > 1e16:
+                    return x.reshape(-1, 2)
+                continue
+            predicted = 0.5 * float(np.sum(step * (lam * dscale * step - g)))
+            if predicted <= LM_TOL * f:  # converged: only rounding left to gain
+                return x.reshape(-1, 2)
+            x_new = x + step
+            r_new = res.fun(x_new)
+            nfev += 1
+            f_new = _half_sq(r_new)
+            if np.isfinite(f_new) and f_new < f:
+                rho = (f - f_new) / predicted if predicted > 0 else 1.0
+                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                small_step = float(np.sqrt(np.sum(step * step))) <= LM_TOL * (
+                    LM_TOL + float(np.sqrt(np.sum(x * x)))
+                )
+                small_gain = f - f_new <= LM_TOL * f
+                x, r, f = x_new, r_new, f_new
+                accepted = True
+                if small_step or small_gain:
+                    return x.reshape(-1, 2)
+                break
+            lam *= nu
+            nu *= 2.0
+            if lam > 1e16:
+                return x.reshape(-1, 2)
+        if not accepted:
+            break
+    return x.reshape(-1, 2)
 
 
 def _lm_round(
@@ -141,27 +321,12 @@ def _lm_round(
 ) -> np.ndarray:
     ha, hb = _active_hinges(x_m, a, b, p.radius_m)
     res = _Residuals(p, ha, hb, HINGE_WEIGHT)
-    n_res = res.i.size
-    if n_res == 0:
+    if res.i.size == 0:
         return x_m
-    method = "lm" if res.dense and n_res >= 2 * p.n_nodes else "trf"
-    kw: dict[str, object] = {"tr_solver": "exact"} if method == "trf" and res.dense else {}
-    if method == "trf" and not res.dense:
-        kw = {"tr_solver": "lsmr"}
-    out = least_squares(
-        res.fun,
-        x_m.ravel(),
-        jac=res.jac,
-        method=method,
-        max_nfev=max(int(max_nfev), 1),
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
-        **kw,
-    )
-    return np.asarray(out.x, dtype=float).reshape(-1, 2)
+    return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
 
 
+# -- the solve --------------------------------------------------------------------------------
 def check_start(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """x0_m as a float (n, 2) array; a wrong shape is a ConfigError."""
     x0 = np.asarray(x0_m, dtype=float)
@@ -171,10 +336,13 @@ def check_start(p: Problem, x0_m: np.ndarray) -> np.ndarray:
 
 
 def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
-    """(n, 2): the MDS-MAP estimate aligned to x0_m, or x0_m itself if it costs less."""
+    """(n, 2): x0_m if it is settled; else the MDS-MAP estimate aligned to x0_m, or x0_m
+    itself if it costs less."""
     x0 = check_start(p, x0_m)
     if not np.isfinite(x0).all():
         return mds_map(p)
+    if is_settled(p, x0):
+        return x0.copy()
     mds = align_rigid(x0, mds_map(p))
     return x0.copy() if cost(p, x0) <= cost(p, mds) else mds
 

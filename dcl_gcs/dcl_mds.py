@@ -14,8 +14,8 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    anchors at known frame positions (UAV (0, 0), L1 on the +x axis, L2 above it) and solves
    the 2x2 linear multilateration, then moves onto its exact UAV circle |x_i| = r_i.
    Without a UAV, robot 0 plays the origin and r_i is its path length too.
-2. Which start: every robot sends the UAV its local cost under the warm start x0 and under
-   the DV start (distances only, so the frames need not agree); the UAV keeps the cheaper
+2. Which start: a settled warm start (`is_settled`) is kept with no flood at all; else
+   every robot sends the UAV its local cost under the warm start x0 and under the DV start (distances only, so the frames need not agree); the UAV keeps the cheaper
    and broadcasts one bit. A converged warm start keeps its frame tick after tick.
 3. Refinement, one synchronous iteration (all robots at once):
        x_i += alpha * sum_e w_e (1 - t_e / d_e) (x_j - x_i) / sum_e w_e
@@ -41,7 +41,8 @@ Communication per iteration, each robot (floats; d = its ground degree):
 | dcl-mds    | 2 (position) + 2d (relayed, hinge)| sends 2, receives 2              |
 |            | + 1 flip gain every FLIP_EVERY    |                                  |
 
-Per solve call (one service tick) dcl-mds adds its start: about 3 * h floats per robot over
+Per solve call (one service tick) dcl-mds adds 2 floats per robot to the UAV for the
+settled test and, only when not settled, its start: about 3 * h floats per robot over
 h Bellman-Ford rounds (h is at most the hop diameter), 3 floats to the UAV, 2 bits back.
 Not batchable: the start picks landmarks per connected swarm, and the start choice is one
 decision per swarm, so a disjoint union of trials would couple them.
@@ -63,6 +64,8 @@ log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 FLIP_EVERY = 25
+SETTLED_RMS_FRACTION = 0.25  # a warm start this close to its ranges ...
+SETTLED_HINGE_FRACTION = 0.5  # ... with no 2-hop pair closer than R / 2 skips the DV start
 _EPS = 1e-12
 
 
@@ -332,15 +335,42 @@ def _moved_costs(top: Topology, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
 
 
 # -- the solve -----------------------------------------------------------------------------
+def is_settled(top: Topology, x_m: np.ndarray) -> bool:
+    """True if x_m (n, 2) needs no DV restart: RMS range residual at most
+    SETTLED_RMS_FRACTION * R and no hinge pair closer than (1 - SETTLED_HINGE_FRACTION) * R.
+
+    Distributed: each robot sends the UAV its summed squared range residual and its
+    closest hinge distance (2 floats, in place of its local cost); the UAV decides and
+    broadcasts one bit. A function of the inputs alone (the same rule as `central`)."""
+    x = np.asarray(x_m, dtype=float)
+    if not np.isfinite(x).all() or top.range_i.size == 0:
+        return False
+    d = np.sqrt(np.sum((x[top.range_j] - x[top.range_i]) ** 2, axis=1))
+    rms = float(np.sqrt(np.sum((d - top.range_z) ** 2) / top.range_i.size))
+    if rms > SETTLED_RMS_FRACTION * top.radius_m:
+        return False
+    if top.hinge_i.size == 0:
+        return True
+    dh = np.sqrt(np.sum((x[top.hinge_j] - x[top.hinge_i]) ** 2, axis=1))
+    return bool(float(dh.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * top.radius_m)
+
+
 def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
-    """(n, 2): x0_m, or the DV start if the robots' summed local cost says it is better."""
+    """(n, 2): x0_m if it is settled (no DV floods at all); else x0_m or the DV start,
+    whichever the robots' summed local cost says is better."""
     x0 = np.asarray(x0_m, dtype=float)
     if x0.shape != (top.n_nodes, 2):
         raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
+    if is_settled(top, x0):
+        return x0.copy()
     dv = dv_start(top)
     if not np.isfinite(x0).all():
         return dv
-    return x0.copy() if local_costs(top, x0).sum() <= local_costs(top, dv).sum() else dv
+    return x0.copy() if _sum(local_costs(top, x0)) <= _sum(local_costs(top, dv)) else dv
+
+
+def _sum(v: np.ndarray) -> float:
+    return float(np.sum(v))  # numpy's pairwise sum: fixed order, one thread
 
 
 def solve(
