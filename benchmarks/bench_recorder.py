@@ -1,15 +1,16 @@
-"""The recorder's cost on the ingest path, and how fast a recorded session reads back.
+"""The recorder's cost on the ingest path, the way the service pays it, and read-back speed.
 
-1. Reference: bare pymavlink `parse_buffer` on typical frames (common dialect: HEARTBEAT,
-   DISTANCE_SENSOR, ATTITUDE, SYS_STATUS), one call per frame as the bridge parses a datagram.
-2. Recorder: per received frame, `raw_frame` + `event(RangeReport)` (two MCAP messages),
-   including the flush thread, compression and `close()`.
-   Ratio "recorder cost / ingest cost" = recorder time per frame / parse time per frame.
-3. Read-back: `iter_session_events` over a recorded 25-robot, 10 Hz session (each robot
-   ranges to the 24 others each tick: 6,000 frames/s), as x real time (the reading part of
-   replay, before bridge decoding and the engine).
+1. Reference: bare pymavlink `parse_buffer` on typical frames (common dialect), one call per
+   frame (kept for comparison with earlier figures).
+2. Service path: emulator datagrams (`bridges.emulator.Swarm`, 25 robots, 10 Hz) through
+   `Session.on_data` (Ingest.feed + engine.add_range), without and with a Recorder, in the
+   same run, best of --repeat. "With" includes everything the recorder does: queueing,
+   encoding, compression, the flush thread and `close()`. Target: ratio <= 1.20.
+3. Read-back: `iter_session_events` over a recorded 25-robot 10 Hz session where each robot
+   ranges to the 24 others (6,000 ranges/s) and every frame is its own raw message (the
+   worst case), as x real time. See bench_replay_read.py for the full replay pipeline.
 
-Run: .venv/bin/python benchmarks/bench_recorder.py [--frames 20000] [--seconds 10]
+Run: .venv/bin/python benchmarks/bench_recorder.py [--seconds 10] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -59,33 +60,43 @@ def bench_parse(frames: list[bytes]) -> float:
     return dt / len(frames)
 
 
-def bench_record(frames: list[bytes], directory: Path) -> tuple[float, int]:
-    """Seconds per frame of raw_frame + event(RangeReport); and the file size."""
-    from dcl_gcs.events import RangeReport
+def bench_service(seconds: float, repeat: int, directory: Path) -> dict[str, float]:
+    """Best-of-`repeat` seconds of Session.on_data over emulator datagrams, without and with
+    a Recorder (including close()); and the file size."""
+    from bridges.emulator import EmulatorConfig, Swarm
+    from bridges.ingest import Ingest
+    from dcl_gcs.app.session import Session
+    from dcl_gcs.engine import Localizer
     from logs.recorder import Recorder
 
-    path = directory / "bench.mcap"
-    reports = [
-        RangeReport(
-            1_700_000_000_000_000_000 + k,
-            1 + k % 25,
-            1 + (k + 7) % 25,
-            0.1 + 1e-5 * k,
-            0.02,
-            "udp:14550",
-        )
-        for k in range(len(frames))
-    ]
-    t0 = time.perf_counter()
-    rec = Recorder(path, {"config": {"method": "dcl-sparse"}})
-    for f, r in zip(frames, reports, strict=True):
-        rec.raw_frame(r.t_ns, "udp:14550", f)
-        rec.event(r)
-    rec.close()
-    dt = time.perf_counter() - t0
-    if not rec.health.ok or rec.health.messages != 2 * len(frames):
-        raise RuntimeError(f"recorder unhealthy: {rec.health}")
-    return dt / len(frames), path.stat().st_size
+    swarm = Swarm(EmulatorConfig(robots=25, noise_std_m=0.01, seed=0))
+    dgs = [(d.t_ns, d.data) for d in swarm.datagrams(seconds)]
+    path = directory / "service.mcap"
+
+    def run(mode: str) -> float:
+        rec = Recorder(path, {"config": {"method": "dcl-sparse"}}) if mode != "none" else None
+        session = Session(Localizer(), Ingest(), rec)
+        t0 = time.perf_counter()
+        for t_ns, data in dgs:
+            session.on_data(data, t_ns, "udp:14550")
+        if rec is not None:
+            rec.close()
+            if not rec.health.ok:
+                raise RuntimeError(f"recorder unhealthy: {rec.health}")
+        return time.perf_counter() - t0
+
+    best = dict.fromkeys(("none", "session"), float("inf"))
+    for _ in range(repeat):
+        for mode in best:
+            best[mode] = min(best[mode], run(mode))
+    return {
+        "datagrams": len(dgs),
+        "bytes": sum(len(d) for _, d in dgs),
+        "without_s": best["none"],
+        "with_s": best["session"],
+        "ratio": best["session"] / best["none"],
+        "file_bytes": path.stat().st_size,
+    }
 
 
 def bench_read(seconds: float, directory: Path) -> dict[str, float]:
@@ -138,30 +149,26 @@ def bench_read(seconds: float, directory: Path) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=20_000)
-    ap.add_argument("--seconds", type=float, default=10.0, help="length of the read-back session")
+    ap.add_argument("--frames", type=int, default=20_000, help="frames for the parse reference")
+    ap.add_argument("--seconds", type=float, default=10.0, help="emulated seconds of traffic")
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     frames = typical_frames(args.frames)
     parse_s = min(bench_parse(frames) for _ in range(3))
     with tempfile.TemporaryDirectory() as d:
-        rec_s, size = min(bench_record(frames, Path(d)) for _ in range(3))
+        svc = bench_service(args.seconds, args.repeat, Path(d))
         read = bench_read(args.seconds, Path(d))
-    out = {
-        "frames": args.frames,
-        "parse_frames_per_s": 1 / parse_s,
-        "recorder_frames_per_s": 1 / rec_s,
-        "recorder_messages_per_s": 2 / rec_s,
-        "recorder_bytes_per_frame": size / args.frames,
-        "ratio_recorder_over_ingest": rec_s / parse_s,
-        "read_back": read,
-    }
-    print(f"pymavlink parse_buffer     {out['parse_frames_per_s']:>10,.0f} frames/s  (reference)")
+    out = {"parse_frames_per_s": 1 / parse_s, "service": svc, "read_back": read}
+    print(f"pymavlink parse_buffer      {out['parse_frames_per_s']:>10,.0f} frames/s  (reference)")
     print(
-        f"recorder raw+range         {out['recorder_frames_per_s']:>10,.0f} frames/s  = {out['recorder_messages_per_s']:,.0f} messages/s, {out['recorder_bytes_per_frame']:.1f} B/frame on disk"
+        f"Session.on_data, 25 robots  {svc['datagrams']:,} datagrams ({svc['bytes'] / 1e3:,.0f} kB, "
+        f"{args.seconds:.0f} s): {svc['without_s'] * 1e3:.1f} ms without recorder, "
+        f"{svc['with_s'] * 1e3:.1f} ms with ({svc['file_bytes'] / 1e3:,.0f} kB file)"
     )
-    print(f"recorder cost / ingest     {out['ratio_recorder_over_ingest']:>10.1%}")
+    print(f"with / without recorder     {svc['ratio']:>10.3f}  (target <= 1.20)")
     print(
-        f"read-back 25 robots 10 Hz  {read['events']:,} events of {read['session_s']:.0f} s in {read['read_s']:.2f} s = {read['x_real_time']:.1f}x real time ({read['file_mb']:.1f} MB)"
+        f"read-back 25 robots 10 Hz   {read['events']:,} events of {read['session_s']:.0f} s in "
+        f"{read['read_s']:.2f} s = {read['x_real_time']:.1f}x real time ({read['file_mb']:.1f} MB)"
     )
     res = Path(__file__).parent / "results"
     res.mkdir(exist_ok=True)

@@ -11,6 +11,7 @@ truth are left out of that estimate's figures; an estimate with fewer than 3 is 
 
 from __future__ import annotations
 
+import binascii
 import logging
 import math
 import sys
@@ -225,14 +226,15 @@ def analyze_file(path: str | Path, options: AnalysisOptions | None = None) -> Fi
                         (int(p["t_ns"]), float(p["x_m"]), float(p["y_m"]))
                     )
                 elif m.topic == s.RANGES:
-                    a, b = int(p["source_id"]), int(p["target_id"])
-                    if a != b and math.isfinite(float(p["range_m"])):
-                        ranges[(min(a, b), max(a, b))] = float(p["range_m"])
-                        if float(p["std_m"]) > 0:
-                            stds.append(float(p["std_m"]))
+                    for r in s.decode_ranges(p):
+                        a, b = r.source_id, r.target_id
+                        if a != b and math.isfinite(r.range_m):
+                            ranges[(min(a, b), max(a, b))] = r.range_m
+                            if r.std_m > 0:
+                                stds.append(r.std_m)
                 elif m.topic == s.STATS and isinstance(p.get("stats"), dict):
                     last_stats = p["stats"]
-            except (KeyError, TypeError, ValueError) as exc:
+            except (KeyError, TypeError, ValueError, binascii.Error) as exc:
                 raise LogError(
                     f"{path}: message {m.seq} on {m.topic} is malformed ({exc!r})"
                 ) from None

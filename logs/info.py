@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import binascii
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,7 +119,12 @@ def _collect(
     if not isinstance(p, dict):
         return
     if topic == s.RANGES:
-        robots.update(int(p[k]) for k in ("source_id", "target_id") if k in p)
+        try:
+            reports = s.decode_ranges(p)
+        except (KeyError, TypeError, ValueError, binascii.Error):
+            return
+        for r in reports:
+            robots.update((r.source_id, r.target_id))
     elif topic in (s.VEHICLES, s.TRUTH) and "robot_id" in p:
         robots.add(int(p["robot_id"]))
         if topic == s.VEHICLES and p.get("is_uav"):

@@ -74,30 +74,38 @@ class SessionLog:
     ) -> Iterator[LogMessage]:
         """Decoded messages in recorded order (optionally only `topics`); `progress()` is
         called once per message read, wanted or not (for a progress bar)."""
+        for topic, log_time_ns, seq, payload in self.payloads(topics, progress):
+            yield LogMessage(topic, log_time_ns, seq, payload)
+
+    def payloads(
+        self, topics: Iterable[str] | None = None, progress: Callable[[], object] | None = None
+    ) -> Iterator[tuple[str, int, int, dict[str, Any]]]:
+        """As `messages`, as plain (topic, log_time_ns, seq, payload) tuples (the fast path)."""
         wanted = frozenset(topics) if topics is not None else None
         wraps = 0
         last = -1
+        loads = json.loads
         self._scan.on_skip = progress
-        for raw in self._scan.messages(wanted):
-            seq = raw.sequence + wraps * _U32
+        for info, log_time_ns, _pub, sequence, data in self._scan.records(wanted):
+            seq = sequence + wraps * _U32
             if seq < last and last - seq > _U32 // 2:
                 wraps += 1
                 seq += _U32
             last = seq
             if progress is not None:
                 progress()
-            if raw.message_encoding != "json":
+            if info[4] != "json":
                 continue
             try:
-                payload = json.loads(raw.data)
+                payload = loads(data)
             except (ValueError, UnicodeDecodeError):
                 self.bad_payloads += 1
-                log.warning("%s: message %d on %s is not JSON; skipped", self.path, seq, raw.topic)
+                log.warning("%s: message %d on %s is not JSON; skipped", self.path, seq, info[0])
                 continue
-            if not isinstance(payload, dict):
+            if payload.__class__ is not dict:
                 self.bad_payloads += 1
                 continue
-            yield LogMessage(raw.topic, raw.log_time_ns, seq, payload)
+            yield info[0], log_time_ns, seq, payload
 
 
 def open_session(path: str | Path) -> SessionLog:

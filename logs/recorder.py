@@ -1,5 +1,11 @@
 """The session recorder: every message of a session into one chunked, zstd-compressed MCAP.
 
+Cheap on the ingest path: `raw_frame` and `event` only queue the value (a deque append,
+thread-safe); the queue is encoded and packed into the current chunk (logs.mcap_writer) by
+the flush thread every `flush_interval_s`, by `flush()`/`close()`, or inline when more than
+MAX_PENDING items wait. Consecutive RangeReports with the same receive time and link (one
+datagram's) become one /ranges message. Recorded order (MCAP `sequence`) is call order.
+
 Never stops the service: an OSError (disk full, directory gone, file removed) is caught,
 logged once, reported in `health`, and every later message is counted as a write failure.
 A background thread ends the current chunk and flushes to the OS every `flush_interval_s`,
@@ -12,21 +18,29 @@ from __future__ import annotations
 import logging
 import os
 import platform
+import struct
 import threading
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from itertools import groupby
+from operator import attrgetter
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NamedTuple
 
 from dcl_gcs import __version__
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
 from logs import schemas as s
 from logs.foxglove import SCENE_SCHEMA, SCENE_SCHEMA_NAME, encode_scene
+from logs.mcap_writer import MESSAGE_HEAD, MESSAGE_HEAD_BYTES, OP_MESSAGE, McapChunkWriter
 
 log = logging.getLogger(__name__)
 
 CHUNK_SIZE_BYTES = 1 << 20
+MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
+_U32 = 0xFFFFFFFF
+_DATAGRAM = attrgetter("t_ns", "link")
 
 
 @dataclass(frozen=True)
@@ -62,6 +76,17 @@ def software_metadata() -> dict[str, str]:
     }
 
 
+class _Ready(NamedTuple):
+    """A message encoded at call time (ticks, controls, estimates, stats: rare, mutable input)."""
+
+    topic: str
+    t_ns: int
+    data: bytes
+
+
+_RECORDABLE = (RangeReport, VehicleSeen, TruthSample)
+
+
 class Recorder:
     """Records one session to `path` (the parent directory is created if missing).
 
@@ -77,12 +102,15 @@ class Recorder:
         self._seq = 0
         self._messages = 0
         self._failures = 0
+        self._bad_values = 0
         self._error: str | None = None
         self._closed = False
         self._bytes = 0
         self._file: IO[bytes] | None = None
-        self._writer: Any = None
+        self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
+        self._queue: deque[Any] = deque()
+        self._put = self._queue.append
         self._stop = threading.Event()
         self._flusher: threading.Thread | None = None
         self._guard(lambda: self._open(metadata))
@@ -94,19 +122,9 @@ class Recorder:
 
     # -- setup ------------------------------------------------------------------------------
     def _open(self, metadata: dict[str, dict[str, str]]) -> None:
-        from mcap.writer import CompressionType, IndexType, Writer
-
         self._path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self._path, "wb")  # noqa: SIM115 - closed in close()
-        # No per-message indexes: they cost ~40% of add_message and 3/4 of the file; chunk
-        # and metadata indexes stay, so seeking readers and Foxglove still work.
-        writer = Writer(
-            self._file,
-            chunk_size=CHUNK_SIZE_BYTES,
-            compression=CompressionType.ZSTD,
-            index_types=IndexType.CHUNK | IndexType.METADATA,
-        )
-        writer.start(profile="", library=f"dcl-gcs {__version__}")
+        writer = McapChunkWriter(self._file, library=f"dcl-gcs {__version__}")
         records = dict(metadata)
         records.setdefault("software", software_metadata())
         for name, data in records.items():
@@ -117,7 +135,7 @@ class Recorder:
         sid = writer.register_schema(SCENE_SCHEMA_NAME, "jsonschema", s.schema_bytes(SCENE_SCHEMA))
         self._channels[s.SCENE] = writer.register_channel(s.SCENE, "json", sid)
         self._writer = writer
-        self._file.flush()  # header and metadata reach the OS at once
+        self._file.flush()  # header, metadata, schemas and channels reach the OS at once
         self._bytes = self._file.tell()
 
     def _guard(self, fn: Callable[[], None]) -> None:
@@ -134,68 +152,182 @@ class Recorder:
             log.error("recording to %s failed, recording stops: %s", self._path, self._error)
         self._writer = None
 
-    # -- writes -----------------------------------------------------------------------------
-    def _write(self, topic: str, t_ns: int, data: bytes) -> None:
+    def _drop(self) -> None:
+        """A message after a failure: counted, not written."""
         with self._lock:
-            writer = self._writer
-            if writer is None:
-                if not self._closed:
-                    self._failures += 1  # dropped after a failure
-                return
-            seq = self._seq
-            self._seq = seq + 1
-            try:
-                writer.add_message(self._channels[topic], t_ns, data, t_ns, seq & 0xFFFFFFFF)
-            except (OSError, ValueError) as exc:
-                self._fail(exc)
-                return
-            self._messages += 1
+            if not self._closed:
+                self._failures += 1
 
+    # -- writes (hot path: queue only) ------------------------------------------------------
     def raw_frame(self, t_ns: int, link: str, data: bytes) -> None:
         """Raw MAVLink bytes as received on `link` at `t_ns` (topic /mavlink/raw)."""
-        self._write(s.RAW, t_ns, s.encode_raw(t_ns, link, data))
+        if self._writer is None:
+            self._drop()
+            return
+        if data.__class__ is not bytes:
+            data = bytes(data)  # never keep a buffer the caller may reuse
+        self._put((t_ns, link, data))
+        if len(self._queue) > MAX_PENDING:
+            self.drain()
 
     def event(self, ev: RangeReport | VehicleSeen | TruthSample) -> None:
-        """A domain event: /ranges, /vehicles or /truth."""
-        if isinstance(ev, RangeReport):
-            self._write(s.RANGES, ev.t_ns, s.encode_range(ev))
-        elif isinstance(ev, VehicleSeen):
-            self._write(s.VEHICLES, ev.t_ns, s.encode_vehicle(ev))
-        elif isinstance(ev, TruthSample):
-            self._write(s.TRUTH, ev.t_ns, s.encode_truth(ev))
-        else:
-            raise TypeError(f"not a recordable event: {type(ev).__name__}")
+        """A domain event: /ranges (batched per datagram), /vehicles or /truth."""
+        cls = ev.__class__
+        if cls is RangeReport and self._writer is not None:  # the bulk: one append
+            self._put(ev)
+            return
+        if (
+            cls is not RangeReport
+            and cls is not VehicleSeen
+            and cls is not TruthSample
+            and not isinstance(ev, _RECORDABLE)
+        ):
+            raise TypeError(f"not a recordable event: {cls.__name__}")
+        if self._writer is None:
+            self._drop()
+            return
+        self._put(ev)
+
+    def _ready(self, topic: str, t_ns: int, data: bytes) -> None:
+        if self._writer is None:
+            self._drop()
+            return
+        self._put(_Ready(topic, t_ns, data))
+        if len(self._queue) > MAX_PENDING:
+            self.drain()
 
     def tick(self, t_ns: int, iterations: int) -> None:
         """The engine ran `iterations` at `t_ns` (replay re-runs each tick)."""
-        self._write(s.TICKS, t_ns, s.encode_tick(t_ns, iterations))
+        self._ready(s.TICKS, t_ns, s.encode_tick(t_ns, iterations))
 
     def control(self, t_ns: int, action: str, config: dict[str, Any]) -> None:
         """An operator action (reconfigure, reset) and the engine config after it."""
-        self._write(s.CONTROL, t_ns, s.encode_control(t_ns, action, config))
+        self._ready(s.CONTROL, t_ns, s.encode_control(t_ns, action, config))
 
     def estimate(self, est: Estimate) -> None:
         """An estimate: /estimates (exact, JSON) and /scene (foxglove.SceneUpdate)."""
-        self._write(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
-        self._write(s.SCENE, est.t_ns, encode_scene(est))
+        self._ready(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
+        self._ready(s.SCENE, est.t_ns, encode_scene(est))
 
     def stats(self, t_ns: int, stats: dict[str, Any]) -> None:
         """Vehicle and link statistics (a JSON-ready dict)."""
-        self._write(s.STATS, t_ns, s.encode_stats(t_ns, stats))
+        self._ready(s.STATS, t_ns, s.encode_stats(t_ns, stats))
+
+    # -- encoding the queue -----------------------------------------------------------------
+    def drain(self) -> None:
+        """Encode every queued item into the current chunk (chunks end at CHUNK_SIZE_BYTES)."""
+        with self._lock:
+            self._drain_locked()
+
+    def _drain_locked(self) -> None:
+        q = self._queue
+        n = len(q)
+        if n == 0:
+            return
+        popleft = q.popleft
+        items = [popleft() for _ in range(n)]
+        writer = self._writer
+        if writer is None:
+            if not self._closed:
+                self._failures += n
+            return
+        try:
+            self._pack(writer, items)
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+
+    def _pack(self, w: McapChunkWriter, items: list[Any]) -> None:
+        """Encode `items` in order as Message records into w.chunk (sequence = call order)."""
+        chunk = w.chunk
+        pack = MESSAGE_HEAD.pack
+        counts = w.channel_counts
+        raw_cid, ranges_cid = self._channels[s.RAW], self._channels[s.RANGES]
+        encode_raw, encode_batch = s.encode_raw, s.encode_range_batch
+        seq = self._seq
+        times: list[int] = []
+        stamp = times.append
+        for kind, group in groupby(items, type):
+            n0 = len(times)
+            cid = 0
+            try:
+                if kind is tuple:
+                    cid = raw_cid
+                    for t, link, data in group:
+                        p = encode_raw(t, link, data)
+                        chunk += pack(
+                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
+                        )
+                        chunk += p
+                        seq += 1
+                        stamp(t)
+                elif kind is RangeReport:
+                    cid = ranges_cid
+                    for (t, link), batch in groupby(group, _DATAGRAM):
+                        p = encode_batch(t, link, list(batch))
+                        chunk += pack(
+                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
+                        )
+                        chunk += p
+                        seq += 1
+                        stamp(t)
+                else:
+                    for item in group:
+                        topic, t, p = self._encode_other(item)
+                        c = self._channels[topic]
+                        chunk += pack(OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), c, seq & _U32, t, t)
+                        chunk += p
+                        seq += 1
+                        stamp(t)
+                        counts[c] += 1
+            except (TypeError, OverflowError, struct.error, ValueError) as exc:
+                self._bad_value(kind, exc)  # the rest of this group is lost, not the session
+            if cid:
+                counts[cid] += len(times) - n0
+            if len(chunk) >= CHUNK_SIZE_BYTES:
+                self._account(w, times)
+                times.clear()
+                self._seq = seq
+                w.end_chunk()
+        self._account(w, times)
+        self._seq = seq
+
+    def _account(self, w: McapChunkWriter, times: list[int]) -> None:
+        if times:
+            w.add_messages(len(times), min(times), max(times))
+            self._messages += len(times)
+
+    def _encode_other(self, item: Any) -> tuple[str, int, bytes]:
+        if isinstance(item, _Ready):
+            return item.topic, item.t_ns, item.data
+        if isinstance(item, RangeReport):
+            return s.RANGES, item.t_ns, s.encode_range(item)
+        if isinstance(item, VehicleSeen):
+            return s.VEHICLES, item.t_ns, s.encode_vehicle(item)
+        if isinstance(item, TruthSample):
+            return s.TRUTH, item.t_ns, s.encode_truth(item)
+        raise TypeError(f"not a recordable value: {type(item).__name__}")
+
+    def _bad_value(self, kind: type, exc: BaseException) -> None:
+        self._failures += 1
+        self._bad_values += 1
+        if self._bad_values <= 3:
+            log.error("%s: a %s could not be encoded, skipped: %r", self._path, kind.__name__, exc)
 
     # -- flush and close --------------------------------------------------------------------
     def flush(self) -> None:
-        """End the current chunk and hand everything to the OS."""
+        """Encode the queue, end the current chunk and hand everything to the OS."""
         with self._lock:
             self._flush_locked()
 
     def _flush_locked(self) -> None:
+        self._drain_locked()
         writer, f = self._writer, self._file
         if writer is None or f is None:
             return
 
         def do() -> None:
-            writer.flush()
+            writer.end_chunk()
+            f.flush()
             self._bytes = f.tell()
             if os.fstat(f.fileno()).st_nlink == 0:
                 raise FileNotFoundError(f"recording file was removed: {self._path}")
@@ -214,6 +346,7 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
+            self._drain_locked()
             self._closed = True
             writer, f = self._writer, self._file
 

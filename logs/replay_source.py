@@ -131,27 +131,32 @@ def decode_estimate(p: dict[str, Any]) -> RecordedEstimate:
     )
 
 
-def decode_message(m: LogMessage) -> SessionEvent | None:
-    """The domain value of one message (None for a topic replay does not use)."""
-    p = m.payload
+def decode_events(topic: str, seq: int, p: dict[str, Any]) -> list[SessionEvent]:
+    """The domain values of one message ([] for a topic replay does not use); a /ranges
+    message holds a datagram's reports. LogError on a malformed payload."""
     try:
-        if m.topic == s.RAW:
-            return RawFrame(int(p["t_ns"]), str(p["link"]), s.decode_raw_data(p))
-        if m.topic == s.TICKS:
-            return Tick(int(p["t_ns"]), int(p["iterations"]))
-        if m.topic == s.CONTROL:
-            return Control(int(p["t_ns"]), str(p["action"]), dict(p.get("config") or {}))
-        if m.topic == s.ESTIMATES:
-            return decode_estimate(p)
-        if m.topic == s.RANGES:
-            return s.decode_range(p)
-        if m.topic == s.VEHICLES:
-            return s.decode_vehicle(p)
-        if m.topic == s.TRUTH:
-            return s.decode_truth(p)
+        if topic == s.RAW:
+            return [RawFrame(int(p["t_ns"]), str(p["link"]), s.decode_raw_data(p))]
+        if topic == s.RANGES:
+            return list(s.decode_ranges(p))
+        if topic == s.TICKS:
+            return [Tick(int(p["t_ns"]), int(p["iterations"]))]
+        if topic == s.CONTROL:
+            return [Control(int(p["t_ns"]), str(p["action"]), dict(p.get("config") or {}))]
+        if topic == s.ESTIMATES:
+            return [decode_estimate(p)]
+        if topic == s.VEHICLES:
+            return [s.decode_vehicle(p)]
+        if topic == s.TRUTH:
+            return [s.decode_truth(p)]
     except (KeyError, TypeError, ValueError, binascii.Error) as exc:
-        raise LogError(f"message {m.seq} on {m.topic} has a bad payload ({exc!r})") from None
-    return None
+        raise LogError(f"message {seq} on {topic} has a bad payload ({exc!r})") from None
+    return []
+
+
+def decode_message(m: LogMessage) -> list[SessionEvent]:
+    """The domain values of one decoded message (see decode_events)."""
+    return decode_events(m.topic, m.seq, m.payload)
 
 
 def iter_session_events(
@@ -161,10 +166,15 @@ def iter_session_events(
     recorded order. A cut file yields every complete message and then stops."""
     log = path if isinstance(path, SessionLog) else open_session(path)
     topics = _REPLAY_TOPICS + (_EVENT_TOPICS if include_events else ())
-    for m in log.messages(topics):
-        ev = decode_message(m)
-        if ev is not None:
-            yield ev
+    raw_topic, a2b = s.RAW, binascii.a2b_base64
+    for topic, _t, seq, p in log.payloads(topics):
+        if topic == raw_topic:  # the bulk of a session: decoded inline
+            try:
+                yield RawFrame(int(p["t_ns"]), str(p["link"]), a2b(p["data_b64"], strict_mode=True))
+                continue
+            except (KeyError, TypeError, ValueError, binascii.Error):
+                pass  # decode_events says what is wrong
+        yield from decode_events(topic, seq, p)
 
 
 def read_estimates(path: str | Path | SessionLog) -> list[RecordedEstimate]:
@@ -172,12 +182,18 @@ def read_estimates(path: str | Path | SessionLog) -> list[RecordedEstimate]:
     log = path if isinstance(path, SessionLog) else open_session(path)
     return [
         e
-        for m in log.messages([s.ESTIMATES])
-        if isinstance(e := decode_message(m), RecordedEstimate)
+        for t, _, seq, p in log.payloads([s.ESTIMATES])
+        for e in decode_events(t, seq, p)
+        if isinstance(e, RecordedEstimate)
     ]
 
 
 def read_truth(path: str | Path | SessionLog) -> list[TruthSample]:
     """Every recorded truth sample, in order."""
     log = path if isinstance(path, SessionLog) else open_session(path)
-    return [e for m in log.messages([s.TRUTH]) if isinstance(e := decode_message(m), TruthSample)]
+    return [
+        e
+        for t, _, seq, p in log.payloads([s.TRUTH])
+        for e in decode_events(t, seq, p)
+        if isinstance(e, TruthSample)
+    ]

@@ -15,7 +15,6 @@ import struct
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from logs.errors import LogError
 
@@ -142,46 +141,54 @@ class McapScan:
     def messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
         """Every complete message in file order (only `topics` if given; `on_skip()` is
         called for each one left out); sets truncated/damage at a cut or damage."""
-        from mcap.records import Channel, DataEnd, Footer, Message, Schema
-        from mcap.stream_reader import StreamReader
+        for info, log_t, pub_t, seq, data in self.records(topics):
+            yield RawMessage(*info, log_t, pub_t, seq, data)
 
-        schemas: dict[int, Any] = {}
-        channels: dict[int, Any] = {}
+    def records(
+        self, topics: Collection[str] | None = None
+    ) -> Iterator[tuple[tuple[str, str, str, bytes, str], int, int, int, bytes]]:
+        """As `messages`, as plain tuples (the fast path): ((topic, schema_name,
+        schema_encoding, schema_data, message_encoding), log_time_ns, publish_time_ns,
+        sequence, data)."""
+        from logs.mcap_walk import OP_CHANNEL, OP_MESSAGE, OP_SCHEMA, WalkStop, walk
+
+        schemas: dict[int, tuple[str, str, bytes]] = {}
+        channels: dict[int, tuple[str, str, str, bytes, str]] = {}
+        skipped: set[int] = set()
+        on_skip = self.on_skip
         self.truncated = False
         self.damage = None
         finished = False
         try:
             with open(self.path, "rb") as f:
-                for rec in StreamReader(
-                    f, validate_crcs=True, record_size_limit=self.size_bytes
-                ).records:
-                    if isinstance(rec, Message):
-                        ch = channels[rec.channel_id]
-                        if topics is not None and ch.topic not in topics:
-                            if self.on_skip is not None:
-                                self.on_skip()
+                for rec in walk(f, self.size_bytes):
+                    if rec[0] == OP_MESSAGE:
+                        cid = rec[1]
+                        if cid in skipped:
+                            if on_skip is not None:
+                                on_skip()
                             continue
-                        sc = schemas.get(ch.schema_id)
-                        yield RawMessage(
-                            topic=ch.topic,
-                            schema_name=sc.name if sc else "",
-                            schema_encoding=sc.encoding if sc else "",
-                            schema_data=sc.data if sc else b"",
-                            message_encoding=ch.message_encoding,
-                            log_time_ns=int(rec.log_time),
-                            publish_time_ns=int(rec.publish_time),
-                            sequence=int(rec.sequence),
-                            data=rec.data,
-                        )
-                    elif isinstance(rec, Schema):
-                        schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        channels[rec.id] = rec
-                    elif isinstance(rec, DataEnd | Footer):
+                        info = channels.get(cid)
+                        if info is None:
+                            raise KeyError(f"message on unknown channel {cid}")
+                        yield info, rec[3], rec[4], rec[2], rec[5]
+                    elif rec[0] == OP_SCHEMA:
+                        schemas[rec[1]] = (rec[2], rec[3], rec[4])
+                    elif rec[0] == OP_CHANNEL:
+                        cid, sid, topic, encoding = rec[1:]
+                        sc = schemas.get(sid, ("", "", b""))
+                        channels[cid] = (topic, sc[0], sc[1], sc[2], encoding)
+                        if topics is not None and topic not in topics:
+                            skipped.add(cid)
+                        else:
+                            skipped.discard(cid)
+                    else:
                         finished = True
                         break
-        except _read_errors() as exc:
-            self.damage = _describe(exc)
+        except WalkStop as stop:
+            self.damage = stop.reason
+        except KeyError as exc:
+            self.damage = f"damaged record ({exc})"
         except OSError as exc:
             self.damage = f"read error: {exc.strerror or exc}"
         if finished and not self.complete and self.damage is None:
@@ -191,16 +198,3 @@ class McapScan:
             if self.damage is None:
                 self.damage = "file ends without a footer (cut mid-write)"
             log.warning("%s: %s; kept every complete message before it", self.path, self.damage)
-
-
-def _describe(exc: BaseException) -> str:
-    from mcap.exceptions import EndOfFile
-    from mcap.stream_reader import CRCValidationError
-
-    if isinstance(exc, EndOfFile):
-        return "file ends between records (cut mid-write)"
-    if isinstance(exc, struct.error):
-        return "file ends inside a record (cut mid-write)"
-    if isinstance(exc, CRCValidationError):
-        return f"damaged chunk (CRC mismatch): {exc}"
-    return f"damaged record ({type(exc).__name__}: {exc})"

@@ -4,11 +4,14 @@ Every channel uses message encoding "json" with a "jsonschema" schema. Every mes
 `log_time` and `publish_time` are its `t_ns`, and its MCAP `sequence` is the recorder's `seq`
 (0, 1, 2, ... across all channels), so the recorded order is recoverable.
 
-Payloads (floats written with repr, which round-trips float64 exactly; NaN/inf as JSON
-NaN/Infinity):
+Payloads (JSON floats written by json/repr, which round-trips float64 exactly; NaN/inf as
+JSON NaN/Infinity; bytes as base64):
 
   /mavlink/raw  {"t_ns": int, "link": str, "data_b64": str}        raw MAVLink bytes as received
-  /ranges       {"t_ns", "source_id", "target_id", "range_m", "std_m", "link"}   RangeReport
+  /ranges       {"t_ns", "link", "count", "reports_b64"}   the RangeReports of one datagram:
+                `count` packed records (source_id, target_id int32; range_m, std_m float64,
+                little-endian), bit-exact; older files: one {"t_ns", "source_id",
+                "target_id", "range_m", "std_m", "link"} per message (both decode)
   /vehicles     {"t_ns", "robot_id", "is_uav": bool, "link"}                      VehicleSeen
   /truth        {"t_ns", "robot_id", "x_m", "y_m"}                                TruthSample
   /ticks        {"t_ns", "iterations"}                       the engine ran `iterations` here
@@ -21,9 +24,12 @@ NaN/Infinity):
 
 from __future__ import annotations
 
-import base64
+import binascii
 import json
 import math
+import struct
+from itertools import chain
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -39,6 +45,10 @@ CONTROL = "/control"
 ESTIMATES = "/estimates"
 STATS = "/stats"
 SCENE = "/scene"
+
+# one range report inside a /ranges batch: source_id, target_id (int32), range_m, std_m (float64)
+RANGE_RECORD = struct.Struct("<iidd")
+RANGE_RECORD_LAYOUT = "(source_id int32, target_id int32, range_m float64, std_m float64)"
 
 _INT = {"type": "integer"}
 _NUM = {"type": "number"}
@@ -76,13 +86,15 @@ SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
             "dcl_gcs.RangeReport",
             {
                 "t_ns": _INT,
-                "source_id": _INT,
-                "target_id": _INT,
-                "range_m": _NUM,
-                "std_m": _NUM,
                 "link": _STR,
+                "count": _INT,
+                "reports_b64": {"type": "string", "contentEncoding": "base64"},
             },
-            "A decoded range between two vehicles (MAVLink system ids), metres.",
+            "The decoded ranges of one datagram (received on link at t_ns), metres: "
+            "reports_b64 holds `count` little-endian records "
+            f"{RANGE_RECORD_LAYOUT}. "
+            "Files written before batching hold one report per message: "
+            "{t_ns, source_id, target_id, range_m, std_m, link}.",
         ),
     ),
     VEHICLES: (
@@ -154,47 +166,82 @@ def schema_bytes(schema: dict[str, Any]) -> bytes:
     return json.dumps(schema, sort_keys=True).encode()
 
 
-# -- encoders (hot path: raw frames and ranges are formatted by hand, about 5x json.dumps) --
-_LINK_JSON: dict[str, str] = {}
+# -- encoders (hot path: raw frames and range batches are formatted by hand) -----------------
+_LINK_JSON: dict[str, bytes] = {}
 
 
-def _link_json(link: str) -> str:
+def link_json(link: str) -> bytes:
+    """The JSON string literal of `link` (cached: links are few)."""
     s = _LINK_JSON.get(link)
     if s is None:
-        s = json.dumps(link)
+        s = json.dumps(str(link)).encode()
         if len(_LINK_JSON) < 1024:
             _LINK_JSON[link] = s
     return s
 
 
 def encode_raw(t_ns: int, link: str, data: bytes) -> bytes:
-    b64 = base64.b64encode(data).decode("ascii")
-    return f'{{"t_ns":{int(t_ns)},"link":{_link_json(link)},"data_b64":"{b64}"}}'.encode()
+    return b'{"t_ns":%d,"link":%b,"data_b64":"%b"}' % (
+        t_ns,
+        link_json(link),
+        binascii.b2a_base64(data, newline=False),
+    )
 
 
-def _float(x: float) -> str:
-    """repr (exact round trip); NaN/Infinity spelled as Python's json spells them."""
-    x = float(x)
-    return repr(x) if math.isfinite(x) else json.dumps(x)
+_RANGE_FIELDS = attrgetter("source_id", "target_id", "range_m", "std_m")
+_BATCH_STRUCTS: dict[int, struct.Struct] = {}
+
+
+def encode_range_batch(t_ns: int, link: str, reports: list[RangeReport]) -> bytes:
+    """One /ranges message: `reports` (all received at t_ns on link), packed records."""
+    n = len(reports)
+    st = _BATCH_STRUCTS.get(n)
+    if st is None:
+        st = struct.Struct("<" + "iidd" * n)
+        if n <= 4096:
+            _BATCH_STRUCTS[n] = st
+    try:
+        packed = st.pack(*chain.from_iterable(map(_RANGE_FIELDS, reports)))
+    except struct.error:  # numpy scalars and the like: coerce one by one
+        packed = b"".join(
+            RANGE_RECORD.pack(int(r.source_id), int(r.target_id), float(r.range_m), float(r.std_m))
+            for r in reports
+        )
+    return b'{"t_ns":%d,"link":%b,"count":%d,"reports_b64":"%b"}' % (
+        t_ns,
+        link_json(link),
+        n,
+        binascii.b2a_base64(packed, newline=False),
+    )
 
 
 def encode_range(r: RangeReport) -> bytes:
-    return (
-        f'{{"t_ns":{int(r.t_ns)},"source_id":{int(r.source_id)},"target_id":{int(r.target_id)},'
-        f'"range_m":{_float(r.range_m)},"std_m":{_float(r.std_m)},"link":{_link_json(r.link)}}}'
-    ).encode()
+    """A batch of one report."""
+    return encode_range_batch(r.t_ns, r.link, [r])
 
 
 def encode_vehicle(v: VehicleSeen) -> bytes:
-    return json.dumps(
-        {"t_ns": int(v.t_ns), "robot_id": int(v.robot_id), "is_uav": bool(v.is_uav), "link": v.link}
-    ).encode()
+    return b'{"t_ns":%d,"robot_id":%d,"is_uav":%b,"link":%b}' % (
+        v.t_ns,
+        v.robot_id,
+        b"true" if v.is_uav else b"false",
+        link_json(v.link),
+    )
+
+
+def _json_float(x: float) -> bytes:
+    """repr (exact round trip); NaN/Infinity as Python's json spells them."""
+    x = float(x)
+    return repr(x).encode() if math.isfinite(x) else json.dumps(x).encode()
 
 
 def encode_truth(s: TruthSample) -> bytes:
-    return json.dumps(
-        {"t_ns": int(s.t_ns), "robot_id": int(s.robot_id), "x_m": float(s.x_m), "y_m": float(s.y_m)}
-    ).encode()
+    return b'{"t_ns":%d,"robot_id":%d,"x_m":%b,"y_m":%b}' % (
+        s.t_ns,
+        s.robot_id,
+        _json_float(s.x_m),
+        _json_float(s.y_m),
+    )
 
 
 def encode_tick(t_ns: int, iterations: int) -> bytes:
@@ -247,15 +294,27 @@ def _jsonable(obj: Any) -> Any:
 
 
 # -- decoders -------------------------------------------------------------------------------
-def decode_range(p: dict[str, Any]) -> RangeReport:
-    return RangeReport(
-        t_ns=int(p["t_ns"]),
-        source_id=int(p["source_id"]),
-        target_id=int(p["target_id"]),
-        range_m=float(p["range_m"]),
-        std_m=float(p["std_m"]),
-        link=str(p.get("link", "")),
-    )
+def decode_ranges(p: dict[str, Any]) -> list[RangeReport]:
+    """The reports of one /ranges message: a batch, or (older files) a single report.
+    Raises KeyError/TypeError/ValueError/binascii.Error on a malformed payload."""
+    if "reports_b64" not in p:
+        return [
+            RangeReport(
+                t_ns=int(p["t_ns"]),
+                source_id=int(p["source_id"]),
+                target_id=int(p["target_id"]),
+                range_m=float(p["range_m"]),
+                std_m=float(p["std_m"]),
+                link=str(p.get("link", "")),
+            )
+        ]
+    t_ns, link, n = int(p["t_ns"]), str(p["link"]), int(p["count"])
+    packed = binascii.a2b_base64(p["reports_b64"], strict_mode=True)
+    if len(packed) != n * RANGE_RECORD.size:
+        raise ValueError(f"{len(packed)} bytes of reports, expected {n} x {RANGE_RECORD.size}")
+    return [
+        RangeReport(t_ns, a, b, r, sd, link) for a, b, r, sd in RANGE_RECORD.iter_unpack(packed)
+    ]
 
 
 def decode_vehicle(p: dict[str, Any]) -> VehicleSeen:
@@ -274,4 +333,4 @@ def decode_truth(p: dict[str, Any]) -> TruthSample:
 
 
 def decode_raw_data(p: dict[str, Any]) -> bytes:
-    return base64.b64decode(p["data_b64"], validate=True)
+    return binascii.a2b_base64(p["data_b64"], strict_mode=True)

@@ -129,10 +129,11 @@ def test_removed_file_is_reported(tmp_path):
 def test_periodic_flush_makes_an_open_file_readable(tmp_path):
     path = tmp_path / "live.mcap"
     rec = Recorder(path, {"config": {"x": "1"}}, flush_interval_s=0.05)
+    opened = rec.health.bytes_written  # header, metadata, schemas, channels
     for k in range(100):
         rec.tick(k, 20)
     deadline = 50
-    while deadline and rec.health.bytes_written < 300:
+    while deadline and rec.health.bytes_written <= opened:
         import time
 
         time.sleep(0.02)

@@ -1,0 +1,111 @@
+"""Range reports batched per datagram, older one-report files, and the lean writer's file
+read by the plain mcap library."""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from dcl_gcs.events import RangeReport, VehicleSeen
+from logs import schemas as s
+from logs.info import summarize
+from logs.reader import open_session
+from logs.recorder import Recorder
+from logs.replay_source import RawFrame, iter_session_events
+
+
+def _datagram_session(path, rng: np.random.Generator, datagrams: int = 50):
+    """raw_frame then its reports, as Session.on_data does; returns what went in."""
+    sent: list[object] = []
+    with Recorder(path, {}, flush_interval_s=0) as rec:
+        for k in range(datagrams):
+            t = 1_000_000 * (k + 1)
+            data = rng.bytes(int(rng.integers(20, 400)))
+            rec.raw_frame(t, "udp:1", data)
+            sent.append(RawFrame(t, "udp:1", data))
+            if k % 10 == 0:
+                v = VehicleSeen(t, 1 + k % 5, k == 0, "udp:1")
+                rec.event(v)
+                sent.append(v)
+            for _ in range(int(rng.integers(0, 9))):
+                r = RangeReport(
+                    t, 1 + k % 5, int(rng.integers(1, 30)), float(rng.uniform()), 0.01, "udp:1"
+                )
+                rec.event(r)
+                sent.append(r)
+    return sent
+
+
+def test_a_datagrams_reports_are_one_message_and_come_back_exactly(tmp_path):
+    rng = np.random.default_rng(3)
+    path = tmp_path / "d.mcap"
+    sent = _datagram_session(path, rng)
+    back = list(iter_session_events(path, include_events=True))
+    assert back == sent  # order, values and float bits (dataclass equality on floats)
+    n_batches = sum(1 for m in open_session(path).messages([s.RANGES]))
+    datagrams_with_ranges = len({e.t_ns for e in sent if isinstance(e, RangeReport)})
+    assert n_batches == datagrams_with_ranges
+
+
+def test_odd_values_survive_a_batch(tmp_path):
+    path = tmp_path / "odd.mcap"
+    odd = [
+        RangeReport(5, 1, 2, math.nan, 0.0, "l"),
+        RangeReport(5, 1, 3, math.inf, 1e-310, "l"),
+        RangeReport(5, 3, 1, -0.0, 0.25, "l"),
+        RangeReport(5, 4, 1, np.float64(0.1), np.float64(0.2), "l"),  # numpy scalars
+        RangeReport(6, 4, 1, 0.5, 0.1, "other link"),
+    ]
+    with Recorder(path, {}, flush_interval_s=0) as rec:
+        for r in odd:
+            rec.event(r)
+    back = list(iter_session_events(path, include_events=True))
+    assert len(back) == 5 and all(isinstance(e, RangeReport) for e in back)
+    assert math.isnan(back[0].range_m) and back[1].range_m == math.inf
+    assert math.copysign(1.0, back[2].range_m) == -1.0 and back[1].std_m == 1e-310
+    assert (back[3].range_m, back[3].std_m, back[4].link) == (0.1, 0.2, "other link")
+    assert [m.payload["count"] for m in open_session(path).messages([s.RANGES])] == [4, 1]
+
+
+def test_plain_reader_reads_the_batch_payload_as_documented(tmp_path):
+    path = tmp_path / "d.mcap"
+    sent = _datagram_session(path, np.random.default_rng(5), datagrams=20)
+    reports = [e for e in sent if isinstance(e, RangeReport)]
+    got = []
+    with open(path, "rb") as f:
+        for schema, channel, msg in make_reader(f).iter_messages(topics=[s.RANGES]):
+            assert schema.name == "dcl_gcs.RangeReport" and channel.message_encoding == "json"
+            p = json.loads(msg.data)
+            assert msg.log_time == p["t_ns"]
+            for a, b, r, sd in s.RANGE_RECORD.iter_unpack(base64.b64decode(p["reports_b64"])):
+                got.append(RangeReport(p["t_ns"], a, b, r, sd, p["link"]))
+    assert got == reports
+
+
+def test_files_with_one_report_per_message_still_read(tmp_path):
+    """A file as the mcap library wrote them before batching (the golden file is one too)."""
+    path = tmp_path / "old.mcap"
+    old = [RangeReport(10 + k, 1, 2 + k, 0.1 * k, 0.01, "udp:1") for k in range(5)]
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start()
+        name, _schema = s.SCHEMAS[s.RANGES]
+        cid = w.register_channel(s.RANGES, "json", w.register_schema(name, "jsonschema", b"{}"))
+        for r in old:
+            p = {
+                "t_ns": r.t_ns,
+                "source_id": r.source_id,
+                "target_id": r.target_id,
+                "range_m": r.range_m,
+                "std_m": r.std_m,
+                "link": r.link,
+            }
+            w.add_message(cid, r.t_ns, json.dumps(p).encode(), r.t_ns)
+        w.finish()
+    assert list(iter_session_events(path, include_events=True)) == old
+    assert summarize(path).robots == (1, 2, 3, 4, 5, 6)
