@@ -21,10 +21,12 @@ function drawMap(msg) {
   const span = Math.max(x1 - x0, y1 - y0, 1e-6), pad = 30;
   const s = (map.width - 2 * pad) / span;
   const X = (x) => pad + (x - x0) * s, Y = (y) => map.height - pad - (y - y0) * s;
-  mctx.strokeStyle = "#ccc"; mctx.lineWidth = 1;
+  mctx.lineWidth = 1;
+  const isUav = (id) => (info.get(id) || {}).kind === "UAV";
   for (const [a, b] of msg.edges) {
     const pa = pos.get(a), pb = pos.get(b);
     if (!pa || !pb) continue;
+    mctx.strokeStyle = isUav(a) || isUav(b) ? "rgba(214,39,40,0.12)" : "#c8c8c8";
     mctx.beginPath(); mctx.moveTo(X(pa[0]), Y(pa[1])); mctx.lineTo(X(pb[0]), Y(pb[1])); mctx.stroke();
   }
   if (useTruth) {

@@ -41,7 +41,9 @@ def add_parser(sub: Any, name: str) -> None:
     p.add_argument("--radius", type=float, default=0.4, help="sensing radius, m (default 0.4)")
     p.add_argument("--noise", type=float, default=0.01, help="range noise std, m (default 0.01)")
     p.add_argument(
-        "--method", default="dcl-sparse", help="localization method (default dcl-sparse)"
+        "--method",
+        default="dcl-mds",
+        help="localization method (default dcl-mds, the best distributed one; dcl-sparse is the paper's)",
     )
     p.add_argument("--no-record", action="store_true", help="do not record to MCAP")
     p.add_argument(

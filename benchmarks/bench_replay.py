@@ -1,0 +1,50 @@
+"""Replay speed of a recorded 25-robot + UAV, 10 Hz session (target >= 20x real time), and
+what recording costs the live path (target <= 20%), measured in the same run.
+
+    .venv/bin/python benchmarks/bench_replay.py [--seconds 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from bridges.emulator import EmulatorConfig
+from dcl_gcs.app.replay import ReplayOptions, replay_file
+from dcl_gcs.app.synthetic import run_synthetic
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=60.0, help="length of the session (default 60)")
+    args = ap.parse_args()
+    emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "session.mcap"
+        t0 = time.perf_counter()
+        run_synthetic(emu, args.seconds)
+        live_plain = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        session = run_synthetic(emu, args.seconds, record_to=path)
+        live_rec = time.perf_counter() - t0
+        size_mb = path.stat().st_size / 1e6
+        t0 = time.perf_counter()
+        result = replay_file(path, ReplayOptions(verify=True))
+        wall = time.perf_counter() - t0
+    print(f"session: {args.seconds:.0f} s, 25 robots + UAV, 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB")
+    cost = live_rec / live_plain - 1
+    print(
+        f"live path (decode + engine ticks) without recording {live_plain:.2f} s, with {live_rec:.2f} s: "
+        f"recording costs {100 * cost:.0f}%  [{'PASS' if cost <= 0.2 else 'FAIL'} <= 20%]"
+    )
+    speed = args.seconds / wall
+    print(
+        f"replay --verify: {wall:.2f} s for {args.seconds:.0f} s recorded = {speed:.1f}x real time "
+        f"[{'PASS' if speed >= 20 else 'FAIL'} >= 20x]; {result.compared} estimates compared, {result.mismatches} differ"
+    )
+
+
+if __name__ == "__main__":
+    main()
