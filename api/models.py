@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+
+
+def _integral_float_to_int(value: Any) -> Any:
+    """JSON Schema counts 3.0 as an integer; strict pydantic would not."""
+    return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
 class Strict(BaseModel):
@@ -91,13 +96,21 @@ class SessionInfo(BaseModel):
     version: str
 
 
+# The registered methods (dcl_gcs.methods.METHODS; a test keeps the two in step).
+MethodName = Literal["baseline", "emitter", "s1", "dcl-sparse", "central", "dcl-mds"]
+
+
 class ConfigChange(Strict):
     """Fields to change; the others keep their values."""
 
-    method: str | None = None
+    method: MethodName | None = None
     alpha: float | None = Field(default=None, gt=0, lt=2)
     beta: float | None = Field(default=None, ge=0, lt=2)
-    iterations_per_tick: int | None = Field(default=None, ge=1, le=10_000)
+    # an integer as JSON Schema means it: 3 and 3.0 pass; 2.5, "3" and true are 422s
+    # (the constraints must come before the validator to reach the OpenAPI document)
+    iterations_per_tick: (
+        Annotated[int, Field(ge=1, le=10_000), BeforeValidator(_integral_float_to_int)] | None
+    ) = None
     radius_m: float | None = Field(default=None, gt=0, le=1e5)
     edge_ttl_s: float | None = Field(default=None, gt=0, le=1e6)
 

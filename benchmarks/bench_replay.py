@@ -17,8 +17,12 @@ from dcl_gcs.app.synthetic import run_synthetic
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=60.0, help="length of the session (default 60)")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--seconds", type=float, default=60.0, help="length of the session (default 60)"
+    )
     args = ap.parse_args()
     emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -33,7 +37,9 @@ def main() -> None:
         t0 = time.perf_counter()
         result = replay_file(path, ReplayOptions(verify=True))
         wall = time.perf_counter() - t0
-    print(f"session: {args.seconds:.0f} s, 25 robots + UAV, 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB")
+    print(
+        f"session: {args.seconds:.0f} s, 25 robots + UAV, 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB"
+    )
     cost = live_rec / live_plain - 1
     print(
         f"live path (decode + engine ticks) without recording {live_plain:.2f} s, with {live_rec:.2f} s: "

@@ -10,6 +10,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import socket
 import time
 from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
@@ -31,6 +32,11 @@ from dcl_gcs.events import Estimate
 from logs.recorder import Recorder, session_path
 
 log = logging.getLogger(__name__)
+
+# Kernel send buffer of every HTTP/WebSocket connection (accepted sockets inherit it from the
+# listener). Linux otherwise grows it to 4 MiB, which holds a minute of ticks for a stalled
+# client before the hub's drop-oldest queue ever sees it fall behind.
+SEND_BUFFER_BYTES = 32 * 1024
 
 
 def tick_message(
@@ -95,13 +101,25 @@ class _Server:
         )
         self.task: asyncio.Task[None] | None = None
 
+    async def _serve(self) -> None:
+        try:
+            await self.server.serve()
+        except SystemExit:  # uvicorn exits when it cannot bind; the loop must not die of it
+            cfg = self.server.config
+            raise ConfigError(
+                f"HTTP server cannot listen on {cfg.host}:{cfg.port} (address in use?)"
+            ) from None
+
     async def start(self) -> None:
-        self.task = asyncio.create_task(self.server.serve())
+        self.task = asyncio.create_task(self._serve())
         while not self.server.started:
             if self.task.done():
                 exc = self.task.exception()
                 raise ConfigError(f"HTTP server failed to start: {exc or 'port in use?'}")
             await asyncio.sleep(0.01)
+        for s in self.server.servers:
+            for sock in s.sockets:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
 
     @property
     def port(self) -> int:

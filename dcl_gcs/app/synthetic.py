@@ -26,7 +26,9 @@ def run_synthetic(
     signing_key: bytes | None = None,
 ) -> Session:
     """Run the session; returns it (its recorder, if any, is closed)."""
-    recorder = Recorder(record_to, {"synthetic": {"robots": str(emulator.robots)}}) if record_to else None
+    recorder = (
+        Recorder(record_to, {"synthetic": {"robots": str(emulator.robots)}}) if record_to else None
+    )
     session = Session(
         Localizer(engine or EngineConfig(radius_m=emulator.radius_m)),
         Ingest(IngestConfig(signing_key=signing_key)),
