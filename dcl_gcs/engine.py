@@ -8,7 +8,9 @@ never the wall clock, and every random draw comes from the engine's own seeded s
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +45,17 @@ class EngineConfig:
             raise ConfigError(f"edge TTL must be positive, got {self.edge_ttl_s}")
         if not self.init_span_m > 0:
             raise ConfigError(f"init span must be positive, got {self.init_span_m}")
+
+    def changed(self, changes: Mapping[str, Any]) -> EngineConfig:
+        """This config with any of method, alpha, beta, radius_m, edge_ttl_s, seed replaced
+        (other keys are ignored); validated like a new one."""
+        solver = replace(
+            self.solver,
+            alpha=changes.get("alpha", self.solver.alpha),
+            beta=changes.get("beta", self.solver.beta),
+        )
+        keep = {k: changes[k] for k in ("method", "radius_m", "edge_ttl_s", "seed") if k in changes}
+        return replace(self, solver=solver, **keep)
 
 
 @dataclass

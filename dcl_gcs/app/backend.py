@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from dcl_gcs import __version__
@@ -217,21 +216,7 @@ class ServiceBackend:
 
     def configure(self, changes: dict[str, Any]) -> dict[str, Any]:
         sess = self._session
-        cfg = sess.engine.config
-        solver = cfg.solver
-        if "alpha" in changes or "beta" in changes:
-            solver = replace(
-                solver,
-                alpha=changes.get("alpha", solver.alpha),
-                beta=changes.get("beta", solver.beta),
-            )
-        new = replace(
-            cfg,
-            method=changes.get("method", cfg.method),
-            solver=solver,
-            radius_m=changes.get("radius_m", cfg.radius_m),
-            edge_ttl_s=changes.get("edge_ttl_s", cfg.edge_ttl_s),
-        )
+        new = sess.engine.config.changed(changes)
         if "iterations_per_tick" in changes and changes["iterations_per_tick"] < 1:
             raise ConfigError("iterations_per_tick must be >= 1")
         sess.reconfigure(time.time_ns(), new, changes.get("iterations_per_tick"))

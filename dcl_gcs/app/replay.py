@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -56,19 +56,6 @@ class ReplayResult:
         return self.recorded_s / self.wall_s if self.wall_s > 0 else float("inf")
 
 
-def apply_overrides(cfg: EngineConfig, overrides: dict[str, Any]) -> EngineConfig:
-    """The engine config with method/alpha/beta/radius_m/edge_ttl_s replaced where given."""
-    solver = cfg.solver
-    if "alpha" in overrides or "beta" in overrides:
-        solver = replace(
-            solver,
-            alpha=overrides.get("alpha", solver.alpha),
-            beta=overrides.get("beta", solver.beta),
-        )
-    keep = {k: v for k, v in overrides.items() if k in ("method", "radius_m", "edge_ttl_s", "seed")}
-    return replace(cfg, solver=solver, **keep)
-
-
 class Replayer:
     """Drives a Session from recorded events; `step(event)` handles one."""
 
@@ -81,13 +68,15 @@ class Replayer:
         self._last_t = -1
         self.on_session: Callable[[Session], None] | None = None
 
-    def _start(self, config: dict[str, Any]) -> Session:
-        cfg = apply_overrides(
-            engine_config_from_dict(
-                {k: v for k, v in config.items() if k != "iterations_per_tick"}
-            ),
-            self.options.overrides,
+    def _config(self, recorded: dict[str, Any]) -> EngineConfig:
+        """The recorded engine config with this replay's overrides."""
+        cfg = engine_config_from_dict(
+            {k: v for k, v in recorded.items() if k != "iterations_per_tick"}
         )
+        return cfg.changed(self.options.overrides)
+
+    def _start(self, config: dict[str, Any]) -> Session:
+        cfg = self._config(config)
         ipt = int(
             self.options.overrides.get("iterations_per_tick", config.get("iterations_per_tick", 20))
         )
@@ -114,12 +103,7 @@ class Replayer:
             elif ev.action == "reset":
                 self.session.reset(ev.t_ns)
             elif ev.action == "reconfigure":
-                cfg = apply_overrides(
-                    engine_config_from_dict(
-                        {k: v for k, v in ev.config.items() if k != "iterations_per_tick"}
-                    ),
-                    self.options.overrides,
-                )
+                cfg = self._config(ev.config)
                 ipt = ev.config.get("iterations_per_tick")
                 self.session.reconfigure(
                     ev.t_ns, cfg, None if "iterations_per_tick" in self.options.overrides else ipt
