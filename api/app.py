@@ -27,6 +27,7 @@ from api.auth import OpenRead, TokenGuard
 from api.backend import Backend
 from api.hub import Hub
 from api.models import (
+    AlePoint,
     ConfigChange,
     ErrorBody,
     Estimates,
@@ -128,6 +129,14 @@ def create_app(
     )
     def metrics() -> dict[str, Any]:
         return backend.metrics()
+
+    @v1.get(
+        "/metrics/history",
+        response_model=list[AlePoint],
+        summary="ALE over the last ticks (needs truth from the source; oldest first)",
+    )
+    def history() -> list[dict[str, Any]]:
+        return backend.ale_history()
 
     @v1.get("/session", response_model=SessionInfo, summary="Configuration and recording file")
     def session() -> dict[str, Any]:

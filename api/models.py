@@ -73,6 +73,11 @@ class Estimates(BaseModel):
     )
 
 
+class AlePoint(BaseModel):
+    t_ns: int
+    ale: float
+
+
 class Metrics(BaseModel):
     ticks: int
     iterations: int

@@ -89,4 +89,12 @@ function connect() {
   ws.onmessage = (ev) => onTick(JSON.parse(ev.data));
   ws.onclose = () => { $("conn").textContent = "reconnecting…"; $("conn").className = "bad"; setTimeout(connect, 1000); };
 }
-connect();
+// Start the chart from the service's recent history, then follow the stream.
+fetch("/api/v1/metrics/history" + location.search)
+  .then((r) => (r.ok ? r.json() : []))
+  .then((points) => {
+    if (history.length === 0) for (const p of points.slice(-MAX_POINTS)) history.push([p.t_ns, p.ale]);
+    drawChart();
+  })
+  .catch(() => {})
+  .finally(connect);

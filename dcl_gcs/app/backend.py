@@ -169,6 +169,9 @@ class ServiceBackend:
             },
         }
 
+    def ale_history(self) -> list[dict[str, Any]]:
+        return [{"t_ns": t, "ale": a} for t, a in self._session.ale_history]
+
     def session(self) -> dict[str, Any]:
         sess = self._session
         return {

@@ -41,6 +41,14 @@ def test_reads_show_the_swarm(fed_service: Any) -> None:
     assert c.get("/").status_code == 200 and "app.js" in c.get("/").text
 
 
+def test_ale_history_follows_the_ticks(fed_service: Any) -> None:
+    points = client(fed_service).get("/api/v1/metrics/history").json()
+    ticks = fed_service.session.counters.ticks
+    assert 0 < len(points) <= ticks
+    assert [p["t_ns"] for p in points] == sorted(p["t_ns"] for p in points)
+    assert points[-1]["ale"] == fed_service.session.latest_score.ale
+
+
 def test_not_ready_until_links_are_open(fed_service: Any) -> None:
     r = client(fed_service).get("/api/v1/ready")
     assert r.status_code == 503 and r.json() == {"ready": False, "reason": "links not open"}
