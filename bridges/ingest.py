@@ -79,6 +79,7 @@ class Ingest:
         self._streams: dict[tuple[int, int, int], int] = {}
         self._sign_newest = 0
         self._dh_std_m = 2.0**0.5 * self.config.altitude_std_m
+        self._down_ns = int(self.config.down_after_s * 1e9)
 
     # -- input ------------------------------------------------------------------------------
     def feed(self, data: bytes, t_ns: int, link: str) -> list[Event]:
@@ -172,6 +173,10 @@ class Ingest:
         seq = v.per_link.get(link)
         if seq is None:
             seq = v.per_link[link] = SeqCounter()
+        elif v.last_ns >= 0 and t_ns - v.last_ns > self._down_ns:
+            # back after being down: the sequence may have restarted (a reboot) or wrapped any
+            # number of times, so the gap says nothing about loss; count afresh from here
+            seq.last_seq.clear()
         gap = seq.see(f.component_id, f.seq)
         v.packets += 1
         v.lost += gap

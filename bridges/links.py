@@ -16,6 +16,7 @@ import asyncio
 import contextlib
 import logging
 import os
+import socket
 import termios
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +28,9 @@ log = logging.getLogger(__name__)
 
 OnData = Callable[[bytes, str], None]
 KINDS = ("udpin", "udpout", "tcp", "tcpin")
+
+
+UDP_RECV_BUFFER_BYTES = 4 * 1024 * 1024  # capped by net.core.rmem_max
 
 
 @dataclass(frozen=True)
@@ -103,6 +107,10 @@ class _Udp(Link, asyncio.DatagramProtocol):
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport  # type: ignore[assignment]
+        sock = transport.get_extra_info("socket")
+        if sock is not None:  # the default ~200 KiB holds only ~0.1 s of a 200-robot swarm
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECV_BUFFER_BYTES)
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
         if self._remote is None and addr not in self._peers:

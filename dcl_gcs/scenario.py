@@ -99,7 +99,10 @@ def load_formation_csv(path: str | Path) -> np.ndarray:
         rows = [[float(v) for v in ln.split(",")[:2]] for ln in lines]
     except (ValueError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: not a CSV of x,y numbers ({exc})") from None
-    pos = np.asarray(rows, dtype=float).reshape(-1, 2) if rows else np.empty((0, 2))
+    short = next((k for k, r in enumerate(rows) if len(r) != 2), None)
+    if short is not None:
+        raise ConfigError(f"{p}: row {short + 1} has {len(rows[short])} value(s); each row is x,y")
+    pos = np.asarray(rows, dtype=float) if rows else np.empty((0, 2))
     if pos.shape[0] < 3:
         raise ConfigError(f"{p}: need at least 3 positions, found {pos.shape[0]}")
     if not np.isfinite(pos).all():

@@ -16,14 +16,15 @@ from dcl_gcs.errors import DclError
 
 # command name -> module under dcl_gcs.app (imported lazily so `--help` stays instant)
 COMMANDS: dict[str, str] = {
-    "simulate": "simulate_cmd",
+    "demo": "demo_cmd",
+    "serve": "serve_cmd",
     "emulate": "emulate_cmd",
+    "simulate": "simulate_cmd",
+    "replay": "replay_cmd",
     "logs": "logs_cmd",
     "analyze": "analyze_cmd",
     "sweep": "sweep_cmd",
-    "serve": "serve_cmd",
-    "demo": "demo_cmd",
-    "replay": "replay_cmd",
+    "campaign": "campaign_cmd",
 }
 
 

@@ -34,6 +34,10 @@ def test_csv_formation(tmp_path):
     bad.write_text("x,y\n0,zero\n")
     with pytest.raises(ConfigError, match="not a CSV"):
         load_formation_csv(bad)
+    for text in ("x\n1\n2\n3\n", "0,0\n1,0\n2\n3,3\n"):  # one column; a ragged row
+        bad.write_text(text)
+        with pytest.raises(ConfigError, match="each row is x,y"):
+            load_formation_csv(bad)
     with pytest.raises(ConfigError, match="not found"):
         load_formation_csv(tmp_path / "missing.csv")
 

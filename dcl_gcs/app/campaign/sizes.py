@@ -1,0 +1,61 @@
+"""How big each campaign case runs: the CI default, `--long` (the issue's sizes), and tiny
+(the test that proves every case still runs)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """soak_s: load soak length; soak_robots: UGVs beside the UAV; ws_clients: clients per
+    churn round; ws_rounds: churn rounds; fuzz_datagrams: mutated and random datagrams;
+    hypothesis_examples: hypothesis-drawn datagrams (part of fuzz); api_examples:
+    schemathesis examples per operation and mode; fault_s: length of a synthetic fault run;
+    flood_frames: forged frames of the signing flood."""
+
+    long: bool = False
+    soak_s: float = 60.0
+    soak_robots: int = 200
+    ws_clients: int = 100
+    ws_rounds: int = 5
+    fuzz_datagrams: int = 20_000
+    hypothesis_examples: int = 1_000
+    api_examples: int = 8
+    fault_s: float = 20.0
+    flood_frames: int = 20_000
+    kill_after_s: float = 3.5
+
+
+CI = Sizes()
+LONG = Sizes(
+    long=True,
+    soak_s=600.0,
+    ws_rounds=30,
+    fuzz_datagrams=120_000,
+    hypothesis_examples=5_000,
+    api_examples=40,
+    fault_s=60.0,
+    flood_frames=100_000,
+)
+TINY = Sizes(
+    soak_s=4.0,
+    soak_robots=30,
+    ws_clients=10,
+    ws_rounds=1,
+    fuzz_datagrams=500,
+    hypothesis_examples=50,
+    api_examples=1,
+    fault_s=20.0,
+    flood_frames=500,
+    kill_after_s=2.5,
+)
+
+
+def rss_bytes() -> int:
+    """Resident set size of this process now (VmRSS of /proc/self/status)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) * 1024
+    return 0
