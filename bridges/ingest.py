@@ -247,6 +247,11 @@ class Ingest:
         out.append(rep)
 
     # -- output -----------------------------------------------------------------------------
+    def altitude_m(self, system_id: int) -> float | None:
+        """The latest altitude `system_id` reported (None if it never did)."""
+        v = self._vehicles.get(system_id)
+        return None if v is None else v.altitude_m
+
     def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
         """Every vehicle heard (a vehicle HEARTBEAT or a range), by system id."""
         down = self.config.down_after_s

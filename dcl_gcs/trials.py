@@ -115,7 +115,8 @@ def run_batch(
     in cache (measured ~30% faster per trial than one union of 1,000 trials).
     A trial that diverges is reported with diverged=True and NaN figures; the others go on.
     on_iteration(it, estimates) is called at 0 and every `record_every` iterations, in
-    order, with every trial's (n, 2) estimate (for ALE-over-iterations curves).
+    order, with every trial's (n, 2) estimate (for ALE-over-iterations curves); a method
+    that is not batchable runs trial by trial and reports only its final estimates.
     """
     method = get_method(method_name)
     if cfg.order != "synchronous" or not method.batchable:

@@ -18,7 +18,6 @@ from dcl_gcs.app.options import (
     scenario_from,
     solver_from,
 )
-from dcl_gcs.methods import METHODS
 from dcl_gcs.trials import TrialResult, run_batch
 
 EXAMPLES = """examples:
@@ -127,6 +126,3 @@ def run(args: argparse.Namespace) -> int:
         plot_formation(first, mine, args.plot)
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0
-
-
-__all__ = ["METHODS", "add_parser", "run"]

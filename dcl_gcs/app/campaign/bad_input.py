@@ -32,6 +32,26 @@ def _ranges(events: list[Event]) -> list[Key]:
     ]
 
 
+def _changed_by_telemetry(
+    missing: Counter[Key], more: Counter[Key], fuzzed: Ingest, ref: Ingest
+) -> bool:
+    """Whether every missing range came back with another value, for robots whose altitude
+    the fuzzed ingest holds differently from the reference (valid telemetry in the fuzz)."""
+
+    def pairs(c: Counter[Key]) -> Counter[tuple[int, int]]:
+        return Counter((k[0], k[1]) for k in c.elements())
+
+    if pairs(missing) - pairs(more):  # some pair did not come back at all
+        return False
+    robots = {k[0] for k in missing} | {k[1] for k in missing}
+    return any(fuzzed.altitude_m(r) != ref.altitude_m(r) for r in robots)
+
+
+def _straddling_frame(mixed: bytes, bad: bytes, good: bytes) -> bool:
+    """Whether a frame accepted from `mixed` is made of bytes from both `bad` and `good`."""
+    return any(f.raw not in bad and f.raw not in good for f in _frames(mixed))
+
+
 def _frame(msg_id: int, payload: bytes, system_id: int, seq: int) -> bytes:
     """A CRC-valid MAVLink 2 frame around any payload (the values are whatever it holds)."""
     crc_extra = dialect().mavlink_map[msg_id].crc_extra
@@ -128,7 +148,7 @@ def fuzz(sizes: Sizes) -> Row:
     bad_values = _bad_values()
     hyp = _hypothesis_datagrams(sizes.hypothesis_examples)
     fuzzed, ref = Ingest(), Ingest()
-    lost = extra_bad = extra = 0
+    lost = extra_bad = extra = changed = collided = 0
     kinds: Counter[str] = Counter()
     n = sizes.fuzz_datagrams
     t_ns = T0_NS
@@ -154,7 +174,18 @@ def fuzz(sizes: Sizes) -> Row:
         got = _ranges(got_events)
         missing = Counter(expect) - Counter(got)
         more = Counter(got) - Counter(expect)
-        lost += sum(missing.values())
+        n_missing = sum(missing.values())
+        if missing and _changed_by_telemetry(missing, more, fuzzed, ref):
+            # a CRC-valid ALTITUDE / GLOBAL_POSITION_INT among the fuzz set a vehicle's
+            # altitude: its later ranges come out converted to horizontal, none is lost
+            changed += n_missing
+            extra -= n_missing  # their converted copies are in `more`
+        elif missing and _straddling_frame(mixed, bad, good):
+            # a CRC-16 collision: bytes across the bad/good boundary pass as one frame and
+            # eat the valid frame's start (bytes alone cannot tell which frame was real)
+            collided += n_missing
+        else:
+            lost += n_missing
         extra += sum(more.values())
         extra_bad += sum(
             1 for s, t, r, sd in more.elements()
@@ -172,6 +203,8 @@ def fuzz(sizes: Sizes) -> Row:
         "datagrams": n,
         "kinds": dict(kinds),
         "valid_ranges_lost": lost,
+        "ranges_changed_by_fuzzed_altitude": changed,
+        "ranges_lost_to_crc_collisions": collided,
         "extra_ranges": extra,
         "extra_bad_ranges": extra_bad,
         "internal_errors": internal,
@@ -196,7 +229,9 @@ def fuzz(sizes: Sizes) -> Row:
         f"{n} datagrams ({kinds['hypothesis']} hypothesis, {kinds['mutated']} mutated, "
         f"{kinds['bad_value']} bad values)",
         f"{lost} valid ranges; {extra_bad} bad values let through; {internal} exceptions "
-        f"({extra} random-payload ranges with valid values accepted)",
+        f"({extra} random-payload ranges with valid values accepted; {changed} valid ranges "
+        "converted to horizontal after a fuzzed, CRC-valid altitude report; "
+        f"{collided} lost to CRC-16 collisions across the bad/good boundary)",
         failed,
         f,
         sizes.long,
