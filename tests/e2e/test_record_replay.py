@@ -4,18 +4,14 @@ and a recording service killed with SIGKILL, then salvaged."""
 from __future__ import annotations
 
 import asyncio
-import os
-import signal
 import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
 
 from bridges.emulator import EmulatorConfig, run_emulator
+from dcl_gcs.app.campaign.faults import record_then_kill
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.main import main
 from dcl_gcs.app.replay import Replayer, ReplayOptions, replay_file
@@ -123,38 +119,7 @@ def test_replay_of_a_missing_or_bad_file_is_one_line(
 
 
 def test_sigkill_mid_session_then_recover_loses_at_most_about_a_second(tmp_path: Path) -> None:
-    port = free_udp_port()
-    exe = [sys.executable, "-m", "dcl_gcs.app.main"]
-    serve = subprocess.Popen(
-        [
-            *exe,
-            "serve",
-            "--port",
-            "0",
-            "--link",
-            f"udpin:127.0.0.1:{port}",
-            "--record-dir",
-            str(tmp_path),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert serve.stdout is not None
-        assert "serving" in serve.stdout.readline()
-        emu = subprocess.Popen(
-            [*exe, "emulate", "--to", f"udpout:127.0.0.1:{port}", "--duration", "6"],
-            stdout=subprocess.DEVNULL,
-        )
-        time.sleep(3.5)
-        killed_ns = time.time_ns()
-        os.kill(serve.pid, signal.SIGKILL)
-        serve.wait(5)
-        emu.wait(10)
-    finally:
-        serve.kill()
-    cut = next(tmp_path.glob("session-*.mcap"))
+    cut, killed_ns = record_then_kill(tmp_path, 3.5)
     fixed = tmp_path / "fixed.mcap"
     report = recover(cut, fixed)
     assert report.messages > 1000

@@ -29,6 +29,7 @@ from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
+from dcl_gcs.errors import ConfigError
 
 NS = 1_000_000_000
 T0_NS = 1_700_000_000_000_000_000
@@ -38,55 +39,64 @@ ALE_SLACK = 1.5  # a fault run's final ALE may be this much of the clean run's (
 
 
 # -- SIGKILL ---------------------------------------------------------------------------------
+CLI = [sys.executable, "-m", "dcl_gcs.app.main"]
+
+
+def record_then_kill(rec_dir: Path, kill_after_s: float) -> tuple[Path, int]:
+    """Run `dcl-gcs serve` recording into rec_dir beside `dcl-gcs emulate`, SIGKILL the
+    service after kill_after_s; returns (the cut recording, the kill time in ns)."""
+    port = free_udp_port()
+    serve = subprocess.Popen(
+        [
+            *CLI,
+            "serve",
+            "--port",
+            "0",
+            "--link",
+            f"udpin:127.0.0.1:{port}",
+            "--record-dir",
+            str(rec_dir),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        line = serve.stdout.readline() if serve.stdout is not None else ""
+        if "serving" not in line:
+            raise ConfigError(f"dcl-gcs serve did not start (said {line.strip()!r})")
+        emu = subprocess.Popen(
+            [
+                *CLI,
+                "emulate",
+                "--to",
+                f"udpout:127.0.0.1:{port}",
+                "--duration",
+                str(kill_after_s + 2),
+            ],
+            stdout=subprocess.DEVNULL,
+        )
+        time.sleep(kill_after_s)
+        killed_ns = time.time_ns()
+        os.kill(serve.pid, signal.SIGKILL)
+        serve.wait(5)
+        emu.wait(15)
+    finally:
+        serve.kill()
+    return next(rec_dir.glob("session-*.mcap")), killed_ns
+
+
 def sigkill(sizes: Sizes) -> Row:
     """`dcl-gcs serve` recording beside `dcl-gcs emulate`, SIGKILLed, then `logs recover`."""
     from logs.reader import open_session
     from logs.salvage import recover
 
-    exe = [sys.executable, "-m", "dcl_gcs.app.main"]
-    port = free_udp_port()
     with tempfile.TemporaryDirectory(prefix="dcl-kill-") as tmp:
         rec_dir = Path(tmp)
-        serve = subprocess.Popen(
-            [
-                *exe,
-                "serve",
-                "--port",
-                "0",
-                "--link",
-                f"udpin:127.0.0.1:{port}",
-                "--record-dir",
-                str(rec_dir),
-            ],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-        )
-        try:
-            assert serve.stdout is not None
-            serve.stdout.readline()
-            emu = subprocess.Popen(
-                [
-                    *exe,
-                    "emulate",
-                    "--to",
-                    f"udpout:127.0.0.1:{port}",
-                    "--duration",
-                    str(sizes.kill_after_s + 2),
-                ],
-                stdout=subprocess.DEVNULL,
-            )
-            time.sleep(sizes.kill_after_s)
-            killed_ns = time.time_ns()
-            os.kill(serve.pid, signal.SIGKILL)
-            serve.wait(5)
-            emu.wait(15)
-        finally:
-            serve.kill()
-        cut = next(rec_dir.glob("session-*.mcap"))
+        cut, killed_ns = record_then_kill(rec_dir, sizes.kill_after_s)
         fixed = rec_dir / "fixed.mcap"
         rc = subprocess.run(
-            [*exe, "logs", "recover", str(cut), "-o", str(fixed)], capture_output=True, text=True
+            [*CLI, "logs", "recover", str(cut), "-o", str(fixed)], capture_output=True, text=True
         ).returncode
         report = recover(cut, rec_dir / "again.mcap")
         log = open_session(fixed)
