@@ -23,22 +23,27 @@ def _runs(files: list[FileAnalysis]) -> list[RunAnalysis]:
     return [r for f in files for r in f.runs]
 
 
-def plot_ale(files: list[FileAnalysis], out: Path) -> Path:
-    """ALE over time, one line per (file, method); log scale."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for r in _runs(files):
-        ax.plot(r.t_s, r.ale, lw=1.2, label=r.label)
+def _finish_time_plot(plt: Any, fig: Any, ax: Any, out: Path, ylabel: str, title: str) -> Path:
+    """Log y, time x, grid, legend; saved to `out` and closed."""
     ax.set_yscale("log")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("ALE (m, sum over ordered pairs)")
-    ax.set_title("Average localization error over time")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def plot_ale(files: list[FileAnalysis], out: Path) -> Path:
+    """ALE over time, one line per (file, method); log scale."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for r in _runs(files):
+        ax.plot(r.t_s, r.ale, lw=1.2, label=r.label)
+    return _finish_time_plot(plt, fig, ax, out, "ALE (m, sum over ordered pairs)", "Average localization error over time")
 
 
 def plot_rmse(files: list[FileAnalysis], out: Path) -> Path:
@@ -51,16 +56,7 @@ def plot_rmse(files: list[FileAnalysis], out: Path) -> Path:
             ax.axhline(
                 r.crlb_rmse_m, ls="--", lw=1.0, color=line.get_color(), label=f"CRLB {r.path.stem}"
             )
-    ax.set_yscale("log")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("aligned RMSE (m)")
-    ax.set_title("Aligned RMSE over time (dashed: Cramér–Rao bound)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _finish_time_plot(plt, fig, ax, out, "aligned RMSE (m)", "Aligned RMSE over time (dashed: Cramér–Rao bound)")
 
 
 def plot_per_robot(files: list[FileAnalysis], out: Path, flip_error_m: float) -> Path:

@@ -4,14 +4,13 @@ import pytest
 from dcl_gcs import central
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import RangeReport
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.metrics import ale, crlb_rmse
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import Problem, SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, run_trial
+from tests.dcl_gcs.driving import drive
 
-SEC = 1_000_000_000
 CFG = SolverConfig()
 
 
@@ -66,18 +65,6 @@ def test_non_neighbour_pairs_are_the_complement_of_the_edges():
 def test_wrong_start_shape_is_a_config_error():
     with pytest.raises(ConfigError, match="start estimate"):
         central.solve(chain_problem(), np.zeros((2, 2)), CFG, None)
-
-
-def drive(eng, sc, ticks, k=20):
-    eng.add_robot(sc.emitter + 1, is_uav=True)
-    g = measured_graph(sc)
-    est = None
-    for t in range(ticks):
-        now = t * SEC // 10
-        for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
-            eng.add_range(RangeReport(now, int(i) + 1, int(j) + 1, float(z), 0.05, "t"))
-        est = eng.step(k, now)
-    return est
 
 
 def test_warm_start_through_the_localizer_converges_and_keeps_its_frame():

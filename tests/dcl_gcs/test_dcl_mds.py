@@ -6,14 +6,13 @@ from scipy.sparse.csgraph import shortest_path
 from dcl_gcs import dcl_mds
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import RangeReport
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.metrics import ale, crlb_rmse
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, run_trial
+from tests.dcl_gcs.driving import drive
 
-SEC = 1_000_000_000
 CFG = SolverConfig()
 
 
@@ -109,18 +108,6 @@ def test_wrong_start_shape_is_a_config_error():
     sc = make_scenario(radius_m=0.4, seed=0)
     with pytest.raises(ConfigError, match="start estimate"):
         dcl_mds.solve(problem_of(sc), np.zeros((3, 2)), CFG, 10)
-
-
-def drive(eng, sc, ticks, k=20):
-    eng.add_robot(sc.emitter + 1, is_uav=True)
-    g = measured_graph(sc)
-    est = None
-    for t in range(ticks):
-        now = t * SEC // 10
-        for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
-            eng.add_range(RangeReport(now, int(i) + 1, int(j) + 1, float(z), 0.05, "t"))
-        est = eng.step(k, now)
-    return est
 
 
 def test_warm_start_through_the_localizer_converges_and_keeps_its_frame():

@@ -6,31 +6,7 @@ from dcl_gcs.errors import ConfigError, UnknownRobotError
 from dcl_gcs.events import RangeReport, horizontal_range
 from dcl_gcs.metrics import ale
 from dcl_gcs.scenario import make_scenario
-from dcl_gcs.trials import measured_graph
-
-SEC = 1_000_000_000
-
-
-def reports_for(sc, t_ns):
-    """Both ends report every measured edge; ids are 1-based like MAVLink system ids."""
-    g = measured_graph(sc)
-    out = []
-    for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
-        out.append(RangeReport(t_ns, int(i) + 1, int(j) + 1, float(z), 0.01, "test"))
-        out.append(RangeReport(t_ns, int(j) + 1, int(i) + 1, float(z), 0.01, "test"))
-    return out
-
-
-def drive(engine, sc, ticks=60, k=20):
-    if sc.emitter is not None:
-        engine.add_robot(sc.emitter + 1, is_uav=True)
-    est = None
-    for t in range(ticks):
-        now = t * SEC // 10
-        for r in reports_for(sc, now):
-            engine.add_range(r)
-        est = engine.step(k, now)
-    return est
+from tests.dcl_gcs.driving import SEC, drive
 
 
 def truth_in_engine_order(sc, est):

@@ -5,12 +5,10 @@ import numpy as np
 import pytest
 
 from dcl_gcs.engine import EngineConfig, Localizer
-from dcl_gcs.events import RangeReport
 from dcl_gcs.metrics import ale
 from dcl_gcs.scenario import make_scenario
-from dcl_gcs.trials import measured_graph
+from tests.dcl_gcs.driving import SEC, reports_for
 
-SEC = 1_000_000_000
 TICKS = 50
 K = 20
 
@@ -20,10 +18,8 @@ def scenario(seed=0):
 
 
 def feed(engine, sc, now_ns):
-    g = measured_graph(sc)
-    for i, j, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True):
-        engine.add_range(RangeReport(now_ns, int(i) + 1, int(j) + 1, float(z), 0.01, "test"))
-        engine.add_range(RangeReport(now_ns, int(j) + 1, int(i) + 1, float(z), 0.01, "test"))
+    for r in reports_for(sc, now_ns):
+        engine.add_range(r)
 
 
 def run(method, sc, ticks=TICKS):
