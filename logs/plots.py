@@ -43,7 +43,9 @@ def plot_ale(files: list[FileAnalysis], out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     for r in _runs(files):
         ax.plot(r.t_s, r.ale, lw=1.2, label=r.label)
-    return _finish_time_plot(plt, fig, ax, out, "ALE (m, sum over ordered pairs)", "Average localization error over time")
+    return _finish_time_plot(
+        plt, fig, ax, out, "ALE (m, sum over ordered pairs)", "Average localization error over time"
+    )
 
 
 def plot_rmse(files: list[FileAnalysis], out: Path) -> Path:
@@ -56,7 +58,9 @@ def plot_rmse(files: list[FileAnalysis], out: Path) -> Path:
             ax.axhline(
                 r.crlb_rmse_m, ls="--", lw=1.0, color=line.get_color(), label=f"CRLB {r.path.stem}"
             )
-    return _finish_time_plot(plt, fig, ax, out, "aligned RMSE (m)", "Aligned RMSE over time (dashed: Cramér–Rao bound)")
+    return _finish_time_plot(
+        plt, fig, ax, out, "aligned RMSE (m)", "Aligned RMSE over time (dashed: Cramér–Rao bound)"
+    )
 
 
 def plot_per_robot(files: list[FileAnalysis], out: Path, flip_error_m: float) -> Path:
