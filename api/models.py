@@ -114,10 +114,10 @@ class ConfigChange(Strict):
     # an integer as JSON Schema means it: 3 and 3.0 pass; 2.5, "3" and true are 422s
     # (the constraints must come before the validator to reach the OpenAPI document)
     iterations_per_tick: (
-        Annotated[int, Field(ge=1, le=10_000), BeforeValidator(_integral_float_to_int)] | None
+        Annotated[int, Field(ge=1, le=1000), BeforeValidator(_integral_float_to_int)] | None
     ) = None
     radius_m: float | None = Field(default=None, gt=0, le=1e5)
-    edge_ttl_s: float | None = Field(default=None, gt=0, le=1e6)
+    edge_ttl_s: float | None = Field(default=None, gt=0, le=3600)
 
 
 class Recording(BaseModel):

@@ -8,8 +8,9 @@ never the wall clock, and every random draw comes from the engine's own seeded s
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,8 @@ from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import SolverConfig
 
 log = logging.getLogger(__name__)
+
+MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
 
 
 @dataclass(frozen=True)
@@ -41,8 +44,8 @@ class EngineConfig:
         get_method(self.method)
         if not self.radius_m > 0:
             raise ConfigError(f"radius must be positive, got {self.radius_m}")
-        if not self.edge_ttl_s > 0:
-            raise ConfigError(f"edge TTL must be positive, got {self.edge_ttl_s}")
+        if not 0 < self.edge_ttl_s <= MAX_EDGE_TTL_S:
+            raise ConfigError(f"edge TTL must be in (0, {MAX_EDGE_TTL_S:g}] s, got {self.edge_ttl_s}")
         if not self.init_span_m > 0:
             raise ConfigError(f"init span must be positive, got {self.init_span_m}")
 
@@ -56,6 +59,19 @@ class EngineConfig:
         )
         keep = {k: changes[k] for k in ("method", "radius_m", "edge_ttl_s", "seed") if k in changes}
         return replace(self, solver=solver, **keep)
+
+
+def engine_config_to_dict(cfg: EngineConfig) -> dict[str, Any]:
+    """A plain, JSON-ready mapping (what recordings hold)."""
+    return asdict(cfg)
+
+
+def engine_config_from_dict(d: Mapping[str, Any]) -> EngineConfig:
+    """The config a mapping describes; keys that are not engine fields (the session's
+    `iterations_per_tick`, `chunk_iterations`) are ignored, missing ones take defaults."""
+    names = {f for f in EngineConfig.__dataclass_fields__ if f != "solver"}
+    solver = SolverConfig(**dict(d.get("solver") or {}))
+    return EngineConfig(solver=solver, **{k: v for k, v in d.items() if k in names})
 
 
 @dataclass
@@ -194,22 +210,41 @@ class Localizer:
 
     def step(self, k: int, now_ns: int) -> Estimate:
         """Expire stale edges, run k iterations warm-started, and return the estimate."""
+        return self.run_tick(k, now_ns)[0]
+
+    def run_tick(
+        self, k: int, now_ns: int, chunk: int | None = None, budget_s: float | None = None
+    ) -> tuple[Estimate, int]:
+        """Expire stale edges, run up to k iterations warm-started; (estimate, iterations run).
+
+        chunk: run the iterations in solves of `chunk` (None: one solve of k, as recordings
+        made before chunks replay). budget_s: stop between chunks once this much wall time
+        has passed (at least one chunk always runs). The count returned includes a chunk
+        that diverged, so replaying that count reproduces the tick exactly.
+        """
         self.expire(now_ns)
         cfg = self.config
         method = get_method(cfg.method)
+        done = 0
         if self._edges and k > 0:
-            solver = replace(cfg.solver, iterations=k)
+            size = k if chunk is None else max(1, min(chunk, k))
+            solver = replace(cfg.solver, iterations=size)
             problem = build_problem(self.graph(), method, solver, cfg.radius_m)
-            try:
-                res = method.solve(problem, self._pos, solver, k)
-            except DivergenceError as exc:
-                self.divergences += 1
-                log.warning("engine diverged (%s); restarting from random estimates", exc)
-                n = len(self._ids)
-                self._pos = self._rng.uniform(0.0, cfg.init_span_m, size=(n, 2))
-            else:
+            t0 = time.perf_counter()
+            while done < k:
+                n = min(size, k - done)
+                done += n
+                try:
+                    res = method.solve(problem, self._pos, replace(solver, iterations=n), n)
+                except DivergenceError as exc:
+                    self.divergences += 1
+                    log.warning("engine diverged (%s); restarting from random estimates", exc)
+                    self._pos = self._rng.uniform(0.0, cfg.init_span_m, size=(len(self._ids), 2))
+                    break
                 self._pos = res.estimate_m
                 self.residual_m = res.residual_m
-                self.iterations += k
+                self.iterations += n
+                if budget_s is not None and time.perf_counter() - t0 >= budget_s:
+                    break
         self.tick += 1
-        return self.estimate(now_ns)
+        return self.estimate(now_ns), done

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -65,6 +66,48 @@ class TruthSample:
 
 
 Event = RangeReport | VehicleSeen | TruthSample
+
+
+@dataclass(frozen=True)
+class RawFrame:
+    """Bytes as received on `link` at `t_ns` (a datagram, or a chunk of a stream)."""
+
+    t_ns: int
+    link: str
+    data: bytes
+    peer: object = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Run the engine at `t_ns`.
+
+    iterations: how many (None: the session's iterations per tick); budget_s: wall time
+    the tick may take before it is cut short between chunks (None: no limit; live only,
+    the iterations actually run are what gets recorded).
+    """
+
+    t_ns: int
+    iterations: int | None = None
+    budget_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Control:
+    """An operator action on the engine and the engine config after it.
+
+    action: "start" (a new session: the engine restarts with `config`), "reconfigure"
+    (method or gains change, estimates kept) or "reset" (forget robots and edges).
+    config: the engine config as a plain mapping (see `engine_config_from_dict`), with the
+    session's `iterations_per_tick` and `chunk_iterations`.
+    """
+
+    t_ns: int
+    action: str
+    config: dict[str, Any] = field(default_factory=dict, hash=False)
+
+
+SessionEvent = Event | RawFrame | Tick | Control
 
 
 @dataclass(frozen=True)

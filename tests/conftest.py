@@ -11,33 +11,29 @@ import pytest
 
 from bridges.emulator import EmulatorConfig, Swarm
 from dcl_gcs.app.config import ServiceConfig
+from dcl_gcs.app.driver import drive
+from dcl_gcs.app.session import Session
+from dcl_gcs.app.sources import synthetic_events
 
 TOKEN = "test-token"
 LINK = "udpin:127.0.0.1:14550"
 
 
-def feed_swarm(service: object, robots: int = 9, duration_s: float = 1.0) -> None:
-    """Feed the emulator's real MAVLink datagrams (stamped in the last seconds of wall time)
-    into `service.session`, ticking every 100 ms of their time."""
-    session = service.session  # type: ignore[attr-defined]
+def feed_swarm(session: Session, robots: int = 9, duration_s: float = 1.0) -> None:
+    """Drive the emulator's real MAVLink datagrams (stamped in the last seconds of wall
+    time) into `session`, ticking every 100 ms of their time."""
     swarm = Swarm(EmulatorConfig(robots=robots, radius_m=0.6, noise_std_m=0.01, seed=3))
     t0 = time.time_ns() - int((duration_s + 1) * 1e9)
-    next_tick = t0
-    for dg in swarm.datagrams(duration_s, t0_ns=t0):
-        while dg.t_ns >= next_tick:
-            session.tick(next_tick)
-            next_tick += 100_000_000
-        session.on_data(dg.data, dg.t_ns, LINK)
-    session.tick(next_tick)
+    drive(session, synthetic_events(swarm, duration_s, t0, link=LINK, first_tick_ns=t0))
 
 
 @pytest.fixture
 def fed_service(tmp_path: Path) -> Iterator[Any]:
     """A Service with a token, recordings under tmp_path, 9 robots' worth of data in it."""
-    from dcl_gcs.app.service import Service
+    from dcl_gcs.app.service import live_service
 
     cfg = ServiceConfig(links=(LINK,), port=0, record=False, record_dir=str(tmp_path), token=TOKEN)
-    service = Service(cfg)
-    feed_swarm(service)
+    service = live_service(cfg)
+    feed_swarm(service.session)
     yield service
-    service.stop_recording()
+    service.recording.stop()

@@ -6,7 +6,11 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from dcl_gcs import __version__
-from dcl_gcs.errors import ConfigError
+from dcl_gcs.app.session import check_iterations
+from dcl_gcs.engine import engine_config_to_dict
+from dcl_gcs.events import Control
+
+CONTROL_TIMEOUT_S = 5.0
 
 if TYPE_CHECKING:
     from dcl_gcs.app.service import Service
@@ -14,17 +18,7 @@ if TYPE_CHECKING:
 
 
 def _recording(service: Service) -> dict[str, Any]:
-    rec = service.recorder
-    if rec is None:
-        return {"active": False, "path": None, "ok": True, "error": None, "messages": 0}
-    h = rec.health
-    return {
-        "active": True,
-        "path": str(h.path),
-        "ok": h.ok,
-        "error": h.error,
-        "messages": h.messages,
-    }
+    return service.recording.status()
 
 
 class ServiceBackend:
@@ -53,11 +47,11 @@ class ServiceBackend:
         }
 
     def ready(self) -> tuple[bool, str]:
-        if not self.s.links:
+        if not self.s.links.open_count:
             return False, "links not open"
         if self._session.counters.ticks == 0:
             return False, "engine has not ticked yet"
-        return True, f"{len(self.s.links)} link(s) open, ticking"
+        return True, f"{self.s.links.open_count} link(s) open, ticking"
 
     def robots(self) -> list[dict[str, Any]]:
         now = time.time_ns()
@@ -159,7 +153,7 @@ class ServiceBackend:
                 "truth_samples": c.truth_samples,
                 "packets": int(stats.get("packets", 0)),
                 "lost": int(stats.get("lost", 0)),
-                "late_ticks": self.s.late_ticks,
+                "late_ticks": self.s.ticker.late_ticks,
             },
             "rejected": rejected,
             "websocket": {
@@ -220,27 +214,22 @@ class ServiceBackend:
     def configure(self, changes: dict[str, Any]) -> dict[str, Any]:
         sess = self._session
         new = sess.engine.config.changed(changes)
-        if "iterations_per_tick" in changes and changes["iterations_per_tick"] < 1:
-            raise ConfigError("iterations_per_tick must be >= 1")
-        sess.reconfigure(time.time_ns(), new, changes.get("iterations_per_tick"))
+        ipt = changes.get("iterations_per_tick")
+        if ipt is not None:
+            check_iterations(ipt)
+        config = {**engine_config_to_dict(new)}
+        if ipt is not None:
+            config["iterations_per_tick"] = ipt
+        ev = Control(time.time_ns(), "reconfigure", config)
+        self.s.ticker.call(lambda: sess.control(ev)).result(CONTROL_TIMEOUT_S)
         return self.session()
 
     def reset(self) -> None:
-        self._session.reset(time.time_ns())
+        ev = Control(time.time_ns(), "reset", {})
+        self.s.ticker.call(lambda: self._session.control(ev)).result(CONTROL_TIMEOUT_S)
 
     def start_recording(self) -> dict[str, Any]:
-        self.s.start_recording()
-        return _recording(self.s)
+        return self.s.recording.start()
 
     def stop_recording(self) -> dict[str, Any]:
-        rec = self.s.stop_recording()
-        if rec is None:
-            return _recording(self.s)
-        h = rec.health
-        return {
-            "active": False,
-            "path": str(h.path),
-            "ok": h.ok,
-            "error": h.error,
-            "messages": h.messages,
-        }
+        return self.s.recording.stop()

@@ -57,7 +57,7 @@ def add_parser(sub: Any, name: str) -> None:
 
 async def demo(args: argparse.Namespace) -> int:
     from bridges.emulator import EmulatorConfig, run_emulator
-    from dcl_gcs.app.service import Service
+    from dcl_gcs.app.service import live_service
 
     config = ServiceConfig(
         links=(f"udpin:127.0.0.1:{args.mavlink_port}",),
@@ -68,7 +68,7 @@ async def demo(args: argparse.Namespace) -> int:
         record_dir=args.record_dir,
     )
     emu = EmulatorConfig(robots=args.robots, radius_m=args.radius, noise_std_m=args.noise)
-    service = Service(config)
+    service = live_service(config)
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -77,7 +77,7 @@ async def demo(args: argparse.Namespace) -> int:
         loop.call_later(args.duration, stop.set)
     svc = await service.start(stop)
     swarm = asyncio.create_task(run_emulator(emu, f"udpout:127.0.0.1:{args.mavlink_port}", stop))
-    rec = service.recorder.path if service.recorder else "off"
+    rec = service.recording.status()["path"] or "off"
     print(
         f"dcl-gcs demo: live page http://127.0.0.1:{service.http_port}/  "
         f"({args.robots} robots incl. 1 UAV, R = {args.radius} m, noise {args.noise} m; recording: {rec}). Ctrl-C stops.",

@@ -1,53 +1,47 @@
-"""`replay --serve`: the replay drives a session while the API and live page serve it."""
+"""`replay --serve`: the replay drives its session on the engine thread, paced, while the
+API and live page serve it: the same parts as a live service, a recording for links."""
 
 from __future__ import annotations
 
 import asyncio
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.replay import Replayer, ReplayOptions, ReplayResult
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.driver import RealTime
+from dcl_gcs.app.engine_thread import EngineThread, Inbox
+from dcl_gcs.app.live_links import LiveLinks
+from dcl_gcs.app.replay import ReplayOptions, ReplayResult, Verifier, counted, replay_session
+from dcl_gcs.app.service import assemble
 from logs.reader import open_session
 from logs.recorder import Recorder
-from logs.replay_source import Tick, iter_session_events
 
 
 async def _replay(
     src: Path, options: ReplayOptions, port: int, progress: Callable[[int], None]
 ) -> ReplayResult:
-    service = Service(ServiceConfig(port=port, record=False))
-    stop = asyncio.Event()
-    task = await service.start(stop, live=False)
-    print(f"dcl-gcs replay: live page http://127.0.0.1:{service.http_port}/", flush=True)
     recorder = Recorder(options.out, {"replay": {"source": str(src)}}) if options.out else None
-    replayer = Replayer(options, recorder)
-    replayer.on_session = service.attach
-    speed = options.speed or 1.0
-    t0 = time.perf_counter()
-    origin: tuple[float, int] | None = None
     log_ = open_session(src)
+    session, events = replay_session(log_, options, recorder)
+    result = ReplayResult(out=options.out, truncated=log_.truncated)
+    verifier = Verifier(session, result) if options.verify else None
+    pace = RealTime(options.speed or 1.0)
+    ticker = EngineThread(session, counted(events, progress), pace=pace, observe=verifier)
+    config = ServiceConfig(port=port, record=False)
+    service = assemble(config, session, ticker, LiveLinks((), Inbox()))
+    stop = asyncio.Event()
     try:
-        for ev in iter_session_events(log_):
-            if isinstance(ev, Tick):
-                if origin is None:
-                    origin = (time.perf_counter(), ev.t_ns)
-                delay = origin[0] + (ev.t_ns - origin[1]) / 1e9 / speed - time.perf_counter()
-                await asyncio.sleep(max(delay, 0.0))  # also lets the HTTP server run
-            replayer.step(ev)
-            if isinstance(ev, Tick):
-                progress(1)
+        task = await service.start(stop)
+        print(f"dcl-gcs replay: live page http://127.0.0.1:{service.http_port}/", flush=True)
+        await task
     finally:
         if recorder is not None:
             recorder.close()
-        stop.set()
-        await task
-    result = replayer.finish()
-    result.wall_s = time.perf_counter() - t0
-    result.truncated = log_.truncated
-    result.out = options.out
+    result.ticks = session.counters.ticks
+    result.frames = session.counters.frames
+    result.method = session.engine.config.method
+    if session.latest_score is not None:
+        result.final_ale = session.latest_score.ale
     return result
 
 

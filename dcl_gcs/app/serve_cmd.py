@@ -110,16 +110,16 @@ def add_parser(sub: Any, name: str) -> None:
 
 
 async def serve(config: ServiceConfig, announce: bool = True) -> int:
-    from dcl_gcs.app.service import Service
+    from dcl_gcs.app.service import live_service
 
-    service = Service(config)
+    service = live_service(config)
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
     task = await service.start(stop)
     if announce:
-        rec = service.recorder.path if service.recorder else "off"
+        rec = service.recording.status()["path"] or "off"
         print(
             f"dcl-gcs serving http://{config.host}:{service.http_port}/  links: {', '.join(config.links)}  recording: {rec}",
             flush=True,

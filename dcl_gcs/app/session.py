@@ -1,31 +1,43 @@
 """The session: one pipeline from received bytes to published estimates.
 
-Live service and replay drive the same `Session` with the same calls: `on_data` (bytes as
-received, with their receive time and link), `tick` (run the engine), `reconfigure`/`reset`
-(control). Every call that changes state is recorded first, so a recording replays to
-bit-identical estimates.
+Every source (live links, a recording, the synthetic swarm, a CSV of ranges) drives a
+`Session` through the same events (`dcl_gcs.app.driver.dispatch`): `RawFrame` (bytes as
+received), the decoded domain events, `Tick` (run the engine) and `Control` (start,
+reconfigure, reset). Every call that changes state is recorded first, so a recording
+replays to bit-identical estimates.
+
+A session is driven from one thread at a time. Other threads read `view`, an immutable
+snapshot replaced after every tick.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from collections import Counter, deque
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 
 from dcl_gcs import __version__
-from dcl_gcs.engine import EngineConfig, Localizer
+from dcl_gcs.engine import EdgeView, EngineConfig, Localizer, engine_config_from_dict
+from dcl_gcs.engine import engine_config_to_dict as engine_dict
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import Estimate, Event, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import (
+    Control,
+    Estimate,
+    Event,
+    RangeReport,
+    TruthSample,
+    VehicleSeen,
+)
 from dcl_gcs.metrics import ale, align_rigid, aligned_rmse
-from dcl_gcs.solver import SolverConfig
 
 log = logging.getLogger(__name__)
 
+MAX_ITERATIONS_PER_TICK = 1000
+DEFAULT_CHUNK_ITERATIONS = 10
 STREAM_SCHEMES = ("tcp", "tcpin", "serial")
 
 
@@ -52,14 +64,10 @@ class RecorderLike(Protocol):
     def close(self) -> None: ...
 
 
-def engine_config_to_dict(cfg: EngineConfig) -> dict[str, Any]:
-    return asdict(cfg)
-
-
-def engine_config_from_dict(d: dict[str, Any]) -> EngineConfig:
-    solver = SolverConfig(**d.get("solver", {}))
-    rest = {k: v for k, v in d.items() if k != "solver"}
-    return EngineConfig(solver=solver, **rest)
+def check_iterations(n: int) -> int:
+    if not 1 <= n <= MAX_ITERATIONS_PER_TICK:
+        raise ConfigError(f"iterations per tick must be in 1..{MAX_ITERATIONS_PER_TICK}, got {n}")
+    return n
 
 
 @dataclass(frozen=True)
@@ -82,11 +90,54 @@ class Counters:
     vehicles_seen: int = 0
     truth_samples: int = 0
     ticks: int = 0
+    cut_ticks: int = 0
     rejected: Counter[str] = field(default_factory=Counter)
 
 
+@dataclass(frozen=True)
+class SessionView:
+    """What the session looked like after its latest tick (safe to read from any thread).
+
+    edges: the engine's edges with their ages at `t_ns`; ale_history: (t_ns, ale) pairs.
+    """
+
+    t_ns: int
+    estimate: Estimate | None
+    score: Scored | None
+    config: EngineConfig
+    iterations_per_tick: int
+    chunk_iterations: int | None
+    counters: Counters
+    edges: tuple[EdgeView, ...]
+    robot_ids: tuple[int, ...]
+    uav_ids: tuple[int, ...]
+    iterations: int
+    residual_m: float
+    divergences: int
+    ale_history: tuple[tuple[int, float], ...]
+    stats: dict[str, Any]
+    vehicles: tuple[dict[str, Any], ...]
+
+    def control_config(self) -> dict[str, Any]:
+        return control_config(self.config, self.iterations_per_tick, self.chunk_iterations)
+
+
+def control_config(
+    config: EngineConfig, iterations_per_tick: int, chunk_iterations: int | None
+) -> dict[str, Any]:
+    """The engine config as recorded in a Control, with the session's tick settings."""
+    out = {**engine_dict(config), "iterations_per_tick": iterations_per_tick}
+    if chunk_iterations is not None:
+        out["chunk_iterations"] = chunk_iterations
+    return out
+
+
 class Session:
-    """Ingest -> engine -> (recorder, subscribers), with the latest state for the API."""
+    """Ingest -> engine -> (recorder, subscribers), with the latest state for the API.
+
+    chunk_iterations: a tick's iterations run in solves of this many, so that a tick over
+    its budget can stop between them (None: one solve per tick, as older recordings).
+    """
 
     def __init__(
         self,
@@ -95,20 +146,20 @@ class Session:
         recorder: RecorderLike | None = None,
         iterations_per_tick: int = 20,
         history: int = 600,
+        chunk_iterations: int | None = DEFAULT_CHUNK_ITERATIONS,
     ) -> None:
-        if iterations_per_tick < 1:
-            raise ConfigError(f"iterations per tick must be >= 1, got {iterations_per_tick}")
         self.engine = engine
         self.ingest = ingest
         self.recorder = recorder
-        self.iterations_per_tick = iterations_per_tick
+        self.iterations_per_tick = check_iterations(iterations_per_tick)
+        self.chunk_iterations = chunk_iterations
         self.counters = Counters()
         self.truth: dict[int, tuple[float, float]] = {}
         self.latest: Estimate | None = None
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
         self.subscribers: list[Callable[[Estimate, Scored | None], None]] = []
-        self.started_ns = time.time_ns()
+        self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
     def on_data(self, data: bytes, t_ns: int, link: str) -> None:
@@ -141,12 +192,17 @@ class Session:
             self.truth[ev.robot_id] = (ev.x_m, ev.y_m)
             self.counters.truth_samples += 1
 
-    def tick(self, t_ns: int, iterations: int | None = None) -> Estimate:
-        """Run the engine for one tick and publish its estimate."""
+    def tick(
+        self, t_ns: int, iterations: int | None = None, budget_s: float | None = None
+    ) -> Estimate:
+        """Run the engine for one tick (cut short between chunks past `budget_s`), record
+        the iterations it ran, and publish its estimate."""
         k = self.iterations_per_tick if iterations is None else iterations
+        est, done = self.engine.run_tick(k, t_ns, self.chunk_iterations, budget_s)
+        if done < k and est.n_edges > 0:
+            self.counters.cut_ticks += 1
         if self.recorder is not None:
-            self.recorder.tick(t_ns, k)
-        est = self.engine.step(k, t_ns)
+            self.recorder.tick(t_ns, done)
         self.counters.ticks += 1
         score = self.score(est)
         self.latest, self.latest_score = est, score
@@ -154,30 +210,45 @@ class Session:
             self.ale_history.append((t_ns, score.ale))
         if self.recorder is not None:
             self.recorder.estimate(est)
+        self.view = self.snapshot(t_ns)
         for fn in list(self.subscribers):
             fn(est, score)
         return est
 
-    def reconfigure(
-        self, t_ns: int, config: EngineConfig, iterations_per_tick: int | None = None
-    ) -> None:
-        if iterations_per_tick is not None:
-            if iterations_per_tick < 1:
-                raise ConfigError(f"iterations per tick must be >= 1, got {iterations_per_tick}")
-            self.iterations_per_tick = iterations_per_tick
+    def control(self, ev: Control) -> None:
+        """Apply an operator action (recorded first). "start": a new session with
+        ev.config; "reconfigure": method or gains change; "reset": forget robots and edges."""
+        if ev.action not in ("start", "reconfigure", "reset"):
+            raise ConfigError(f"unknown control action {ev.action!r}")
+        cfg = engine_config_from_dict(ev.config) if ev.action != "reset" else self.engine.config
+        ipt = ev.config.get("iterations_per_tick")
+        if ipt is not None:
+            ipt = check_iterations(int(ipt))
+        if ev.action == "start":
+            chunk = ev.config.get("chunk_iterations")
+            self.chunk_iterations = None if chunk is None else int(chunk)
+        if ipt is not None:
+            self.iterations_per_tick = ipt
         if self.recorder is not None:
-            self.recorder.control(t_ns, "reconfigure", self.control_config(config))
-        self.engine.reconfigure(config)
+            self.recorder.control(ev.t_ns, ev.action, self.control_config(cfg))
+        self.engine.reconfigure(cfg)
+        if ev.action in ("start", "reset"):
+            self.engine.reset()
+            self.ale_history.clear()
+            self.latest = self.latest_score = None
+        if ev.action == "start":
+            self.counters = Counters()
+            self.truth.clear()
+        self.view = self.snapshot(ev.t_ns)
 
-    def reset(self, t_ns: int) -> None:
-        if self.recorder is not None:
-            self.recorder.control(t_ns, "reset", self.control_config(self.engine.config))
-        self.engine.reset()
-        self.ale_history.clear()
-        self.latest = self.latest_score = None
+    def control_config(self, config: EngineConfig | None = None) -> dict[str, Any]:
+        return control_config(
+            config or self.engine.config, self.iterations_per_tick, self.chunk_iterations
+        )
 
-    def control_config(self, config: EngineConfig) -> dict[str, Any]:
-        return {**engine_config_to_dict(config), "iterations_per_tick": self.iterations_per_tick}
+    def start_control(self, t_ns: int) -> Control:
+        """The Control that starts a session like this one (the head of a recording)."""
+        return Control(t_ns, "start", self.control_config())
 
     # -- scoring and views ------------------------------------------------------------------
     def score(self, est: Estimate) -> Scored | None:
@@ -204,8 +275,35 @@ class Session:
     def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
         return self.ingest.vehicles(now_ns) if self.ingest is not None else []
 
+    def snapshot(self, now_ns: int) -> SessionView:
+        """The state the API shows, copied (taken on the thread that drives the session)."""
+        eng = self.engine
+        return SessionView(
+            t_ns=now_ns,
+            estimate=self.latest,
+            score=self.latest_score,
+            config=eng.config,
+            iterations_per_tick=self.iterations_per_tick,
+            chunk_iterations=self.chunk_iterations,
+            counters=replace(self.counters, rejected=Counter(self.counters.rejected)),
+            edges=tuple(eng.edges(now_ns)),
+            robot_ids=eng.robot_ids,
+            uav_ids=eng.uav_ids,
+            iterations=eng.iterations,
+            residual_m=eng.residual_m,
+            divergences=eng.divergences,
+            ale_history=tuple(self.ale_history),
+            stats=self.stats(now_ns),
+            vehicles=tuple(self.vehicles(now_ns)),
+        )
+
     def metadata(self) -> dict[str, dict[str, str]]:
         return {
             "software": {"name": "dcl-gcs", "version": __version__},
-            "engine": {k: str(v) for k, v in self.control_config(self.engine.config).items()},
+            "engine": {k: str(v) for k, v in self.control_config().items()},
         }
+
+
+def session_for(config: Mapping[str, Any], **kwargs: Any) -> Session:
+    """A session whose engine is the one `config` (a recorded Control config) describes."""
+    return Session(Localizer(engine_config_from_dict(config)), **kwargs)

@@ -1,19 +1,21 @@
-"""A session without a network or a wall clock: emulator datagrams fed straight into a
-Session on the emulator's own timeline, with a tick every 1/tick_hz. Deterministic, and as
-fast as the machine allows (benchmarks, campaigns, fixtures)."""
+"""A session without a network or a wall clock: the emulator's datagrams driven straight
+into a Session on the emulator's own timeline (`sources.synthetic_events`). Deterministic,
+and as fast as the machine allows (benchmarks, campaigns, fixtures)."""
 
 from __future__ import annotations
 
+from itertools import chain
 from pathlib import Path
 
 from bridges.emulator import EmulatorConfig, Swarm
 from bridges.ingest import Ingest, IngestConfig
+from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session
+from dcl_gcs.app.sources import LINK, T0_NS, synthetic_events
 from dcl_gcs.engine import EngineConfig, Localizer
 from logs.recorder import Recorder
 
-LINK = "udpin:127.0.0.1:14550"
-T0_NS = 1_700_000_000_000_000_000
+__all__ = ["LINK", "T0_NS", "run_synthetic"]
 
 
 def run_synthetic(
@@ -35,17 +37,9 @@ def run_synthetic(
         recorder,
         iterations_per_tick,
     )
-    if recorder is not None:
-        recorder.control(T0_NS, "start", session.control_config(session.engine.config))
-    period_ns = int(1e9 / tick_hz)
-    next_tick = T0_NS + period_ns
+    events = synthetic_events(Swarm(emulator, signing_t0_unix_ns=T0_NS), duration_s, T0_NS, tick_hz)
     try:
-        for dg in Swarm(emulator, signing_t0_unix_ns=T0_NS).datagrams(duration_s, t0_ns=T0_NS):
-            while dg.t_ns >= next_tick:
-                session.tick(next_tick)
-                next_tick += period_ns
-            session.on_data(dg.data, dg.t_ns, LINK)
-        session.tick(next_tick)
+        drive(session, chain([session.start_control(T0_NS)], events))
     finally:
         if recorder is not None:
             recorder.close()

@@ -14,7 +14,7 @@ import pytest
 
 from bridges.emulator import EmulatorConfig, EmulatorStats, run_emulator
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.service import live_service
 
 TOKEN = "e2e-token"
 
@@ -52,9 +52,8 @@ class LiveService:
     def __init__(self, config: ServiceConfig, emulator: EmulatorConfig | None) -> None:
         self.config = config
         self.emulator = emulator
-        self.service = Service(config)
+        self.service = live_service(config)
         self.ticks = TickLog()
-        self.service.on_tick.append(self.ticks)
         self.emulator_stats: EmulatorStats | None = None
         self.error: BaseException | None = None
         self._ready = threading.Event()
@@ -91,6 +90,8 @@ class LiveService:
         self._loop = asyncio.get_running_loop()
         self._stop = asyncio.Event()
         task = await self.service.start(self._stop)
+        assert self.service.publisher is not None
+        self.service.publisher.on_tick.append(self.ticks)
         emu = None
         if self.emulator is not None:
             link = self.config.links[0].replace("udpin:", "udpout:")

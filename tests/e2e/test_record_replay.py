@@ -13,9 +13,10 @@ from mcap.reader import make_reader
 from bridges.emulator import EmulatorConfig, run_emulator
 from dcl_gcs.app.campaign.faults import record_then_kill
 from dcl_gcs.app.config import ServiceConfig
+from dcl_gcs.app.driver import drive
 from dcl_gcs.app.main import main
-from dcl_gcs.app.replay import Replayer, ReplayOptions, replay_file
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.replay import ReplayOptions, ReplayResult, Verifier, replay_file, replay_session
+from dcl_gcs.app.service import live_service
 from logs.reader import open_session
 from logs.replay_source import iter_session_events
 from logs.salvage import recover
@@ -31,13 +32,12 @@ def free_udp_port() -> int:
 
 async def live_session(tmp: Path, seconds: float, noise: float = 0.01) -> Path:
     port = free_udp_port()
-    service = Service(
+    service = live_service(
         ServiceConfig(links=(f"udpin:127.0.0.1:{port}",), port=0, record=True, record_dir=str(tmp))
     )
     stop = asyncio.Event()
     task = await service.start(stop)
-    assert service.recorder is not None
-    path = service.recorder.path
+    path = Path(service.recording.status()["path"])
     emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=noise, seed=3)
     await run_emulator(emu, f"udpout:127.0.0.1:{port}", asyncio.Event(), duration_s=seconds)
     await asyncio.sleep(0.3)
@@ -76,10 +76,11 @@ def test_replay_verify_is_bit_identical(recording: Path) -> None:
 
 
 def test_verify_notices_a_different_engine(recording: Path) -> None:
-    replayer = Replayer(ReplayOptions(verify=True, overrides={"seed": 12345}))
-    for ev in iter_session_events(recording):
-        replayer.step(ev)
-    result = replayer.finish()
+    session, events = replay_session(
+        open_session(recording), ReplayOptions(overrides={"seed": 12345})
+    )
+    result = ReplayResult()
+    drive(session, events, observe=Verifier(session, result))
     assert result.compared > 0 and result.mismatches == result.compared
 
 

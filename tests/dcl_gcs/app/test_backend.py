@@ -20,7 +20,7 @@ def test_views(fed_service: Any) -> None:
     assert b.ready() == (False, "links not open")
     m = b.metrics()
     assert m["robots"] == 9 and m["counters"]["reads"] == fed_service.session.counters.frames
-    assert m["websocket"] == {"clients": 0, "published": m["ticks"], "dropped": 0}
+    assert m["websocket"] == {"clients": 0, "published": 0, "dropped": 0}  # not serving
     g = b.graph()
     assert all(e["a"] < e["b"] and e["age_s"] >= 0 for e in g["edges"])
     est = b.estimates()

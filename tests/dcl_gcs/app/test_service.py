@@ -13,7 +13,8 @@ from mcap.reader import make_reader
 
 from bridges.emulator import EmulatorConfig, Swarm
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.service import Service, tick_message
+from dcl_gcs.app.publish import tick_message
+from dcl_gcs.app.service import live_service
 from dcl_gcs.errors import ConfigError
 
 
@@ -25,7 +26,7 @@ def free_udp_port() -> int:
 
 def test_tick_message(fed_service: Any) -> None:
     sess = fed_service.session
-    msg = tick_message(sess, sess.latest, sess.latest_score, sess.latest.t_ns)
+    msg = tick_message(sess.view)
     assert msg["type"] == "tick" and msg["tick"] == sess.latest.tick
     assert [r["id"] for r in msg["robots"]] == list(range(1, 10))
     assert [r["kind"] for r in msg["robots"]].count("UAV") == 1
@@ -39,9 +40,9 @@ def test_serves_reads_udp_and_stops(tmp_path: Path) -> None:
     cfg = ServiceConfig(
         links=(f"udpin:127.0.0.1:{port}",), port=0, record=True, record_dir=str(tmp_path)
     )
-    service = Service(cfg)
+    service = live_service(cfg)
     got: list[dict[str, Any]] = []
-    service.on_tick.append(got.append)
+    service.session.subscribers.append(lambda est, score: got.append({"tick": est.tick}))
     swarm = Swarm(EmulatorConfig(robots=9, radius_m=0.6))
     datagrams = [dg.data for dg in swarm.datagrams(0.3)]
 
@@ -89,17 +90,19 @@ def test_a_taken_http_port_fails_start_with_a_config_error(tmp_path: Path) -> No
         )
 
         async def go() -> None:
-            await Service(cfg).start(asyncio.Event())
+            await live_service(cfg).start(asyncio.Event())
 
         with pytest.raises(ConfigError, match="cannot listen"):
             asyncio.run(go())
 
 
 def test_recording_start_is_idempotent_and_stop_finishes(fed_service: Any) -> None:
-    rec = fed_service.start_recording()
-    assert fed_service.start_recording() is rec
+    rec = fed_service.recording
+    path = rec.start()["path"]
+    assert rec.start()["path"] == path and rec.status()["active"]
     fed_service.session.tick(fed_service.session.latest.t_ns + 100_000_000)
-    assert fed_service.stop_recording() is rec
-    assert fed_service.stop_recording() is None
-    with rec.path.open("rb") as f:
+    stopped = rec.stop()
+    assert stopped["path"] == path and not stopped["active"]
+    assert not rec.status()["active"] and rec.stop()["path"] == path
+    with Path(path).open("rb") as f:
         assert sum(1 for _ in make_reader(f).iter_messages()) > 0

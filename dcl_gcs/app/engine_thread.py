@@ -1,0 +1,231 @@
+"""The engine's own thread: the live session is driven here, never on the event loop.
+
+The event loop (links, HTTP, WebSocket, signals) only puts received bytes into the inbox
+and asks for work with `call`; the engine thread decodes, ticks, records and publishes.
+A tick that runs long can therefore not stall I/O: it is cut short between solver chunks
+at its budget, and ticks whose time has passed are skipped, both counted.
+
+    clock = LiveClock(Inbox(), tick_hz=10.0)
+    ticker = EngineThread(session, clock, period_s=clock.period_s)
+    ticker.start()
+    clock.inbox.put((link, peer), RawFrame(...))  # from the event loop: never blocks
+    ticker.call(lambda: session.control(...))     # runs between events; returns a Future
+    ticker.stop(timeout_s=2.0)
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Hashable, Iterable, Iterator
+from concurrent.futures import Future
+from typing import Any, TypeVar
+
+from dcl_gcs.app.driver import Pace, drive
+from dcl_gcs.app.session import Session
+from dcl_gcs.events import Tick
+
+T = TypeVar("T")
+
+log = logging.getLogger(__name__)
+
+BATCH = 256  # datagrams handled between two looks at the clock
+DURATIONS_KEPT = 1000
+
+
+class Inbox:
+    """Received datagrams, a bounded queue per source, drained round-robin so that one
+    flooding source cannot starve the others. put never blocks; a full queue drops."""
+
+    def __init__(self, per_source: int = 4096) -> None:
+        self.per_source = per_source
+        self._queues: dict[Hashable, deque[Any]] = {}
+        self._ready: deque[Hashable] = deque()
+        self._cond = threading.Condition()
+        self.dropped = 0
+
+    def put(self, source: Hashable, item: Any) -> bool:
+        with self._cond:
+            q = self._queues.get(source)
+            if q is None:
+                q = self._queues[source] = deque()
+            if len(q) >= self.per_source:
+                self.dropped += 1
+                return False
+            if not q:
+                self._ready.append(source)
+            q.append(item)
+            self._cond.notify()
+            return True
+
+    def get_batch(self, max_items: int, timeout_s: float) -> list[Any]:
+        """Up to max_items, one per ready source in turn; waits up to timeout_s for one."""
+        with self._cond:
+            if not self._ready:
+                self._cond.wait(max(timeout_s, 0.0))
+            out: list[Any] = []
+            while self._ready and len(out) < max_items:
+                src = self._ready.popleft()
+                q = self._queues[src]
+                out.append(q.popleft())
+                if q:
+                    self._ready.append(src)
+                else:
+                    del self._queues[src]
+            return out
+
+    def wake(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
+
+    @property
+    def depth(self) -> int:
+        with self._cond:
+            return sum(len(q) for q in self._queues.values())
+
+
+class LiveClock:
+    """The live source: received datagrams from the inbox, and a Tick every period of the
+    wall clock. A tick whose time passed while the one before ran is late; periods that
+    passed entirely are skipped (both counted)."""
+
+    def __init__(self, inbox: Inbox, tick_hz: float, budget_fraction: float = 0.6) -> None:
+        self.inbox = inbox
+        self.period_s = 1.0 / tick_hz
+        self.budget_s = budget_fraction * self.period_s
+        self.late_ticks = 0
+        self.skipped_ticks = 0
+        self.stopped = threading.Event()
+
+    def __iter__(self) -> Iterator[Any]:
+        clock = time.monotonic
+        due = clock() + self.period_s
+        while not self.stopped.is_set():
+            now = clock()
+            if now < due:
+                yield from self.inbox.get_batch(BATCH, due - now)
+                continue
+            behind = now - due
+            if behind >= self.period_s:
+                missed = int(behind // self.period_s)
+                self.skipped_ticks += missed
+                due += missed * self.period_s
+            if behind > 0.01 * self.period_s:
+                self.late_ticks += 1
+            due += self.period_s
+            yield Tick(time.time_ns(), budget_s=self.budget_s)
+
+
+class EngineThread:
+    """Drives `session` from `source` on its own thread, running `call`ed work between
+    events, and timing every tick.
+
+    source: any iterable of session events (a LiveClock, a recording); pace/observe: as
+    `drive`. period_s: a tick longer than this counts as an overrun.
+    """
+
+    def __init__(
+        self,
+        session: Session,
+        source: Iterable[Any],
+        period_s: float | None = None,
+        pace: Pace | None = None,
+        observe: Callable[[object], None] | None = None,
+    ) -> None:
+        self.session = session
+        self.source = source
+        self.period_s = period_s
+        self.pace = pace
+        self.observe = observe
+        self._calls: deque[tuple[Callable[[], Any], Future[Any]]] = deque()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._durations: deque[float] = deque(maxlen=DURATIONS_KEPT)
+        self.overrun_ticks = 0
+        self.error: BaseException | None = None
+        self.done = threading.Event()
+
+    # -- from any thread ----------------------------------------------------------------
+    @property
+    def late_ticks(self) -> int:
+        return int(getattr(self.source, "late_ticks", 0))
+
+    @property
+    def skipped_ticks(self) -> int:
+        return int(getattr(self.source, "skipped_ticks", 0))
+
+    def durations_s(self) -> list[float]:
+        return list(self._durations)
+
+    def call(self, fn: Callable[[], T]) -> Future[T]:
+        """Run fn on the engine thread between two events; its result or error in the Future
+        (run at once on this thread when the engine thread is not running)."""
+        fut: Future[T] = Future()
+        if self._thread is None or self.done.is_set():
+            _run_call(fn, fut)
+            return fut
+        self._calls.append((fn, fut))
+        self._wake()
+        return fut
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="dcl-engine", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 2.0) -> bool:
+        """Stop after the current event; True if the thread ended within timeout_s."""
+        self._stop.set()
+        stopped = getattr(self.source, "stopped", None)
+        if stopped is not None:
+            stopped.set()
+        self._wake()
+        if self._thread is None:
+            return True
+        self._thread.join(timeout_s)
+        if self._thread.is_alive():
+            log.warning("engine thread still busy after %.1f s; leaving it", timeout_s)
+            return False
+        return True
+
+    def _wake(self) -> None:
+        inbox = getattr(self.source, "inbox", None)
+        if inbox is not None:
+            inbox.wake()
+
+    # -- on the engine thread -----------------------------------------------------------
+    def _events(self) -> Iterator[Any]:
+        clock = time.perf_counter
+        for ev in self.source:
+            while self._calls:
+                _run_call(*self._calls.popleft())
+            if self._stop.is_set():
+                return
+            if not isinstance(ev, Tick):
+                yield ev
+                continue
+            t0 = clock()
+            yield ev
+            took = clock() - t0
+            self._durations.append(took)
+            if self.period_s is not None and took > self.period_s:
+                self.overrun_ticks += 1
+
+    def _run(self) -> None:
+        try:
+            drive(self.session, self._events(), self.pace, self.observe)
+        except BaseException as exc:
+            self.error = exc
+            log.exception("the engine thread stopped on an error")
+        finally:
+            self.done.set()
+            while self._calls:
+                _run_call(*self._calls.popleft())
+
+
+def _run_call(fn: Callable[[], T], fut: Future[T]) -> None:
+    try:
+        fut.set_result(fn())
+    except BaseException as exc:  # the caller gets it
+        fut.set_exception(exc)
