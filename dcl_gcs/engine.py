@@ -45,7 +45,9 @@ class EngineConfig:
         if not self.radius_m > 0:
             raise ConfigError(f"radius must be positive, got {self.radius_m}")
         if not 0 < self.edge_ttl_s <= MAX_EDGE_TTL_S:
-            raise ConfigError(f"edge TTL must be in (0, {MAX_EDGE_TTL_S:g}] s, got {self.edge_ttl_s}")
+            raise ConfigError(
+                f"edge TTL must be in (0, {MAX_EDGE_TTL_S:g}] s, got {self.edge_ttl_s}"
+            )
         if not self.init_span_m > 0:
             raise ConfigError(f"init span must be positive, got {self.init_span_m}")
 

@@ -16,36 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import Control, Estimate, RangeReport, RawFrame, Tick, TruthSample, VehicleSeen
 from logs import schemas as s
 from logs.errors import LogError
 from logs.reader import LogMessage, SessionLog, open_session
-
-
-@dataclass(frozen=True)
-class RawFrame:
-    """MAVLink bytes as received on `link` at `t_ns`."""
-
-    t_ns: int
-    link: str
-    data: bytes
-
-
-@dataclass(frozen=True)
-class Tick:
-    """The engine ran `iterations` at `t_ns`."""
-
-    t_ns: int
-    iterations: int
-
-
-@dataclass(frozen=True)
-class Control:
-    """An operator action ("reconfigure", "reset", ...) and the engine config after it."""
-
-    t_ns: int
-    action: str
-    config: dict[str, Any] = field(hash=False)
 
 
 @dataclass(frozen=True)

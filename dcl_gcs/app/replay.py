@@ -105,6 +105,10 @@ def replay_session(
     return session, rest
 
 
+def ignore(ev: object) -> None:
+    """An observer for re-runs: recorded estimates are not compared."""
+
+
 def counted(events: Iterable[Any], progress: Callable[[int], None] | None) -> Iterator[Any]:
     for ev in events:
         yield ev
@@ -130,7 +134,7 @@ def replay_file(
         if on_session is not None:
             on_session(session)
         pace = RealTime(options.speed) if options.speed is not None else None
-        observe = Verifier(session, result) if options.verify else None
+        observe = Verifier(session, result) if options.verify else ignore
         drove = drive(session, counted(events, progress), pace, observe)
     finally:
         if recorder is not None:

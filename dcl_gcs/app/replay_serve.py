@@ -11,7 +11,14 @@ from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.driver import RealTime
 from dcl_gcs.app.engine_thread import EngineThread, Inbox
 from dcl_gcs.app.live_links import LiveLinks
-from dcl_gcs.app.replay import ReplayOptions, ReplayResult, Verifier, counted, replay_session
+from dcl_gcs.app.replay import (
+    ReplayOptions,
+    ReplayResult,
+    Verifier,
+    counted,
+    ignore,
+    replay_session,
+)
 from dcl_gcs.app.service import assemble
 from logs.reader import open_session
 from logs.recorder import Recorder
@@ -24,7 +31,7 @@ async def _replay(
     log_ = open_session(src)
     session, events = replay_session(log_, options, recorder)
     result = ReplayResult(out=options.out, truncated=log_.truncated)
-    verifier = Verifier(session, result) if options.verify else None
+    verifier = Verifier(session, result) if options.verify else ignore
     pace = RealTime(options.speed or 1.0)
     ticker = EngineThread(session, counted(events, progress), pace=pace, observe=verifier)
     config = ServiceConfig(port=port, record=False)

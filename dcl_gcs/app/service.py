@@ -61,9 +61,9 @@ class Service:
         send = self.links.send_all if self.config.downlink else None
         self.publisher = Publisher(self.session, self.hub, loop, send, self.config.stats_every_s)
         try:
-            await self.links.open()
             if self.config.record:
                 self.recording.start()
+            await self.links.open()
             app = create_app(ServiceBackend(self), self.hub, self.token, self.config.protect_reads)
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
