@@ -154,6 +154,9 @@ class ServiceBackend:
                 "packets": int(stats.get("packets", 0)),
                 "lost": int(stats.get("lost", 0)),
                 "late_ticks": self.s.ticker.late_ticks,
+                "skipped_ticks": self.s.ticker.skipped_ticks,
+                "overrun_ticks": self.s.ticker.overrun_ticks,
+                "cut_ticks": c.cut_ticks,
             },
             "rejected": rejected,
             "websocket": {

@@ -123,7 +123,7 @@ def test_sigkill_mid_session_then_recover_loses_at_most_about_a_second(tmp_path:
     cut, killed_ns = record_then_kill(tmp_path, 3.5)
     fixed = tmp_path / "fixed.mcap"
     report = recover(cut, fixed)
-    assert report.messages > 1000
+    assert report.messages > 0  # how many depends on the machine's speed; time lost does not
     log = open_session(fixed)
     last_ns = max(m.log_time_ns for m in log.messages())
     assert log.complete

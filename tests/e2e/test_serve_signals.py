@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import httpx
@@ -85,3 +86,57 @@ def test_signal_stops_cleanly_with_a_finished_recording(sig: int, tmp_path: Path
     assert summary is not None and summary.statistics is not None
     assert n == sum(summary.statistics.channel_message_counts.values())
     assert n > sent
+
+
+def test_sigterm_ends_within_3_s_while_ticks_overrun(tmp_path: Path) -> None:
+    """The heaviest tick the schema accepts, 100 robots ranging: SIGTERM still ends it."""
+    udp = free_udp_port()
+    exe = Path(sys.executable).with_name("dcl-gcs")
+    env = {**os.environ, "DCL_GCS_TOKEN": "sig-token"}
+    serve = [str(exe), "serve", "--port", "0", "--link", f"udpin:127.0.0.1:{udp}"]
+    proc = subprocess.Popen(
+        [*serve, "--record-dir", str(tmp_path), "--radius", "0.25"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    emulate = ["emulate", "--to", f"udpout:127.0.0.1:{udp}", "--robots", "100", "--rate", "5"]
+    emu = subprocess.Popen(
+        [str(exe), *emulate, "--radius", "0.25", "--duration", "30"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        assert proc.stdout is not None
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
+        assert m
+        url = f"http://127.0.0.1:{m.group(1)}"
+        wait_for(lambda: httpx.get(url + "/api/v1/metrics").json()["robots"] >= 50, 20, "robots")
+        r = httpx.put(
+            url + "/api/v1/engine/config",
+            json={"method": "dcl-mds", "iterations_per_tick": 1000},
+            headers={"Authorization": "Bearer sig-token"},
+            timeout=10,
+        )
+        assert r.status_code == 200
+        wait_for(
+            lambda: (
+                httpx.get(url + "/api/v1/metrics", timeout=2).json()["counters"]["cut_ticks"] > 0
+            ),
+            10,
+            "a tick cut short",
+        )
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=15)
+        took_s = time.monotonic() - t0
+    finally:
+        emu.kill()
+        emu.wait()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert took_s < 3.0, f"SIGTERM took {took_s:.1f} s"  # the issue's liveness bound
+    assert open_session(next(tmp_path.glob("*.mcap"))).complete
