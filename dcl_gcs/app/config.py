@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dcl_gcs.app.session import check_iterations
 from dcl_gcs.engine import EngineConfig
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.solver import SolverConfig
@@ -18,6 +19,22 @@ ENV_PREFIX = "DCL_GCS_"
 DEFAULT_LINK = "udpin:0.0.0.0:14550"
 DEFAULT_HTTP_PORT = 8000
 DEFAULT_MAVLINK_PORT = 14550
+MAX_TICK_HZ = 100.0
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
+LIST_FIELDS = ("links", "allowed_hosts", "allowed_origins")
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding `host` keeps the HTTP server on this machine."""
+    import ipaddress
+
+    name = host.strip("[]")
+    if name == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
 
 
 @dataclass(frozen=True)
@@ -42,6 +59,10 @@ class ServiceConfig:
     token: str | None = field(default=None, repr=False)
     token_file: str | None = None
     protect_reads: bool = False
+    open_reads: bool = False
+    allowed_hosts: tuple[str, ...] = LOOPBACK_NAMES
+    allowed_origins: tuple[str, ...] = ()
+    max_body_kb: int = 64
     signing_key_file: str | None = None
     signing_key_env: str | None = None
     down_after_s: float = 5.0
@@ -50,16 +71,22 @@ class ServiceConfig:
     stats_every_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (self.tick_hz > 0 and self.tick_hz <= 1000):
-            raise ConfigError(f"tick rate must be in (0, 1000] Hz, got {self.tick_hz}")
-        if self.iterations_per_tick < 1:
-            raise ConfigError(f"iterations per tick must be >= 1, got {self.iterations_per_tick}")
+        if not 0 < self.tick_hz <= MAX_TICK_HZ:
+            raise ConfigError(f"tick rate must be in (0, {MAX_TICK_HZ}] Hz, got {self.tick_hz}")
+        check_iterations(self.iterations_per_tick)
+        for name in ("down_after_s", "stats_every_s"):
+            if not 0 < getattr(self, name) <= 3600:
+                raise ConfigError(f"{name} must be in (0, 3600] s, got {getattr(self, name)}")
         if not 0 <= self.port <= 65535:
             raise ConfigError(f"HTTP port must be in 0..65535, got {self.port}")
         if not self.links:
             raise ConfigError("at least one MAVLink link is needed")
-        if self.ws_queue < 1:
-            raise ConfigError("the WebSocket queue holds at least 1 message")
+        if not 1 <= self.ws_queue <= 1024:
+            raise ConfigError(f"the WebSocket queue holds 1..1024 messages, got {self.ws_queue}")
+        if not 1 <= self.max_body_kb <= 10_240:
+            raise ConfigError(f"the request body limit is 1..10240 KB, got {self.max_body_kb}")
+        if self.open_reads and self.protect_reads:
+            raise ConfigError("open_reads and protect_reads contradict each other: choose one")
         self.engine()  # validates method, gains, radius
 
     def engine(self) -> EngineConfig:
@@ -74,11 +101,27 @@ class ServiceConfig:
             seed=self.seed,
         )
 
+    @property
+    def reads_need_token(self) -> bool:
+        """Reads are guarded when asked, and by default when HTTP listens beyond loopback
+        (anyone on the network could read the swarm's positions) unless open_reads says so."""
+        return self.protect_reads or (not is_loopback(self.host) and not self.open_reads)
+
+    def check_exposure(self, token: str | None) -> None:
+        """A service that guards reads needs a token: say so before it starts."""
+        if self.reads_need_token and not token:
+            why = "--protect-reads" if self.protect_reads else f"HTTP listens on {self.host}"
+            raise ConfigError(
+                f"{why}: reads need an API token (--token-file or DCL_GCS_TOKEN), "
+                "or --open-reads to serve reads to anyone who can reach the port"
+            )
+
     def public(self) -> dict[str, Any]:
         """The configuration without secrets (for the API and the recording's metadata)."""
         d = dataclasses.asdict(self)
         d["token"] = "***" if self.token else None
-        d["links"] = list(self.links)
+        for name in LIST_FIELDS:
+            d[name] = list(d[name])
         return d
 
 
@@ -88,7 +131,7 @@ FIELDS = {f.name: f for f in dataclasses.fields(ServiceConfig)}
 def _coerce(name: str, value: Any, source: str) -> Any:
     kind = FIELDS[name].type
     try:
-        if name == "links":
+        if name in LIST_FIELDS:
             items = value.split(",") if isinstance(value, str) else list(value)
             return tuple(s.strip() for s in items if s.strip())
         if kind in ("bool",) or isinstance(FIELDS[name].default, bool):

@@ -67,6 +67,30 @@ def add_service_options(p: argparse.ArgumentParser) -> None:
         "--protect-reads", action="store_true", default=None, help="reads need the token too"
     )
     g.add_argument(
+        "--open-reads",
+        action="store_true",
+        default=None,
+        help="serve reads without the token even when --host is not loopback (anyone who "
+        "reaches the port sees the swarm)",
+    )
+    g.add_argument(
+        "--allowed-host",
+        dest="allowed_hosts",
+        action="append",
+        metavar="NAME",
+        help="a Host name requests may use, repeatable (default the loopback names; * any); "
+        "other names get 400, which stops DNS rebinding",
+    )
+    g.add_argument(
+        "--allowed-origin",
+        dest="allowed_origins",
+        action="append",
+        metavar="URL",
+        help="another web origin whose pages may open the WebSocket, repeatable "
+        "(the live page's own origin always may)",
+    )
+    g.add_argument("--max-body-kb", type=int, help="largest request body, KB (default 64)")
+    g.add_argument(
         "--signing-key-file", help="32-byte MAVLink 2 signing key (raw or hex); enables signing"
     )
     g.add_argument(
@@ -90,7 +114,8 @@ def config_from(args: argparse.Namespace, **overrides: Any) -> ServiceConfig:
     keys = (
         "links", "host", "port", "tick_hz", "iterations_per_tick", "method", "alpha", "beta", "radius_m",
         "edge_ttl_s", "record", "record_dir", "token_file", "protect_reads", "signing_key_file",
-        "signing_key_env", "down_after_s", "downlink",
+        "signing_key_env", "down_after_s", "downlink", "open_reads", "allowed_hosts",
+        "allowed_origins", "max_body_kb",
     )  # fmt: skip
     flags = {k: getattr(args, k, None) for k in keys}
     flags.update(overrides)

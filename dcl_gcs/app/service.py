@@ -99,6 +99,8 @@ def assemble(
     config: ServiceConfig, session: Session, ticker: EngineThread, links: LiveLinks
 ) -> Service:
     """The parts every service has around a session and what drives it."""
+    token = load_token(config.token, config.token_file)
+    config.check_exposure(token)
     return Service(
         config=config,
         session=session,
@@ -106,7 +108,7 @@ def assemble(
         recording=Recording(session, ticker, config.record_dir, config.public()),
         links=links,
         hub=Hub(config.ws_queue),
-        token=load_token(config.token, config.token_file),
+        token=token,
     )
 
 
