@@ -15,6 +15,7 @@ EXAMPLES = """examples:
   dcl-gcs replay FILE --methods dcl-sparse,dcl-mds -o rerun/             # one new MCAP per method
   dcl-gcs replay FILE --alpha 0.8 --speed 10 -o rerun/
   dcl-gcs replay FILE --speed 1 --serve --port 8000                      # watch it on the live page
+  dcl-gcs replay ranges.csv --methods central --radius 8 -o runs/         # a CSV: t_s,from,to,range_m[,std_m]
 """
 
 
@@ -38,7 +39,22 @@ def add_parser(sub: Any, name: str) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("file", help="an MCAP recording made by dcl-gcs serve/demo")
+    p.add_argument(
+        "file",
+        help="an MCAP recording made by dcl-gcs serve/demo, or a CSV of ranges (t_s,from,to,range_m[,std_m])",
+    )
+    p.add_argument(
+        "--radius",
+        type=float,
+        default=0.4,
+        help="CSV only: sensing radius R, m (default 0.4); a recording keeps its own",
+    )
+    p.add_argument(
+        "--tick-hz",
+        type=float,
+        default=10.0,
+        help="CSV only: ticks per second of its time (default 10)",
+    )
     p.add_argument(
         "--verify",
         action="store_true",
@@ -72,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
     src = Path(args.file)
     if not src.is_file():
         raise ConfigError(f"no such recording: {src}")
+    if src.suffix.lower() == ".csv":
+        return run_csv(args, src)
     base: dict[str, Any] = {}
     for name in ("alpha", "beta", "iterations_per_tick"):
         if getattr(args, name) is not None:
@@ -137,3 +155,29 @@ def run(args: argparse.Namespace) -> int:
             else:
                 print(f"verify: OK, {result.compared} estimates bit-identical")
     return status
+
+
+def run_csv(args: argparse.Namespace, src: Path) -> int:
+    from dcl_gcs.app.csv_source import replay_csv
+    from dcl_gcs.engine import EngineConfig
+    from dcl_gcs.solver import SolverConfig
+
+    if args.verify or args.serve:
+        raise ConfigError("a CSV holds no estimates to verify or pace: drop --verify/--serve")
+    out_dir = Path(args.out) if args.out else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    for method in parse_methods(args.methods) if args.methods else ["dcl-mds"]:
+        solver = SolverConfig(alpha=args.alpha or 0.5, beta=args.beta or 0.5)
+        engine = EngineConfig(method=method, solver=solver, radius_m=args.radius)
+        out = out_dir / f"{src.stem}.{method}.mcap" if out_dir is not None else None
+        run = replay_csv(src, engine, args.tick_hz, args.iterations_per_tick or 20, out)
+        c = run.session.counters
+        rejected = ", ".join(f"{k} {v}" for k, v in sorted(c.rejected.items())) or "none"
+        print(
+            f"{src.name}: {method}: {c.ranges} ranges ({rejected} rejected), "
+            f"{len(run.session.engine.robot_ids)} robots, {run.ticks} ticks over {run.span_s:.1f} s "
+            f"in {run.wall_s:.2f} s, residual {run.session.engine.residual_m:.4f} m"
+            + (f" -> {out}" if out is not None else "")
+        )
+    return 0
