@@ -9,6 +9,7 @@ COPY dcl_gcs ./dcl_gcs
 COPY bridges ./bridges
 COPY logs ./logs
 COPY api ./api
+COPY experiments ./experiments
 RUN pip install --no-cache-dir . && mkdir -p /data/recordings && chown -R gcs /data
 
 USER gcs

@@ -16,10 +16,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from dcl_gcs.app.sweep.experiments import make_plan
-from dcl_gcs.app.sweep.pipeline import compute, run_sweep
-from dcl_gcs.app.sweep.runner import default_workers
 from dcl_gcs.methods import METHODS
+from experiments.pipeline import compute, run_sweep
+from experiments.plan import make_plan
+from experiments.runner import default_workers
 
 
 def bench_speedup(experiment: str) -> None:

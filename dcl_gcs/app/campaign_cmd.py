@@ -34,9 +34,9 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     import time
 
-    from dcl_gcs.app.campaign import run_campaign
-    from dcl_gcs.app.campaign.report import Row, render_report
-    from dcl_gcs.app.campaign.sizes import CI, LONG
+    from campaign import run_campaign
+    from campaign.report import Row, render_report
+    from campaign.sizes import CI, LONG
 
     def progress(r: Row) -> None:
         print(f"{r.case:<14} {'pass' if r.ok else 'FAIL'} ({r.wall_s:.0f} s) {r.lost}", flush=True)

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         )
         print(table(results))
     if args.plot:
-        from dcl_gcs.app.plots import plot_formation
+        from experiments.formation_plot import plot_formation
 
         first = scenarios[0]
         mine = [r for r in results if r.seed == first.seed]

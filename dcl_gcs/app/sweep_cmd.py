@@ -97,10 +97,10 @@ def add_parser(sub: Any, name: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dcl_gcs.app.sweep.experiments import make_plan
-    from dcl_gcs.app.sweep.pipeline import run_sweep
-    from dcl_gcs.app.sweep.runner import check_address
     from dcl_gcs.solver import SolverConfig
+    from experiments.pipeline import run_sweep
+    from experiments.plan import make_plan
+    from experiments.runner import check_address
 
     SolverConfig(alpha=args.alpha)  # validates the gain before any cluster starts
     plan = make_plan(

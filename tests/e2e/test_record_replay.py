@@ -11,7 +11,7 @@ import pytest
 from mcap.reader import make_reader
 
 from bridges.emulator import EmulatorConfig, run_emulator
-from dcl_gcs.app.campaign.faults import record_then_kill
+from campaign.faults import record_then_kill
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.main import main
 from dcl_gcs.app.replay import Replayer, ReplayOptions, replay_file

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from dcl_gcs.app.main import main
-from dcl_gcs.app.sweep.experiments import make_plan
-from dcl_gcs.app.sweep.stats import series
-from dcl_gcs.app.sweep.table import read_csv
-from dcl_gcs.app.sweep.work import scenario_of
 from dcl_gcs.methods import METHODS
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import run_batch
+from experiments.plan import make_plan
+from experiments.stats import series
+from experiments.table import read_csv
+from experiments.work import scenario_of
 
 
 @pytest.mark.slow

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dcl_gcs.app.sweep.experiments import Plan
-from dcl_gcs.app.sweep.figures import figure_name
-from dcl_gcs.app.sweep.stats import Series, Stat, series, stat_of
-from dcl_gcs.app.sweep.table import Row
 from dcl_gcs.methods import METHODS
+from experiments.figures import figure_name
+from experiments.plan import Plan
+from experiments.stats import Series, Stat, series, stat_of
+from experiments.table import Row
 
 OURS = "dcl-sparse"
 RIVALS = ("baseline", "emitter", "s1")

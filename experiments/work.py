@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dcl_gcs.app.sweep.experiments import Point, Task
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario, make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import run_batch
+from experiments.plan import Point, Task
 
 Row = dict[str, object]
 

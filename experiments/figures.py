@@ -10,12 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from dcl_gcs.app.sweep.experiments import Experiment, Point
-from dcl_gcs.app.sweep.stats import Series, series
-from dcl_gcs.app.sweep.table import Row
-from dcl_gcs.app.sweep.work import scenario_of
 from dcl_gcs.scenario import ggr_threshold
 from dcl_gcs.trials import TrialResult
+from experiments.plan import Experiment, Point
+from experiments.stats import Series, series
+from experiments.table import Row
+from experiments.work import scenario_of
 
 
 def _plt() -> Any:
@@ -116,7 +116,7 @@ def plot_formation_from_table(
     point: Point, positions: list[Row], methods: list[str], seed: int, out_dir: Path
 ) -> Path:
     """The qualitative figure (truth, each method's aligned estimate) for one seed."""
-    from dcl_gcs.app.plots import plot_formation
+    from experiments.formation_plot import plot_formation
 
     scenario = scenario_of(point, seed)
     results: list[TrialResult] = []

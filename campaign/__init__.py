@@ -9,8 +9,8 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 
-from dcl_gcs.app.campaign.report import Row
-from dcl_gcs.app.campaign.sizes import Sizes
+from campaign.report import Row
+from campaign.sizes import Sizes
 from dcl_gcs.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -18,7 +18,7 @@ log = logging.getLogger(__name__)
 
 def cases() -> dict[str, Callable[[Sizes], Row]]:
     """Case name -> function, in the order the campaign runs them."""
-    from dcl_gcs.app.campaign import bad_input, faults, load
+    from campaign import bad_input, faults, load
 
     return {
         "soak": load.soak,
@@ -38,7 +38,7 @@ def run_campaign(
     """Run every case (or those in `only`); an exception in a case becomes a failed row."""
     from dataclasses import replace
 
-    from dcl_gcs.app.campaign.report import row
+    from campaign.report import row
 
     table = cases()
     names = list(only) if only else list(table)

@@ -1,4 +1,4 @@
-"""Figures for the CLI (matplotlib, imported lazily by the commands that plot)."""
+"""The formation figure for `sweep` and `simulate` (matplotlib, imported lazily)."""
 
 from __future__ import annotations
 

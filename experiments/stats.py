@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcl_gcs.app.sweep.table import Row, finite
+from experiments.table import Row, finite
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from bridges.emulator import EmulatorConfig, run_emulator
-from dcl_gcs.app.campaign.report import Row, row
-from dcl_gcs.app.campaign.sizes import Sizes, rss_bytes
+from campaign.report import Row, row
+from campaign.sizes import Sizes, rss_bytes
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service
 

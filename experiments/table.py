@@ -15,7 +15,7 @@ import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from dcl_gcs.app.sweep.experiments import EXPERIMENTS
+from experiments.plan import EXPERIMENTS
 
 Row = dict[str, object]
 

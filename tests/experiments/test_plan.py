@@ -5,7 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from dcl_gcs.app.sweep.experiments import (
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.methods import METHODS
+from dcl_gcs.solver import SolverConfig
+from dcl_gcs.trials import run_batch
+from experiments.plan import (
     EXPERIMENTS,
     NODES_PER_TASK,
     Point,
@@ -16,14 +20,10 @@ from dcl_gcs.app.sweep.experiments import (
     seed_chunks,
     uav_nodes,
 )
-from dcl_gcs.app.sweep.report import build_claims
-from dcl_gcs.app.sweep.stats import series
-from dcl_gcs.app.sweep.table import RESULT_COLUMNS, read_csv, result_key, write_csv
-from dcl_gcs.app.sweep.work import execute, scenario_of, theorem_rows
-from dcl_gcs.errors import ConfigError
-from dcl_gcs.methods import METHODS
-from dcl_gcs.solver import SolverConfig
-from dcl_gcs.trials import run_batch
+from experiments.report import build_claims
+from experiments.stats import series
+from experiments.table import RESULT_COLUMNS, read_csv, result_key, write_csv
+from experiments.work import execute, scenario_of, theorem_rows
 
 
 def test_default_plan_is_the_papers_size():

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from dcl_gcs.app.campaign import cases, run_campaign
-from dcl_gcs.app.campaign.report import Row, render_report, row
-from dcl_gcs.app.campaign.sizes import TINY
+from campaign import cases, run_campaign
+from campaign.report import Row, render_report, row
+from campaign.sizes import TINY
 from dcl_gcs.app.main import main
 from dcl_gcs.errors import ConfigError
 

@@ -22,9 +22,9 @@ from bridges.codec import ScanCounts, scan
 from bridges.emulator import EmulatorConfig, Swarm, run_emulator
 from bridges.ingest import Ingest, IngestConfig
 from bridges.mavlink import dialect
-from dcl_gcs.app.campaign.load import free_udp_port
-from dcl_gcs.app.campaign.report import Row, row
-from dcl_gcs.app.campaign.sizes import Sizes
+from campaign.load import free_udp_port
+from campaign.report import Row, row
+from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service
 from dcl_gcs.app.session import Session

@@ -15,10 +15,10 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from dcl_gcs.app.sweep import SweepError
-from dcl_gcs.app.sweep.experiments import Task
-from dcl_gcs.app.sweep.work import TaskOutput, execute
 from dcl_gcs.errors import ConfigError
+from experiments import SweepError
+from experiments.plan import Task
+from experiments.work import TaskOutput, execute
 
 log = logging.getLogger(__name__)
 CONNECT_TIMEOUT_S = 5.0

@@ -9,11 +9,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from dcl_gcs.app.sweep.experiments import Plan
-from dcl_gcs.app.sweep.figures import plot_curves, plot_formation_from_table
-from dcl_gcs.app.sweep.report import Claim, write_report
-from dcl_gcs.app.sweep.runner import dask_client, default_workers, run_tasks
-from dcl_gcs.app.sweep.table import (
+from dcl_gcs.errors import ConfigError
+from experiments.figures import plot_curves, plot_formation_from_table
+from experiments.plan import Plan
+from experiments.report import Claim, write_report
+from experiments.runner import dask_client, default_workers, run_tasks
+from experiments.table import (
     BOUND_COLUMNS,
     POSITION_COLUMNS,
     RESULT_COLUMNS,
@@ -22,8 +23,7 @@ from dcl_gcs.app.sweep.table import (
     result_key,
     write_csv,
 )
-from dcl_gcs.app.sweep.work import Row, theorem_rows
-from dcl_gcs.errors import ConfigError
+from experiments.work import Row, theorem_rows
 
 log = logging.getLogger(__name__)
 

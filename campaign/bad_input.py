@@ -18,9 +18,9 @@ from bridges.codec import x25_crc
 from bridges.emulator import EmulatorConfig, Swarm
 from bridges.ingest import Ingest
 from bridges.mavlink import dialect, packer
-from dcl_gcs.app.campaign.faults import EMU, KEY, LINK, NS, T0_NS, _feed, _frames, _session
-from dcl_gcs.app.campaign.report import Row, row
-from dcl_gcs.app.campaign.sizes import Sizes
+from campaign.faults import EMU, KEY, LINK, NS, T0_NS, _feed, _frames, _session
+from campaign.report import Row, row
+from campaign.sizes import Sizes
 from dcl_gcs.events import Event, RangeReport
 
 Key = tuple[int, int, float, float]
