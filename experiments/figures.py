@@ -13,8 +13,8 @@ import numpy as np
 from dcl_gcs.scenario import ggr_threshold
 from dcl_gcs.trials import TrialResult
 from experiments.plan import Experiment, Point
+from experiments.rows import BoundRow, PositionRow, ResultRow
 from experiments.stats import Series, series
-from experiments.table import Row
 from experiments.work import scenario_of
 
 
@@ -48,10 +48,10 @@ def _draw_series(ax: Any, curves: dict[str, Series], colours: dict[str, Any]) ->
 
 def plot_curves(
     exp: Experiment,
-    rows: list[Row],
+    rows: list[ResultRow],
     methods: list[str],
     out_dir: Path,
-    bounds: list[Row] | None = None,
+    bounds: list[BoundRow] | None = None,
     n_seeds: int = 0,
 ) -> Path:
     """The experiment's panels side by side, one line per method (median, IQR band)."""
@@ -71,7 +71,7 @@ def plot_curves(
             ax.axvline(ggr_threshold(25), color="0.4", ls=":", lw=1)
             ax.text(ggr_threshold(25), ax.get_ylim()[1], " GGR", va="top", fontsize=8, color="0.3")
         if exp.name == "beta" and bounds:
-            _draw_bounds(ax, [b for b in bounds if b["panel"] == panel])
+            _draw_bounds(ax, [b for b in bounds if b.panel == panel])
         ax.set_title(panel, fontsize=10)
         ax.set_xlabel(exp.x_label)
         ax.set_ylabel("ALE (m, sum over ordered pairs)")
@@ -93,13 +93,11 @@ def plot_curves(
     return path
 
 
-def _draw_bounds(ax: Any, bounds: list[Row]) -> None:
+def _draw_bounds(ax: Any, bounds: list[BoundRow]) -> None:
     """Theorem 1's bounds (median over S1 edges) as vertical lines; off-scale ones noted."""
     lo_x, hi_x = ax.get_xlim()
     for b in bounds:
-        for key, style in (("median_lower", "--"), ("median_upper", "-.")):
-            v = float(b[key])  # type: ignore[arg-type]
-            name = "lower" if key == "median_lower" else "upper"
+        for name, v, style in (("lower", b.median_lower, "--"), ("upper", b.median_upper, "-.")):
             if lo_x <= v <= hi_x:
                 ax.axvline(v, color="k", ls=style, lw=1)
                 ax.text(v, ax.get_ylim()[1], f" Thm 1 {name} {v:.2f}", va="top", fontsize=7)
@@ -113,7 +111,7 @@ def _draw_bounds(ax: Any, bounds: list[Row]) -> None:
 
 
 def plot_formation_from_table(
-    point: Point, positions: list[Row], methods: list[str], seed: int, out_dir: Path
+    point: Point, positions: list[PositionRow], methods: list[str], seed: int, out_dir: Path
 ) -> Path:
     """The qualitative figure (truth, each method's aligned estimate) for one seed."""
     from experiments.formation_plot import plot_formation
@@ -122,13 +120,13 @@ def plot_formation_from_table(
     results: list[TrialResult] = []
     for method in methods:
         mine = sorted(
-            (p for p in positions if p["method"] == method and p["seed"] == seed),
-            key=lambda p: int(p["node"]),  # type: ignore[call-overload]
+            (p for p in positions if p.method == method and p.seed == seed),
+            key=lambda p: p.node,
         )
         if not mine:
             continue
-        est = np.array([[p["estimate_x_m"], p["estimate_y_m"]] for p in mine], dtype=float)
-        a = float(mine[0]["ale"])  # type: ignore[arg-type]
+        est = np.array([[p.estimate_x_m, p.estimate_y_m] for p in mine], dtype=float)
+        a = mine[0].ale
         results.append(TrialResult(method, seed, est, 0, a, float("nan"), not np.isfinite(a)))
     path = out_dir / figure_name("formation")
     plot_formation(scenario, results, path)

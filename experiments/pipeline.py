@@ -13,17 +13,10 @@ from dcl_gcs.errors import ConfigError
 from experiments.figures import plot_curves, plot_formation_from_table
 from experiments.plan import Plan
 from experiments.report import Claim, write_report
+from experiments.rows import BoundRow, PositionRow, ResultRow
 from experiments.runner import dask_client, default_workers, run_tasks
-from experiments.table import (
-    BOUND_COLUMNS,
-    POSITION_COLUMNS,
-    RESULT_COLUMNS,
-    position_key,
-    read_csv,
-    result_key,
-    write_csv,
-)
-from experiments.work import Row, theorem_rows
+from experiments.table import position_key, read_csv, result_key, write_csv
+from experiments.work import theorem_rows
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +54,7 @@ def clear_outputs(out_dir: Path) -> None:
 
 def compute(
     plan: Plan, scheduler: str | None, workers: int | None, progress: bool
-) -> tuple[list[Row], list[Row], float]:
+) -> tuple[list[ResultRow], list[PositionRow], float]:
     """Run every task of the plan on Dask; (result rows, position rows, compute seconds)."""
     tasks = plan.tasks()
     with dask_client(scheduler, workers) as client:
@@ -73,18 +66,15 @@ def compute(
     return rows, positions, compute_s
 
 
-def _ale_or_inf(row: Row) -> float:
-    a = float(row["ale"])  # type: ignore[arg-type]
-    return a if math.isfinite(a) else math.inf
+def _ale_or_inf(row: ResultRow) -> float:
+    return row.ale if math.isfinite(row.ale) else math.inf
 
 
-def median_seed(rows: list[Row], experiment: str, methods: list[str]) -> int:
+def median_seed(rows: list[ResultRow], experiment: str, methods: list[str]) -> int:
     """The seed whose dcl-sparse ALE is the (lower) median: a representative, not a best case."""
     method = "dcl-sparse" if "dcl-sparse" in methods else methods[0]
     mine = sorted(
-        (_ale_or_inf(r), int(r["seed"]))  # type: ignore[call-overload]
-        for r in rows
-        if r["experiment"] == experiment and r["method"] == method
+        (_ale_or_inf(r), r.seed) for r in rows if r.experiment == experiment and r.method == method
     )
     return mine[(len(mine) - 1) // 2][1]
 
@@ -106,16 +96,16 @@ def run_sweep(
     out = prepare_out(out_dir)
     rows, positions, compute_s = compute(plan, scheduler, workers, progress)
     clear_outputs(out)
-    results_csv = write_csv(out / "results.csv", RESULT_COLUMNS, rows, key=result_key)
+    results_csv = write_csv(out / "results.csv", ResultRow, rows, key=result_key)
     if positions:
-        write_csv(out / "positions.csv", POSITION_COLUMNS, positions, key=position_key)
+        write_csv(out / "positions.csv", PositionRow, positions, key=position_key)
     beta = [e for e in plan.experiments if e.name == "beta"]
     bounds = theorem_rows(list(beta[0].points)) if beta else []
     if bounds:
-        write_csv(out / "theorem_bounds.csv", BOUND_COLUMNS, bounds)
+        write_csv(out / "theorem_bounds.csv", BoundRow, bounds)
     # Figures and the report are drawn from the tables as written, so they show the table.
-    table = read_csv(results_csv)
-    pos_table = read_csv(out / "positions.csv") if positions else []
+    table = read_csv(results_csv, ResultRow)
+    pos_table = read_csv(out / "positions.csv", PositionRow) if positions else []
     figures: list[Path] = []
     methods = list(plan.methods)
     for exp in plan.experiments:

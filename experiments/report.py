@@ -16,8 +16,8 @@ import numpy as np
 from dcl_gcs.methods import METHODS
 from experiments.figures import figure_name
 from experiments.plan import Plan
+from experiments.rows import BoundRow, ResultRow
 from experiments.stats import Series, Stat, series, stat_of
-from experiments.table import Row
 
 OURS = "dcl-sparse"
 RIVALS = ("baseline", "emitter", "s1")
@@ -59,11 +59,11 @@ def _reduction(base: float, ours: float) -> float:
     return 1.0 - ours / base
 
 
-def _final(rows: list[Row], experiment: str) -> list[Row]:
-    return [r for r in rows if r["experiment"] == experiment and r["iteration"] == r["iterations"]]
+def _final(rows: list[ResultRow], experiment: str) -> list[ResultRow]:
+    return [r for r in rows if r.experiment == experiment and r.is_final]
 
 
-def claim_reduction(rows: list[Row], methods: list[str]) -> Claim:
+def claim_reduction(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "Up to 95% lower ALE than the baseline (sparsity figure)"
     final = _final(rows, "sparsity")
     if not final or OURS not in methods or "baseline" not in methods:
@@ -111,11 +111,7 @@ def _pct(v: float) -> str:
     return "n/a (both converged)" if not np.isfinite(v) else f"{100 * v:.0f}%"
 
 
-def _num(row: Row, key: str) -> float:
-    return float(row[key])  # type: ignore[arg-type]
-
-
-def claim_beta(rows: list[Row], bounds: list[Row], methods: list[str]) -> Claim:
+def claim_beta(rows: list[ResultRow], bounds: list[BoundRow], methods: list[str]) -> Claim:
     title = "Theorem 1's bounds on beta: ALE stays low for beta inside them"
     panels = series(rows, "beta")
     if not panels or OURS not in methods:
@@ -127,13 +123,13 @@ def claim_beta(rows: list[Row], bounds: list[Row], methods: list[str]) -> Claim:
         best_beta, best = float(s.x[k]), s.stats[k]
         at_half = s.at(0.5)
         good = s.x[s.median <= best.median * 1.1 + 1e-6]
-        b = next((x for x in bounds if x["panel"] == panel), None)
+        b = next((x for x in bounds if x.panel == panel), None)
         lo, hi, f_lo, f_hi = (
             (
-                _num(b, "median_lower"),
-                _num(b, "median_upper"),
-                _num(b, "feasible_lower"),
-                _num(b, "feasible_upper"),
+                float(b.median_lower),
+                float(b.median_upper),
+                float(b.feasible_lower),
+                float(b.feasible_upper),
             )
             if b
             else (np.nan, np.nan, np.nan, np.nan)
@@ -163,7 +159,7 @@ def claim_beta(rows: list[Row], bounds: list[Row], methods: list[str]) -> Claim:
     return Claim(title, verdict, summary, details, figure_name("beta"))
 
 
-def claim_uav(rows: list[Row], methods: list[str]) -> Claim:
+def claim_uav(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "The UAV is best at the boundary (ALE falls as it moves out)"
     panels = series(rows, "uav-placement")
     users = [m for m in (OURS, "emitter") if m in methods]
@@ -210,7 +206,7 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
-def claim_noise(rows: list[Row], methods: list[str]) -> Claim:
+def claim_noise(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "Robust to range noise (std 0 to 0.3 m at R = 0.4)"
     panels = series(rows, "noise")
     if not panels or OURS not in methods or "baseline" not in methods:
@@ -241,7 +237,7 @@ def claim_noise(rows: list[Row], methods: list[str]) -> Claim:
     return Claim(title, verdict, summary, details, figure_name("noise"))
 
 
-def claim_scalability(rows: list[Row], methods: list[str]) -> Claim:
+def claim_scalability(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "Scales with the number of robots (lowest ALE as the swarm grows)"
     panels = series(rows, "robots")
     rivals = [m for m in RIVALS if m in methods]
@@ -267,7 +263,7 @@ def claim_scalability(rows: list[Row], methods: list[str]) -> Claim:
     return Claim(title, verdict, summary, details, figure_name("robots"))
 
 
-def claim_configuration(rows: list[Row], methods: list[str]) -> Claim:
+def claim_configuration(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "Lower ALE than the other methods for square and random formations"
     panels = series(rows, "configuration")
     rivals = [m for m in RIVALS if m in methods]
@@ -287,16 +283,16 @@ def claim_configuration(rows: list[Row], methods: list[str]) -> Claim:
     return Claim(title, verdict, "; ".join(parts), "\n".join(tables), figure_name("configuration"))
 
 
-def claim_formation(rows: list[Row], methods: list[str]) -> Claim:
+def claim_formation(rows: list[ResultRow], methods: list[str]) -> Claim:
     title = "Qualitative: DCL-Sparse shows no flipping at R = 0.4"
-    final = [r for r in rows if r["experiment"] == "formation"]
+    final = [r for r in rows if r.experiment == "formation"]
     if not final or OURS not in methods:
         return Claim(title, "not evaluated", "run `sweep formation`", "")
     lines, conv = [], {}
     for m in methods:
-        mine = [r for r in final if r["method"] == m]
-        st: Stat = stat_of([r["ale"] for r in mine], sum(bool(r["diverged"]) for r in mine))
-        conv[m] = float(np.mean([float(r["ale"]) < CONVERGED_ALE for r in mine]))  # type: ignore[arg-type]
+        mine = [r for r in final if r.method == m]
+        st: Stat = stat_of([r.ale for r in mine], sum(r.diverged for r in mine))
+        conv[m] = float(np.mean([r.ale < CONVERGED_ALE for r in mine]))
         lines.append(f"| {m} | {st.text()} | {100 * conv[m]:.0f}% |")
     rival_conv = max((conv[m] for m in RIVALS if m in conv), default=0.0)
     verdict = (
@@ -320,7 +316,7 @@ def claim_formation(rows: list[Row], methods: list[str]) -> Claim:
     return Claim(title, verdict, summary, details, figure_name("formation"))
 
 
-def build_claims(rows: list[Row], bounds: list[Row], methods: list[str]) -> list[Claim]:
+def build_claims(rows: list[ResultRow], bounds: list[BoundRow], methods: list[str]) -> list[Claim]:
     makers: list[Callable[[], Claim]] = [
         lambda: claim_reduction(rows, methods),
         lambda: claim_beta(rows, bounds, methods),
@@ -377,8 +373,8 @@ def render(plan: Plan, claims: list[Claim], run_info: dict[str, object], figures
 def write_report(
     path: Path,
     plan: Plan,
-    rows: list[Row],
-    bounds: list[Row],
+    rows: list[ResultRow],
+    bounds: list[BoundRow],
     run_info: dict[str, object],
     figures: list[str],
 ) -> list[Claim]:

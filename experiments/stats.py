@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.table import Row, finite
+from experiments.rows import ResultRow
+from experiments.table import finite
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,7 @@ class Series:
         return self.stats[k]
 
 
-def stat_of(values: list[object], diverged: int = 0) -> Stat:
+def stat_of(values: Sequence[float], diverged: int = 0) -> Stat:
     v = finite(values)
     if not v:
         return Stat(float("nan"), float("nan"), float("nan"), 0, diverged)
@@ -58,16 +60,16 @@ def stat_of(values: list[object], diverged: int = 0) -> Stat:
     return Stat(float(med), float(q25), float(q75), len(v), diverged)
 
 
-def series(rows: list[Row], experiment: str, metric: str = "ale") -> dict[str, dict[str, Series]]:
-    """{panel: {method: Series}} for one experiment, panels and methods in table order."""
-    groups: dict[tuple[str, str, float], list[Row]] = defaultdict(list)
+def series(rows: Sequence[ResultRow], experiment: str) -> dict[str, dict[str, Series]]:
+    """{panel: {method: Series}} of ALE for one experiment, panels and methods in table order."""
+    groups: dict[tuple[str, str, float], list[ResultRow]] = defaultdict(list)
     for r in rows:
-        if r["experiment"] == experiment:
-            groups[(str(r["panel"]), str(r["method"]), float(r["x"]))].append(r)  # type: ignore[arg-type]
+        if r.experiment == experiment:
+            groups[(r.panel, r.method, r.x)].append(r)
     out: dict[str, dict[str, Series]] = {}
     by_curve: dict[tuple[str, str], list[tuple[float, Stat]]] = defaultdict(list)
     for (panel, method, x), rs in groups.items():
-        st = stat_of([r[metric] for r in rs], sum(bool(r["diverged"]) for r in rs))
+        st = stat_of([r.ale for r in rs], sum(r.diverged for r in rs))
         by_curve[(panel, method)].append((x, st))
     for (panel, method), pts in by_curve.items():
         pts.sort(key=lambda p: p[0])

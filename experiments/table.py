@@ -4,69 +4,35 @@ results.csv        one row per trial (and per recorded iteration for the sparsit
 positions.csv      the formation experiment: every node's truth and final estimate
 theorem_bounds.csv Theorem 1's beta bounds for the beta experiment's scenarios
 
-Floats are written with `repr` (round-trip exact) and rows sorted by their key, so the same
-seeds give byte-identical files whatever the scheduling.
+Each table's columns are the fields of its row type (`rows.py`). Floats are written with
+`repr` (round-trip exact) and rows sorted by their key, so the same seeds give byte-identical
+files whatever the scheduling.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable
+from dataclasses import fields
 from pathlib import Path
+from typing import Any, TypeVar, get_type_hints
 
+from experiments import SweepError
 from experiments.plan import EXPERIMENTS
+from experiments.rows import BoundRow, PositionRow, ResultRow
 
-Row = dict[str, object]
+Row = TypeVar("Row", ResultRow, PositionRow, BoundRow)
 
-RESULT_COLUMNS = (
-    "experiment",
-    "panel",
-    "x_name",
-    "x",
-    "method",
-    "seed",
-    "iteration",
-    "formation",
-    "robots",
-    "side_m",
-    "radius_m",
-    "noise_std_m",
-    "uav_node",
-    "uav_distance_m",
-    "alpha",
-    "beta",
-    "iterations",
-    "ale",
-    "rmse_m",
-    "diverged",
-)
-POSITION_COLUMNS = (
-    "experiment",
-    "method",
-    "seed",
-    "node",
-    "is_uav",
-    "truth_x_m",
-    "truth_y_m",
-    "estimate_x_m",
-    "estimate_y_m",
-    "ale",
-)
-BOUND_COLUMNS = (
-    "panel",
-    "robots",
-    "radius_m",
-    "eta",
-    "s1_edges",
-    "median_lower",
-    "median_upper",
-    "feasible_lower",
-    "feasible_upper",
-)
-_INTS = {"seed", "iteration", "robots", "uav_node", "iterations", "node", "s1_edges"}
-_BOOLS = {"diverged", "is_uav"}
-_STRS = {"experiment", "panel", "x_name", "method", "formation"}
+
+def columns(cls: type[Row]) -> tuple[str, ...]:
+    """The table's columns: the row type's fields, in order."""
+    return tuple(f.name for f in fields(cls))
+
+
+RESULT_COLUMNS = columns(ResultRow)
+POSITION_COLUMNS = columns(PositionRow)
+BOUND_COLUMNS = columns(BoundRow)
 
 
 def _cell(value: object) -> str:
@@ -77,48 +43,56 @@ def _cell(value: object) -> str:
     return str(value)
 
 
-def _parse(column: str, text: str) -> object:
-    if column in _STRS:
-        return text
-    if column in _BOOLS:
-        return text == "true"
-    if column in _INTS:
-        return int(text)
-    return float(text)
+def _parser(kind: type) -> Callable[[str], Any]:
+    if kind is bool:
+        return lambda text: text == "true"
+    if kind is int:
+        return int
+    if kind is float:
+        return float
+    return str
 
 
-def result_key(row: Row) -> tuple:
-    exp = str(row["experiment"])
+def result_key(row: ResultRow) -> tuple[int, str, str, float, str, int, int]:
+    exp = row.experiment
     order = EXPERIMENTS.index(exp) if exp in EXPERIMENTS else len(EXPERIMENTS)
-    return (order, exp, row["panel"], row["x"], row["method"], row["seed"], row["iteration"])
+    return (order, exp, row.panel, row.x, row.method, row.seed, row.iteration)
 
 
-def position_key(row: Row) -> tuple:
-    return (row["experiment"], row["method"], row["seed"], row["node"])
+def position_key(row: PositionRow) -> tuple[str, str, int, int]:
+    return (row.experiment, row.method, row.seed, row.node)
 
 
-def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Row], key=None) -> Path:
-    """Write rows (dicts with at least `columns`) sorted by `key`; returns the path."""
+def write_csv(
+    path: Path, cls: type[Row], rows: Iterable[Row], key: Callable[[Row], Any] | None = None
+) -> Path:
+    """Write rows of type `cls` (one column per field) sorted by `key`; returns the path."""
     ordered = sorted(rows, key=key) if key is not None else list(rows)
+    cols = columns(cls)
     with path.open("w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(columns)
+        w.writerow(cols)
         for row in ordered:
-            w.writerow([_cell(row[c]) for c in columns])
+            w.writerow([_cell(getattr(row, c)) for c in cols])
     return path
 
 
-def read_csv(path: Path) -> list[Row]:
-    """Rows back with their types (ints, floats, bools, strings)."""
+def read_csv(path: Path, cls: type[Row]) -> list[Row]:
+    """Rows of type `cls` back, each column parsed by its field's type."""
+    hints = get_type_hints(cls)
+    cols = columns(cls)
+    parse = {name: _parser(hints[name]) for name in cols}
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
-        return [{k: _parse(k, v) for k, v in rec.items()} for rec in reader]
+        if tuple(reader.fieldnames or ()) != cols:
+            raise SweepError(f"{path}: its columns are not those of a {cls.__name__} table")
+        return [cls(**{k: parse[k](v) for k, v in rec.items()}) for rec in reader]
 
 
-def finite(values: Iterable[object]) -> list[float]:
+def finite(values: Iterable[float]) -> list[float]:
     out: list[float] = []
     for v in values:
-        f = float(v)  # type: ignore[arg-type]
+        f = float(v)
         if math.isfinite(f):
             out.append(f)
     return out

@@ -10,6 +10,7 @@ from dcl_gcs.methods import METHODS
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import run_batch
 from experiments.plan import make_plan
+from experiments.rows import ResultRow
 from experiments.stats import series
 from experiments.table import read_csv
 from experiments.work import scenario_of
@@ -23,13 +24,13 @@ def test_quick_sweep_writes_the_table_its_figure_plots(tmp_path, capsys):
         == 0
     )
     assert "REPORT.md" in capsys.readouterr().out
-    rows = read_csv(out / "results.csv")
+    rows = read_csv(out / "results.csv", ResultRow)
     plan = make_plan("noise", list(METHODS), quick=True)
     points = plan.experiments[0].points
     # one row per point x method x seed, every registered method included
     assert len(rows) == len(points) * len(METHODS) * len(plan.seeds)
-    assert {r["method"] for r in rows} == set(METHODS)
-    assert sorted({r["x"] for r in rows}) == [p.noise_std_m for p in points]
+    assert {r.method for r in rows} == set(METHODS)
+    assert sorted({r.x for r in rows}) == [p.noise_std_m for p in points]
     # the figure's medians come from the table, and the table holds the real trial results
     curves = series(rows, "noise")["R = 0.4"]
     top = points[-1]
@@ -69,8 +70,8 @@ def test_same_seeds_give_an_identical_table_on_any_cluster(tmp_path):
         )
     for name in ("results.csv", "positions.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
-    rows = read_csv(a / "results.csv")
-    assert {r["iteration"] for r in rows if r["experiment"] == "sparsity"} >= {0, 300}
+    rows = read_csv(a / "results.csv", ResultRow)
+    assert {r.iteration for r in rows if r.experiment == "sparsity"} >= {0, 300}
     assert (a / "fig_formation.png").stat().st_size > 10_000
 
 
