@@ -1,10 +1,19 @@
-"""The domain imports no I/O library (DESIGN: the house rules)."""
+"""The rooms import only what they may (DESIGN: the house rules).
 
+- The domain (`dcl_gcs/`, not `dcl_gcs/app/`) imports no I/O library.
+- The experiments (`experiments/`) import the domain, numpy, scipy, dask/distributed,
+  matplotlib and tqdm, never bridges/, logs/, api/ or the composition root (`dcl_gcs.app`);
+  dask and matplotlib only inside the functions that use them, so importing it stays cheap.
+"""
+
+import ast
 import pkgutil
 import subprocess
 import sys
+from pathlib import Path
 
 import dcl_gcs
+import experiments
 
 FORBIDDEN = (
     "pymavlink",
@@ -17,6 +26,39 @@ FORBIDDEN = (
     "distributed",
     "websockets",
 )
+EXPERIMENTS_MAY_IMPORT = {
+    "numpy",
+    "scipy",
+    "dask",
+    "distributed",
+    "matplotlib",
+    "tqdm",
+    "dcl_gcs",
+    "experiments",
+}
+HEAVY = ("matplotlib", "dask", "distributed", "tqdm")
+
+
+def _loaded_by(mods: list[str], roots: tuple[str, ...]) -> str:
+    """Import every module in a fresh interpreter; the sorted loaded modules under roots."""
+    code = (
+        "import importlib, sys\n"
+        f"for m in {mods!r}: importlib.import_module(m)\n"
+        f"print(sorted(n for n in sys.modules if n.split('.')[0] in {roots!r}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return out.stdout.strip()
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """(line, module) of every import in a file, those inside functions included."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.extend((node.lineno, a.name) for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.append((node.lineno, node.module))
+    return out
 
 
 def test_domain_modules_import_no_io_library():
@@ -26,10 +68,23 @@ def test_domain_modules_import_no_io_library():
         if not m.name.startswith("dcl_gcs.app")
     ]
     assert "dcl_gcs.engine" in mods
-    code = (
-        "import importlib, sys\n"
-        f"for m in {mods!r}: importlib.import_module(m)\n"
-        f"print(sorted(n for n in sys.modules if n.split('.')[0] in {FORBIDDEN!r}))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert _loaded_by(mods, FORBIDDEN) == "[]"
+
+
+def test_experiments_import_only_the_domain_and_their_tools():
+    files = sorted(Path(experiments.__path__[0]).glob("*.py"))
+    assert len(files) > 5
+    bad = []
+    for path in files:
+        for line, name in _imports(path):
+            top = name.split(".")[0]
+            allowed = top in sys.stdlib_module_names or top in EXPERIMENTS_MAY_IMPORT
+            if not allowed or name.startswith("dcl_gcs.app"):
+                bad.append(f"{path.name}:{line} imports {name}")
+    assert bad == []
+
+
+def test_importing_the_experiments_loads_no_plotting_or_dask():
+    mods = [m.name for m in pkgutil.walk_packages(experiments.__path__, "experiments.")]
+    assert "experiments.pipeline" in mods
+    assert _loaded_by(mods, HEAVY) == "[]"
