@@ -4,11 +4,9 @@ every API route, malformed files on the CLI, and a flood of unsigned and forged 
 from __future__ import annotations
 
 import subprocess
-import sys
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +16,9 @@ from bridges.codec import x25_crc
 from bridges.emulator import EmulatorConfig, Swarm
 from bridges.ingest import Ingest
 from bridges.mavlink import dialect, packer
-from campaign.faults import EMU, KEY, LINK, NS, T0_NS, _feed, _frames, _session
+from campaign.errors import need
+from campaign.harness import CLI, EMU, KEY, LINK, NS, T0_NS, feed, frames, new_session
+from campaign.registry import case
 from campaign.report import Row, row
 from campaign.sizes import Sizes
 from dcl_gcs.events import Event, RangeReport
@@ -49,7 +49,7 @@ def _changed_by_telemetry(
 
 def _straddling_frame(mixed: bytes, bad: bytes, good: bytes) -> bool:
     """Whether a frame accepted from `mixed` is made of bytes from both `bad` and `good`."""
-    return any(f.raw not in bad and f.raw not in good for f in _frames(mixed))
+    return any(f.raw not in bad and f.raw not in good for f in frames(mixed))
 
 
 def _frame(msg_id: int, payload: bytes, system_id: int, seq: int) -> bytes:
@@ -139,12 +139,13 @@ def _hypothesis_datagrams(n: int) -> list[bytes]:
     return out[:n]
 
 
+@case("bad_input")
 def fuzz(sizes: Sizes) -> Row:
     """Bad datagrams alone and mixed into valid ones, into an Ingest beside a reference
     Ingest fed only the valid parts: the same ranges must come out of both."""
     rng = np.random.default_rng(8)
     valid = [dg.data for dg in Swarm(EMU).datagrams(10.0, t0_ns=T0_NS)]
-    pool = [f.raw for dg in valid[:400] for f in _frames(dg)]
+    pool = [f.raw for dg in valid[:400] for f in frames(dg)]
     bad_values = _bad_values()
     hyp = _hypothesis_datagrams(sizes.hypothesis_examples)
     fuzzed, ref = Ingest(), Ingest()
@@ -194,7 +195,7 @@ def fuzz(sizes: Sizes) -> Row:
     wall = time.perf_counter() - t_start
     st = fuzzed.stats(t_ns)
     internal = st["rejected"].get("internal_error", 0)
-    s = _session(None)  # the survivors go through the engine: it must stay finite
+    s = new_session(None)  # the survivors go through the engine: it must stay finite
     for ev in out_events:
         s.on_event(ev)
     est = s.tick(t_ns)
@@ -248,10 +249,11 @@ def _fed_service(tmp: Path) -> Any:
     session = service.session
     t0 = time.time_ns() - 2 * NS
     swarm = Swarm(EmulatorConfig(robots=9, radius_m=0.6, noise_std_m=0.01, seed=3))
-    _feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(1.0, t0_ns=t0)), session, t0 + NS, t0)
+    feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(1.0, t0_ns=t0)), session, t0 + NS, t0)
     return service
 
 
+@case("bad_input")
 def api_schema(sizes: Sizes) -> Row:
     """schemathesis over every operation, valid and invalid inputs, with and without token."""
     import itertools
@@ -365,16 +367,16 @@ def _bad_files(tmp: Path) -> list[tuple[str, list[str]]]:
     return cases
 
 
+@case("bad_input")
 def bad_files(sizes: Sizes) -> Row:
     """Each malformed TOML config, CSV formation and MCAP file: one error line, exit 2."""
-    exe = [sys.executable, "-m", "dcl_gcs.app.main"]
     bad: list[str] = []
     n = 0
     with tempfile.TemporaryDirectory(prefix="dcl-bad-") as tmp:
         for label, argv in _bad_files(Path(tmp)):
             n += 1
             try:
-                r = subprocess.run([*exe, *argv], capture_output=True, text=True, timeout=20)
+                r = subprocess.run([*CLI, *argv], capture_output=True, text=True, timeout=20)
             except subprocess.TimeoutExpired:
                 bad.append(f"{label}: still running after 20 s")
                 continue
@@ -398,6 +400,7 @@ def bad_files(sizes: Sizes) -> Row:
 
 
 # -- signing flood ---------------------------------------------------------------------------
+@case("bad_input")
 def signing_flood(sizes: Sizes) -> Row:
     """Signed traffic plus a flood of unsigned, wrongly signed and replayed frames: the flood
     is rejected and counted, and the engine's estimates equal those of the signed traffic alone."""
@@ -421,17 +424,18 @@ def signing_flood(sizes: Sizes) -> Row:
                 dg, kind = wrong[int(rng.integers(len(wrong)))], "bad_signature"
             else:
                 dg, kind = signed[int(rng.integers(max(1, k)))][1], "replayed"
-            sent[kind] += len(_frames(dg))
+            sent[kind] += len(frames(dg))
             mixed.append((t, dg))
     end = T0_NS + int(d * NS) + NS
-    clean, flooded = _session(KEY), _session(KEY)
+    clean, flooded = new_session(KEY), new_session(KEY)
     t_start = time.perf_counter()
-    _feed(signed, clean, end)
-    _feed(mixed, flooded, end)
+    feed(signed, clean, end)
+    feed(mixed, flooded, end)
     wall = time.perf_counter() - t_start
     rej = flooded.stats(end)["rejected"]
-    assert clean.latest is not None and flooded.latest is not None
-    same = bool(np.array_equal(clean.latest.position_m, flooded.latest.position_m))
+    clean_est = need(clean.latest, "the signed traffic alone gave no estimate")
+    flooded_est = need(flooded.latest, "the flooded session gave no estimate")
+    same = bool(np.array_equal(clean_est.position_m, flooded_est.position_m))
     f = {
         "sent": dict(sent),
         "rejected": rej,
@@ -458,11 +462,3 @@ def signing_flood(sizes: Sizes) -> Row:
         f,
         sizes.long,
     )
-
-
-CASES: dict[str, Callable[[Sizes], Row]] = {
-    "fuzz": fuzz,
-    "api_schema": api_schema,
-    "bad_files": bad_files,
-    "signing_flood": signing_flood,
-}

@@ -9,39 +9,31 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bridges.codec import ScanCounts, scan
 from bridges.emulator import EmulatorConfig, Swarm, run_emulator
-from bridges.ingest import Ingest, IngestConfig
+from bridges.ingest import Ingest
 from bridges.mavlink import dialect
-from campaign.load import free_udp_port
+from campaign.errors import CampaignFailure, need
+from campaign.harness import CLI, EMU, KEY, NS, T0_NS, feed, frames, free_udp_port, new_session
+from campaign.registry import case
 from campaign.report import Row, row
 from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service
 from dcl_gcs.app.session import Session
-from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
 
-NS = 1_000_000_000
-T0_NS = 1_700_000_000_000_000_000
-LINK = "udpin:127.0.0.1:14550"
-KEY = bytes(range(32))
 ALE_SLACK = 1.5  # a fault run's final ALE may be this much of the clean run's (+ 0.5 m)
 
 
 # -- SIGKILL ---------------------------------------------------------------------------------
-CLI = [sys.executable, "-m", "dcl_gcs.app.main"]
-
-
 def record_then_kill(rec_dir: Path, kill_after_s: float) -> tuple[Path, int]:
     """Run `dcl-gcs serve` recording into rec_dir beside `dcl-gcs emulate`, SIGKILL the
     service after kill_after_s; returns (the cut recording, the kill time in ns)."""
@@ -86,6 +78,7 @@ def record_then_kill(rec_dir: Path, kill_after_s: float) -> tuple[Path, int]:
     return next(rec_dir.glob("session-*.mcap")), killed_ns
 
 
+@case("faults")
 def sigkill(sizes: Sizes) -> Row:
     """`dcl-gcs serve` recording beside `dcl-gcs emulate`, SIGKILLed, then `logs recover`."""
     from logs.reader import open_session
@@ -162,8 +155,7 @@ async def _disk_full(sizes: Sizes, rec_dir: Path, out_dir: Path) -> dict[str, An
             emu_stop,
         )
     )
-    rec = service.recorder
-    assert rec is not None
+    rec = need(service.recorder, "the service started without a recorder")
     last_ok = rec.health
     t0 = time.monotonic()
     while rec.health.ok and time.monotonic() - t0 < 60:
@@ -200,6 +192,7 @@ async def _disk_full(sizes: Sizes, rec_dir: Path, out_dir: Path) -> dict[str, An
     }
 
 
+@case("faults")
 def disk_full(sizes: Sizes) -> Row:
     """Record onto a 512 KiB tmpfs until it is full; the service must go on and say so."""
     with tempfile.TemporaryDirectory(prefix="dcl-full-") as tmp:
@@ -247,36 +240,10 @@ def _system(data: bytes) -> int:
 
 def _without(data: bytes, x: int) -> bytes:
     """The datagram without system x's frames (goodbye datagrams mix systems)."""
-    frames = _frames(data)
-    if all(f.system_id != x for f in frames):
+    fs = frames(data)
+    if all(f.system_id != x for f in fs):
         return data
-    return b"".join(f.raw for f in frames if f.system_id != x)
-
-
-def _frames(data: bytes) -> list[Any]:
-    return scan(data, ScanCounts())[0]
-
-
-def _feed(
-    datagrams: Iterable[tuple[int, bytes]], session: Session, end_ns: int, t0_ns: int = T0_NS
-) -> None:
-    """Feed timed datagrams (times from t0_ns on) with a tick every 100 ms of their time."""
-    next_tick = t0_ns + NS // 10
-    for t, data in datagrams:
-        while t >= next_tick:
-            session.tick(next_tick)
-            next_tick += NS // 10
-        session.on_data(data, t, LINK)
-    while next_tick <= end_ns:
-        session.tick(next_tick)
-        next_tick += NS // 10
-
-
-def _session(key: bytes | None) -> Session:
-    return Session(Localizer(EngineConfig(radius_m=0.4)), Ingest(IngestConfig(signing_key=key)))
-
-
-EMU = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
+    return b"".join(f.raw for f in fs if f.system_id != x)
 
 
 def _stream(cfg: EmulatorConfig, duration_s: float, t0_ns: int, boot_ns: int) -> Iterator[Any]:
@@ -291,8 +258,8 @@ def _late_ale(s: Session) -> float:
 
 
 def _clean_ale(duration_s: float, cfg: EmulatorConfig = EMU, key: bytes | None = None) -> float:
-    s = _session(key)
-    _feed(_stream(cfg, duration_s, T0_NS, T0_NS), s, T0_NS + int(duration_s * NS))
+    s = new_session(key)
+    feed(_stream(cfg, duration_s, T0_NS, T0_NS), s, T0_NS + int(duration_s * NS))
     return _late_ale(s)
 
 
@@ -311,7 +278,7 @@ def _vehicle_gap(sizes: Sizes, reboot: bool) -> dict[str, Any]:
         )
         if b
     ]
-    last_seq = max((f.seq for t, b in before if _system(b) == x for f in _frames(b)), default=0)
+    last_seq = max((f.seq for t, b in before if _system(b) == x for f in frames(b)), default=0)
     b_swarm = Swarm(cfg, signing_t0_unix_ns=t2 if reboot else T0_NS)
     if not reboot:  # silence: the vehicle's own sequence just goes on
         b_swarm._mavs[x - 1].seq = (_last_in_time(before, x) + 1) & 0xFF
@@ -322,20 +289,22 @@ def _vehicle_gap(sizes: Sizes, reboot: bool) -> dict[str, Any]:
     ]
     merged = list(heapq.merge(before, after, key=lambda p: p[0]))
     ranges_from_x = sum(
-        1 for t, b in after for f in _frames(b) if f.msg_id == dialect().MAVLINK_MSG_ID_DCL_RANGE
+        1 for t, b in after for f in frames(b) if f.msg_id == dialect().MAVLINK_MSG_ID_DCL_RANGE
     )
-    s = _session(key)
+    s = new_session(key)
     ingest = s.ingest
-    assert isinstance(ingest, Ingest)
-    _feed([p for p in merged if p[0] < t2 - NS // 10], s, t2 - NS // 5)
+    if not isinstance(ingest, Ingest):
+        raise CampaignFailure("the session has no MAVLink ingest to read the vehicles from")
+    feed([p for p in merged if p[0] < t2 - NS // 10], s, t2 - NS // 5)
     up_in_gap = _vehicle(ingest, x, t2 - NS // 10)["up"]
     ranges_before = _vehicle(ingest, x, t2)["ranges"]
-    _feed([p for p in merged if p[0] >= t2 - NS // 10], s, T0_NS + int(d * NS))
+    feed([p for p in merged if p[0] >= t2 - NS // 10], s, T0_NS + int(d * NS))
     v = _vehicle(ingest, x, T0_NS + int(d * NS))
     others_lost = sum(
         w["lost"] for w in ingest.vehicles(T0_NS + int(d * NS)) if w["system_id"] != x
     )
-    assert s.latest_score is not None and s.latest is not None
+    need(s.latest_score, "the session scored no estimate against the truth")
+    latest = need(s.latest, "the session made no estimate")
     return {
         "seconds": d,
         "silent_s": (t2 - t1) / NS,
@@ -348,14 +317,14 @@ def _vehicle_gap(sizes: Sizes, reboot: bool) -> dict[str, Any]:
         "out_of_order": v["out_of_order"],
         "others_lost": others_lost,
         "signing_rejected": v["signing_rejected"],
-        "in_estimate": x in s.latest.robot_ids,
+        "in_estimate": x in latest.robot_ids,
         "ale": _late_ale(s),
         "clean_ale": _clean_ale(d, cfg, key),
     }
 
 
 def _last_in_time(datagrams: list[tuple[int, bytes]], x: int) -> int:
-    seqs = [f.seq for t, b in datagrams if _system(b) == x for f in _frames(b)]
+    seqs = [f.seq for t, b in datagrams if _system(b) == x for f in frames(b)]
     return seqs[-1] if seqs else 0
 
 
@@ -378,6 +347,7 @@ def _gap_checks(f: dict[str, Any]) -> list[str]:
     return failed
 
 
+@case("faults")
 def silence(sizes: Sizes) -> Row:
     f = _vehicle_gap(sizes, reboot=False)
     return row(
@@ -394,6 +364,7 @@ def silence(sizes: Sizes) -> Row:
     )
 
 
+@case("faults")
 def reboot(sizes: Sizes) -> Row:
     f = _vehicle_gap(sizes, reboot=True)
     failed = _gap_checks(f)
@@ -412,15 +383,16 @@ def reboot(sizes: Sizes) -> Row:
     )
 
 
+@case("faults")
 def link_loss(sizes: Sizes) -> Row:
     """30% of frames dropped on the link: loss counted exactly, the engine goes on."""
     d = sizes.fault_s
     cfg = EmulatorConfig(**{**EMU.__dict__, "loss_pct": 30.0})
     swarm = Swarm(cfg, signing_t0_unix_ns=T0_NS)
-    s = _session(None)
-    _feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(d, t0_ns=T0_NS)), s, T0_NS + int(d * NS))
+    s = new_session(None)
+    feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(d, t0_ns=T0_NS)), s, T0_NS + int(d * NS))
     st = s.stats(T0_NS + int(d * NS))
-    assert s.latest_score is not None
+    need(s.latest_score, "the session scored no estimate against the truth")
     f = {
         "seconds": d,
         "frames_sent": swarm.stats.frames,

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import socket
 import tempfile
 import time
 from pathlib import Path
@@ -14,19 +13,16 @@ from typing import Any
 import numpy as np
 
 from bridges.emulator import EmulatorConfig, run_emulator
+from campaign.errors import need
+from campaign.harness import free_udp_port, rss_bytes
+from campaign.registry import case
 from campaign.report import Row, row
-from campaign.sizes import Sizes, rss_bytes
+from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service
 
 SOAK_RADIUS_M = 0.15  # 1 m square, as benchmarks/bench_service_load.py
 MEMORY_TOLERANCE = 0.10
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _recorded_counts(path: Path) -> dict[str, int]:
@@ -73,8 +69,7 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
     sampler = asyncio.create_task(sample())
     stats = await run_emulator(emu, f"udpout:127.0.0.1:{udp}", stop, duration_s=sizes.soak_s)
     await asyncio.sleep(0.5)  # let the last datagrams land
-    rec = service.recorder
-    assert rec is not None
+    rec = need(service.recorder, "the service started without a recorder")
     path = rec.path
     stop.set()
     await task
@@ -103,6 +98,7 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
     }
 
 
+@case("load")
 def soak(sizes: Sizes) -> Row:
     """200 robots + a UAV at 10 Hz through the real service over UDP, recorded."""
     with tempfile.TemporaryDirectory(prefix="dcl-soak-") as tmp:
@@ -244,6 +240,7 @@ async def _ws_churn(sizes: Sizes) -> dict[str, Any]:
     return f
 
 
+@case("load")
 def ws_churn(sizes: Sizes) -> Row:
     """Clients connecting and leaving in a loop beside 5 that never read and 3 that do."""
     f = asyncio.run(_ws_churn(sizes))

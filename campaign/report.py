@@ -38,8 +38,8 @@ def row(
     figures: dict[str, Any],
     long: bool,
 ) -> Row:
-    """A Row whose ok is `not failed` and whose command is `dcl-gcs campaign --only case`."""
-    cmd = f"dcl-gcs campaign --only {case}" + (" --long" if long else "")
+    """A Row whose ok is `not failed` and whose command is `python -m campaign --only case`."""
+    cmd = f"python -m campaign --only {case}" + (" --long" if long else "")
     return Row(case, group, done, amount, lost, not failed, cmd, tuple(failed), figures)
 
 
@@ -74,7 +74,7 @@ def render_report(rows: Sequence[Row], long: bool, wall_s: float, intro: str = "
         "",
         f"{when}, Python {platform.python_version()}, {platform.machine()}, "
         f"{len(rows)} cases, {passed} passed, wall {wall_s:.0f} s. "
-        f"Reproduce all: `dcl-gcs campaign{' --long' if long else ''}`.",
+        f"Reproduce all: `python -m campaign{' --long' if long else ''}` (from a source checkout).",
         "",
     ]
     return "\n".join([*([intro, ""] if intro else []), *head, render_table(rows), ""])

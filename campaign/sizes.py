@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 
 @dataclass(frozen=True)
@@ -51,11 +50,3 @@ TINY = Sizes(
     flood_frames=500,
     kill_after_s=2.5,
 )
-
-
-def rss_bytes() -> int:
-    """Resident set size of this process now (VmRSS of /proc/self/status)."""
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) * 1024
-    return 0

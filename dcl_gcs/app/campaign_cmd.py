@@ -1,13 +1,25 @@
-"""`dcl-gcs campaign`: the reliability campaign (load, faults, bad input) and its table."""
+"""`dcl-gcs campaign`: the reliability campaign (load, faults, bad input) and its table.
+
+The campaign is dev tooling (top-level `campaign/`, not installed by a runtime install):
+this command runs it when it can be imported, from an editable install's source checkout
+too, and otherwise says so in one line.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
+import sys
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
-EXAMPLES = """examples:
+import dcl_gcs
+from dcl_gcs.errors import DclError
+
+NOT_HERE = "campaign is dev tooling: run it from a source checkout with the dev extras: make setup"
+
+EXAMPLES = """examples (from a source checkout; `python -m campaign` takes the same options):
   dcl-gcs campaign                          # CI sizes (about 3-4 min), table on stdout
   dcl-gcs campaign --out docs/RELIABILITY.md
   dcl-gcs campaign --long --out docs/RELIABILITY.md   # 10-min soak, >= 100,000 fuzzed datagrams
@@ -15,11 +27,16 @@ EXAMPLES = """examples:
 """
 
 
+class DevToolingMissing(DclError):
+    """The campaign (dev tooling) is not importable here."""
+
+
 def add_parser(sub: Any, name: str) -> None:
     p = sub.add_parser(
         name,
         help="run the reliability campaign (load, faults, bad input) and write its table",
-        description="Run every reliability case and write one table row per case.",
+        description="Run every reliability case and write one table row per case. Dev "
+        "tooling: it runs from a source checkout with the dev extras (make setup).",
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -30,25 +47,26 @@ def add_parser(sub: Any, name: str) -> None:
     p.set_defaults(run=run)
 
 
+def source_checkout() -> Path | None:
+    """The source checkout dcl_gcs is imported from, if it holds the campaign."""
+    root = Path(dcl_gcs.__file__).resolve().parents[1]
+    return root if (root / "campaign" / "__init__.py").is_file() else None
+
+
+def campaign_cli() -> ModuleType:
+    """`campaign.cli`, importable or from the source checkout; else DevToolingMissing."""
+    for attempt in range(2):
+        try:
+            return importlib.import_module("campaign.cli")
+        except ModuleNotFoundError as exc:
+            if exc.name not in ("campaign", "campaign.cli"):
+                raise DevToolingMissing(f"{NOT_HERE} (missing: {exc.name})") from None
+            root = source_checkout()
+            if attempt or root is None:
+                break
+            sys.path.append(str(root))
+    raise DevToolingMissing(NOT_HERE)
+
+
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-    import time
-
-    from campaign import run_campaign
-    from campaign.report import Row, render_report
-    from campaign.sizes import CI, LONG
-
-    def progress(r: Row) -> None:
-        print(f"{r.case:<14} {'pass' if r.ok else 'FAIL'} ({r.wall_s:.0f} s) {r.lost}", flush=True)
-
-    only = [c.strip() for c in args.only.split(",") if c.strip()] if args.only else None
-    t0 = time.perf_counter()
-    rows = run_campaign(LONG if args.long else CI, only, progress)
-    text = render_report(rows, args.long, time.perf_counter() - t0)
-    if args.out:
-        Path(args.out).write_text(text)
-    else:
-        print(text)
-    if args.json:
-        Path(args.json).write_text(json.dumps([dataclasses.asdict(r) for r in rows], indent=1))
-    return 0 if all(r.ok for r in rows) else 1
+    return int(campaign_cli().run(args))

@@ -1,12 +1,15 @@
-"""The reliability campaign: every case runs at tiny sizes and holds; the table renders."""
+"""The reliability campaign: every case runs at tiny sizes and holds; the table renders; a
+case that cannot measure or crashes is a failed row, not the end of the campaign."""
 
 from __future__ import annotations
 
 import pytest
 
 from campaign import cases, run_campaign
+from campaign.errors import need
+from campaign.registry import Case
 from campaign.report import Row, render_report, row
-from campaign.sizes import TINY
+from campaign.sizes import TINY, Sizes
 from dcl_gcs.app.main import main
 from dcl_gcs.errors import ConfigError
 
@@ -17,7 +20,7 @@ def test_the_table_has_one_row_per_case_with_its_command() -> None:
     text = render_report([ok, bad], long=False, wall_s=3.0)
     lines = [ln for ln in text.splitlines() if ln.startswith("| ")]
     assert len(lines) == 3  # header + 2 rows
-    assert "did a\\|b" in lines[1] and "`dcl-gcs campaign --only fuzz`" in lines[1]
+    assert "did a\\|b" in lines[1] and "`python -m campaign --only fuzz`" in lines[1]
     assert "FAIL: read 1 of 3" in lines[2] and "--only soak --long" in lines[2]
 
 
@@ -26,6 +29,25 @@ def test_an_unknown_case_is_a_clear_error(capsys: pytest.CaptureFixture[str]) ->
         run_campaign(TINY, ["nope"])
     assert main(["campaign", "--only", "nope"]) == 2
     assert capsys.readouterr().err.startswith("dcl-gcs campaign: error: unknown case")
+
+
+def test_a_case_that_cannot_measure_or_crashes_is_a_failed_row(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def cannot(sizes: Sizes) -> Row:
+        return need(None, "the service started without a recorder")
+
+    def crashes(sizes: Sizes) -> Row:
+        raise RuntimeError("boom")
+
+    fake = {"cannot": Case("faults", cannot), "crashes": Case("load", crashes)}
+    monkeypatch.setattr("campaign.cases", lambda: fake)
+    cannot_row, crash_row = run_campaign(TINY)
+    assert not cannot_row.ok and cannot_row.group == "faults"
+    assert cannot_row.checks == ("the service started without a recorder",)
+    assert cannot_row.done == "could not run"
+    assert not crash_row.ok and crash_row.checks == ("RuntimeError: boom",)
+    assert crash_row.command == "python -m campaign --only crashes"
 
 
 @pytest.mark.slow

@@ -1,0 +1,8 @@
+"""`python -m campaign [--long] [--only CASES] [--out FILE.md] [--json FILE]` from a source
+checkout: the same as `dcl-gcs campaign` (its options, its one-line errors, its exit codes)."""
+
+import sys
+
+from dcl_gcs.app.main import main
+
+sys.exit(main(["campaign", *sys.argv[1:]]))
