@@ -262,6 +262,7 @@ def api_schema(sizes: Sizes) -> Row:
     from hypothesis import HealthCheck, given, settings
     from hypothesis.errors import Unsatisfiable
     from schemathesis.checks import not_a_server_error
+    from schemathesis.core.result import Ok
     from schemathesis.generation import GenerationMode
 
     from api.app import create_app
@@ -271,9 +272,14 @@ def api_schema(sizes: Sizes) -> Row:
         service = _fed_service(Path(tmp))
         app = create_app(ServiceBackend(service), service.hub, "tok", protect_reads=False)
         schema = schemathesis.openapi.from_asgi("/openapi.json", app)
-        ops = [r.ok() for r in schema.get_all_operations()]  # type: ignore[union-attr]
         calls = 0
         problems: Counter[str] = Counter()
+        ops = []
+        for result in schema.get_all_operations():
+            if isinstance(result, Ok):
+                ops.append(result.ok())
+            else:  # an operation schemathesis cannot even read is a finding too
+                problems[f"schema: {type(result.err()).__name__}: {result.err()}"] += 1
         for op, mode in itertools.product(ops, (GenerationMode.POSITIVE, GenerationMode.NEGATIVE)):
             if mode is GenerationMode.NEGATIVE and not (
                 "{" in op.path or op.method.upper() in ("PUT", "PATCH")
