@@ -100,10 +100,24 @@ def _mutate(frame: bytes, rng: np.random.Generator) -> bytes:
     return bytes(b)
 
 
+def _same_every_run(max_examples: int) -> Any:
+    """hypothesis settings that draw the same examples on every run: derandomized, no
+    example database, no deadline, no health check (the campaign's own sizes rule)."""
+    from hypothesis import HealthCheck, settings
+
+    return settings(
+        max_examples=max_examples,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
+
+
 def _hypothesis_datagrams(n: int) -> list[bytes]:
     """n datagrams drawn by hypothesis: raw bytes, 0xFD-led bytes and CRC-valid frames with
     random payloads (any float, NaN and inf included) of the messages ingest decodes."""
-    from hypothesis import HealthCheck, given, settings
+    from hypothesis import given
     from hypothesis import strategies as st
 
     d = dialect()
@@ -125,13 +139,7 @@ def _hypothesis_datagrams(n: int) -> list[bytes]:
     out: list[bytes] = []
 
     @given(data)
-    @settings(
-        max_examples=n,
-        deadline=None,
-        derandomize=True,
-        database=None,
-        suppress_health_check=list(HealthCheck),
-    )
+    @_same_every_run(n)
     def draw(b: bytes) -> None:
         out.append(b)
 
@@ -259,7 +267,7 @@ def api_schema(sizes: Sizes) -> Row:
     import itertools
 
     import schemathesis
-    from hypothesis import HealthCheck, given, settings
+    from hypothesis import given
     from hypothesis.errors import Unsatisfiable
     from schemathesis.checks import not_a_server_error
     from schemathesis.core.result import Ok
@@ -287,13 +295,7 @@ def api_schema(sizes: Sizes) -> Row:
                 continue
 
             @given(case=op.as_strategy(mode))
-            @settings(
-                max_examples=sizes.api_examples,
-                deadline=None,
-                derandomize=True,
-                database=None,
-                suppress_health_check=list(HealthCheck),
-            )
+            @_same_every_run(sizes.api_examples)
             def check(case: Any) -> None:
                 nonlocal calls
                 skip = [not_a_server_error] if case.path == "/api/v1/ready" else []

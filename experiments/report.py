@@ -33,6 +33,11 @@ class Claim:
     figure: str | None = None
 
 
+def _verdict(held: list[bool]) -> str:
+    """supported where the claim held everywhere, partly where somewhere, else not."""
+    return "supported" if all(held) else "partly supported" if any(held) else "not supported"
+
+
 def _fmt(v: float) -> str:
     return "n/a" if not np.isfinite(v) else f"{v:.2f}"
 
@@ -141,9 +146,7 @@ def claim_beta(rows: list[ResultRow], bounds: list[BoundRow], methods: list[str]
             f"| {best_beta:.2f}: {best.text()} | {at_half.text()} | {_fmt(float(good.min()))} - {_fmt(float(good.max()))} |"
         )
         tables.append(f"**{panel}**\n\n" + _table(curves, methods, "beta"))
-    verdict = (
-        "supported" if all(verdicts) else "partly supported" if any(verdicts) else "not supported"
-    )
+    verdict = _verdict(verdicts)
     summary = (
         "the best beta lies inside the median bounds in "
         f"{sum(verdicts)} of {len(verdicts)} panels; bounds (median over S1 edges) "
@@ -182,7 +185,7 @@ def claim_uav(rows: list[ResultRow], methods: list[str]) -> Claim:
         tables.append(
             f"**{panel}**\n\n" + _table(curves, methods, "UAV distance (m)", lambda v: f"{v:.3f}")
         )
-    verdict = "supported" if all(ok) else "partly supported" if any(ok) else "not supported"
+    verdict = _verdict(ok)
     summary = (
         f"dcl-sparse is best (within 5%) with the UAV farthest out in {sum(ok)} of {len(ok)} panels"
     )
@@ -251,9 +254,7 @@ def claim_scalability(rows: list[ResultRow], methods: list[str]) -> Claim:
         if n >= 25:
             wins.append((int(n), bool(ours.stats[k].median <= best_rival + 1e-6)))
     n_win = sum(w for _, w in wins)
-    verdict = (
-        "supported" if n_win == len(wins) else "partly supported" if n_win else "not supported"
-    )
+    verdict = _verdict([w for _, w in wins])
     lost = [str(n) for n, w in wins if not w]
     summary = (
         f"dcl-sparse has the lowest median ALE of the paper's methods at {n_win} of {len(wins)} "
@@ -279,7 +280,7 @@ def claim_configuration(rows: list[ResultRow], methods: list[str]) -> Claim:
             f"{min(rivals, key=lambda m: means[m])} {min(means[m] for m in rivals):.1f}"
         )
         tables.append(f"**{panel}**\n\n" + _table(curves, methods, "R (m)"))
-    verdict = "supported" if all(ok) else "partly supported" if any(ok) else "not supported"
+    verdict = _verdict(ok)
     return Claim(title, verdict, "; ".join(parts), "\n".join(tables), figure_name("configuration"))
 
 
