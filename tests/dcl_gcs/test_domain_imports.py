@@ -4,6 +4,7 @@
 - The experiments (`experiments/`) import the domain, numpy, scipy, dask/distributed,
   matplotlib and tqdm, never bridges/, logs/, api/ or the composition root (`dcl_gcs.app`);
   dask and matplotlib only inside the functions that use them, so importing it stays cheap.
+- No installed package imports the dev tooling (`campaign/`, `benchmarks/`, `tests/`).
 """
 
 import ast
@@ -37,6 +38,7 @@ EXPERIMENTS_MAY_IMPORT = {
     "experiments",
 }
 HEAVY = ("matplotlib", "dask", "distributed", "tqdm")
+DEV_TOOLING = ("campaign", "benchmarks", "tests")
 
 
 def _loaded_by(mods: list[str], roots: tuple[str, ...]) -> str:
@@ -88,3 +90,14 @@ def test_importing_the_experiments_loads_no_plotting_or_dask():
     mods = [m.name for m in pkgutil.walk_packages(experiments.__path__, "experiments.")]
     assert "experiments.pipeline" in mods
     assert _loaded_by(mods, HEAVY) == "[]"
+
+
+def test_no_installed_package_imports_the_dev_tooling():
+    root = Path(dcl_gcs.__path__[0]).parent
+    bad = []
+    for package in ("dcl_gcs", "bridges", "logs", "api", "experiments"):
+        for path in sorted((root / package).rglob("*.py")):
+            for line, name in _imports(path):
+                if name.split(".")[0] in DEV_TOOLING:
+                    bad.append(f"{path.relative_to(root)}:{line} imports {name}")
+    assert bad == []
