@@ -1,8 +1,9 @@
 """Run a sweep's tasks on Dask distributed: a LocalCluster for the command, or a scheduler.
 
 Without an address a LocalCluster starts with one worker process per core (one thread
-each, loopback only, its HTTP server on a free port) and stops with the command. With `tcp://HOST:PORT` the
-tasks go to that running cluster; its workers must be able to import `dcl_gcs`.
+each, loopback only, its HTTP server on a free port) and stops with the command. With
+`tcp://HOST:PORT` the tasks go to that running cluster; its workers must be able to import
+`dcl_gcs` and `experiments` (an install of dcl-gcs).
 """
 
 from __future__ import annotations
