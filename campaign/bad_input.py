@@ -4,11 +4,9 @@ every API route, malformed files on the CLI, and a flood of unsigned and forged 
 from __future__ import annotations
 
 import subprocess
-import sys
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +16,11 @@ from bridges.codec import x25_crc
 from bridges.emulator import EmulatorConfig, Swarm
 from bridges.ingest import Ingest
 from bridges.mavlink import dialect, packer
-from dcl_gcs.app.campaign.faults import EMU, KEY, LINK, NS, T0_NS, _feed, _frames, _session
-from dcl_gcs.app.campaign.report import Row, row
-from dcl_gcs.app.campaign.sizes import Sizes
+from campaign.errors import need
+from campaign.harness import CLI, EMU, KEY, LINK, NS, T0_NS, feed, frames, new_session
+from campaign.registry import case
+from campaign.report import Row, row
+from campaign.sizes import Sizes
 from dcl_gcs.events import Event, RangeReport
 
 Key = tuple[int, int, float, float]
@@ -49,7 +49,7 @@ def _changed_by_telemetry(
 
 def _straddling_frame(mixed: bytes, bad: bytes, good: bytes) -> bool:
     """Whether a frame accepted from `mixed` is made of bytes from both `bad` and `good`."""
-    return any(f.raw not in bad and f.raw not in good for f in _frames(mixed))
+    return any(f.raw not in bad and f.raw not in good for f in frames(mixed))
 
 
 def _frame(msg_id: int, payload: bytes, system_id: int, seq: int) -> bytes:
@@ -100,10 +100,24 @@ def _mutate(frame: bytes, rng: np.random.Generator) -> bytes:
     return bytes(b)
 
 
+def _same_every_run(max_examples: int) -> Any:
+    """hypothesis settings that draw the same examples on every run: derandomized, no
+    example database, no deadline, no health check (the campaign's own sizes rule)."""
+    from hypothesis import HealthCheck, settings
+
+    return settings(
+        max_examples=max_examples,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
+
+
 def _hypothesis_datagrams(n: int) -> list[bytes]:
     """n datagrams drawn by hypothesis: raw bytes, 0xFD-led bytes and CRC-valid frames with
     random payloads (any float, NaN and inf included) of the messages ingest decodes."""
-    from hypothesis import HealthCheck, given, settings
+    from hypothesis import given
     from hypothesis import strategies as st
 
     d = dialect()
@@ -125,13 +139,7 @@ def _hypothesis_datagrams(n: int) -> list[bytes]:
     out: list[bytes] = []
 
     @given(data)
-    @settings(
-        max_examples=n,
-        deadline=None,
-        derandomize=True,
-        database=None,
-        suppress_health_check=list(HealthCheck),
-    )
+    @_same_every_run(n)
     def draw(b: bytes) -> None:
         out.append(b)
 
@@ -139,12 +147,13 @@ def _hypothesis_datagrams(n: int) -> list[bytes]:
     return out[:n]
 
 
+@case("bad_input")
 def fuzz(sizes: Sizes) -> Row:
     """Bad datagrams alone and mixed into valid ones, into an Ingest beside a reference
     Ingest fed only the valid parts: the same ranges must come out of both."""
     rng = np.random.default_rng(8)
     valid = [dg.data for dg in Swarm(EMU).datagrams(10.0, t0_ns=T0_NS)]
-    pool = [f.raw for dg in valid[:400] for f in _frames(dg)]
+    pool = [f.raw for dg in valid[:400] for f in frames(dg)]
     bad_values = _bad_values()
     hyp = _hypothesis_datagrams(sizes.hypothesis_examples)
     fuzzed, ref = Ingest(), Ingest()
@@ -194,7 +203,7 @@ def fuzz(sizes: Sizes) -> Row:
     wall = time.perf_counter() - t_start
     st = fuzzed.stats(t_ns)
     internal = st["rejected"].get("internal_error", 0)
-    s = _session(None)  # the survivors go through the engine: it must stay finite
+    s = new_session(None)  # the survivors go through the engine: it must stay finite
     for ev in out_events:
         s.on_event(ev)
     est = s.tick(t_ns)
@@ -248,18 +257,20 @@ def _fed_service(tmp: Path) -> Any:
     session = service.session
     t0 = time.time_ns() - 2 * NS
     swarm = Swarm(EmulatorConfig(robots=9, radius_m=0.6, noise_std_m=0.01, seed=3))
-    _feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(1.0, t0_ns=t0)), session, t0 + NS, t0)
+    feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(1.0, t0_ns=t0)), session, t0 + NS, t0)
     return service
 
 
+@case("bad_input")
 def api_schema(sizes: Sizes) -> Row:
     """schemathesis over every operation, valid and invalid inputs, with and without token."""
     import itertools
 
     import schemathesis
-    from hypothesis import HealthCheck, given, settings
+    from hypothesis import given
     from hypothesis.errors import Unsatisfiable
     from schemathesis.checks import not_a_server_error
+    from schemathesis.core.result import Ok
     from schemathesis.generation import GenerationMode
 
     from api.app import create_app
@@ -269,9 +280,14 @@ def api_schema(sizes: Sizes) -> Row:
         service = _fed_service(Path(tmp))
         app = create_app(ServiceBackend(service), service.hub, "tok", protect_reads=False)
         schema = schemathesis.openapi.from_asgi("/openapi.json", app)
-        ops = [r.ok() for r in schema.get_all_operations()]  # type: ignore[union-attr]
         calls = 0
         problems: Counter[str] = Counter()
+        ops = []
+        for result in schema.get_all_operations():
+            if isinstance(result, Ok):
+                ops.append(result.ok())
+            else:  # an operation schemathesis cannot even read is a finding too
+                problems[f"schema: {type(result.err()).__name__}: {result.err()}"] += 1
         for op, mode in itertools.product(ops, (GenerationMode.POSITIVE, GenerationMode.NEGATIVE)):
             if mode is GenerationMode.NEGATIVE and not (
                 "{" in op.path or op.method.upper() in ("PUT", "PATCH")
@@ -279,13 +295,7 @@ def api_schema(sizes: Sizes) -> Row:
                 continue
 
             @given(case=op.as_strategy(mode))
-            @settings(
-                max_examples=sizes.api_examples,
-                deadline=None,
-                derandomize=True,
-                database=None,
-                suppress_health_check=list(HealthCheck),
-            )
+            @_same_every_run(sizes.api_examples)
             def check(case: Any) -> None:
                 nonlocal calls
                 skip = [not_a_server_error] if case.path == "/api/v1/ready" else []
@@ -365,16 +375,16 @@ def _bad_files(tmp: Path) -> list[tuple[str, list[str]]]:
     return cases
 
 
+@case("bad_input")
 def bad_files(sizes: Sizes) -> Row:
     """Each malformed TOML config, CSV formation and MCAP file: one error line, exit 2."""
-    exe = [sys.executable, "-m", "dcl_gcs.app.main"]
     bad: list[str] = []
     n = 0
     with tempfile.TemporaryDirectory(prefix="dcl-bad-") as tmp:
         for label, argv in _bad_files(Path(tmp)):
             n += 1
             try:
-                r = subprocess.run([*exe, *argv], capture_output=True, text=True, timeout=20)
+                r = subprocess.run([*CLI, *argv], capture_output=True, text=True, timeout=20)
             except subprocess.TimeoutExpired:
                 bad.append(f"{label}: still running after 20 s")
                 continue
@@ -398,6 +408,7 @@ def bad_files(sizes: Sizes) -> Row:
 
 
 # -- signing flood ---------------------------------------------------------------------------
+@case("bad_input")
 def signing_flood(sizes: Sizes) -> Row:
     """Signed traffic plus a flood of unsigned, wrongly signed and replayed frames: the flood
     is rejected and counted, and the engine's estimates equal those of the signed traffic alone."""
@@ -421,17 +432,18 @@ def signing_flood(sizes: Sizes) -> Row:
                 dg, kind = wrong[int(rng.integers(len(wrong)))], "bad_signature"
             else:
                 dg, kind = signed[int(rng.integers(max(1, k)))][1], "replayed"
-            sent[kind] += len(_frames(dg))
+            sent[kind] += len(frames(dg))
             mixed.append((t, dg))
     end = T0_NS + int(d * NS) + NS
-    clean, flooded = _session(KEY), _session(KEY)
+    clean, flooded = new_session(KEY), new_session(KEY)
     t_start = time.perf_counter()
-    _feed(signed, clean, end)
-    _feed(mixed, flooded, end)
+    feed(signed, clean, end)
+    feed(mixed, flooded, end)
     wall = time.perf_counter() - t_start
     rej = flooded.stats(end)["rejected"]
-    assert clean.latest is not None and flooded.latest is not None
-    same = bool(np.array_equal(clean.latest.position_m, flooded.latest.position_m))
+    clean_est = need(clean.latest, "the signed traffic alone gave no estimate")
+    flooded_est = need(flooded.latest, "the flooded session gave no estimate")
+    same = bool(np.array_equal(clean_est.position_m, flooded_est.position_m))
     f = {
         "sent": dict(sent),
         "rejected": rej,
@@ -458,11 +470,3 @@ def signing_flood(sizes: Sizes) -> Row:
         f,
         sizes.long,
     )
-
-
-CASES: dict[str, Callable[[Sizes], Row]] = {
-    "fuzz": fuzz,
-    "api_schema": api_schema,
-    "bad_files": bad_files,
-    "signing_flood": signing_flood,
-}
