@@ -250,10 +250,10 @@ def fuzz(sizes: Sizes) -> Row:
 # -- schemathesis ----------------------------------------------------------------------------
 def _fed_service(tmp: Path) -> Any:
     from dcl_gcs.app.config import ServiceConfig
-    from dcl_gcs.app.service import Service
+    from dcl_gcs.app.service import live_service
 
     cfg = ServiceConfig(links=(LINK,), port=0, record=False, record_dir=str(tmp), token="tok")
-    service = Service(cfg)
+    service = live_service(cfg)
     session = service.session
     t0 = time.time_ns() - 2 * NS
     swarm = Swarm(EmulatorConfig(robots=9, radius_m=0.6, noise_std_m=0.01, seed=3))
@@ -310,7 +310,7 @@ def api_schema(sizes: Sizes) -> Row:
                 check()
             except Unsatisfiable:
                 problems[f"{op.method.upper()} {op.path}: no {mode.name.lower()} case"] += 0
-        service.stop_recording()
+        service.recording.stop()
     f = {"operations": len(ops), "calls": calls, "problems": dict(problems)}
     failed = [f"{k} x{v}" for k, v in problems.items()]
     return row(

@@ -26,7 +26,7 @@ from campaign.registry import case
 from campaign.report import Row, row
 from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.service import live_service
 from dcl_gcs.app.session import Session
 from dcl_gcs.errors import ConfigError
 
@@ -144,7 +144,7 @@ async def _disk_full(sizes: Sizes, rec_dir: Path, out_dir: Path) -> dict[str, An
     cfg = ServiceConfig(
         links=(f"udpin:127.0.0.1:{udp}",), port=0, record=True, record_dir=str(rec_dir)
     )
-    service = Service(cfg)
+    service = live_service(cfg)
     stop = asyncio.Event()
     task = await service.start(stop)
     emu_stop = asyncio.Event()
@@ -155,7 +155,7 @@ async def _disk_full(sizes: Sizes, rec_dir: Path, out_dir: Path) -> dict[str, An
             emu_stop,
         )
     )
-    rec = need(service.recorder, "the service started without a recorder")
+    rec = need(service.recording.recorder, "the service started without a recorder")
     last_ok = rec.health
     t0 = time.monotonic()
     while rec.health.ok and time.monotonic() - t0 < 60:

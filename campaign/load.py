@@ -19,7 +19,7 @@ from campaign.registry import case
 from campaign.report import Row, row
 from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.service import live_service
 
 SOAK_RADIUS_M = 0.15  # 1 m square, as benchmarks/bench_service_load.py
 MEMORY_TOLERANCE = 0.10
@@ -46,11 +46,11 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
         record_dir=str(record_dir),
         radius_m=SOAK_RADIUS_M,
     )
-    service = Service(cfg)
+    service = live_service(cfg)
     stop = asyncio.Event()
     task = await service.start(stop)
     tick_wall: list[float] = []
-    service.on_tick.append(lambda msg: tick_wall.append(time.monotonic()))
+    service.session.subscribers.append(lambda est, score: tick_wall.append(time.monotonic()))
     emu = EmulatorConfig(
         formation="random",
         robots=sizes.soak_robots + 1,
@@ -69,7 +69,7 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
     sampler = asyncio.create_task(sample())
     stats = await run_emulator(emu, f"udpout:127.0.0.1:{udp}", stop, duration_s=sizes.soak_s)
     await asyncio.sleep(0.5)  # let the last datagrams land
-    rec = need(service.recorder, "the service started without a recorder")
+    rec = need(service.recording.recorder, "the service started without a recorder")
     path = rec.path
     stop.set()
     await task
@@ -87,7 +87,7 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
         "seq_lost": int(ingest.get("lost", 0)),
         "rejected": ingest.get("rejected", {}),
         "ticks": sess.counters.ticks,
-        "late_ticks": service.late_ticks,
+        "late_ticks": service.ticker.late_ticks,
         "tick_late_p99_ms": float(np.percentile(late_ms, 99)),
         "tick_late_max_ms": float(late_ms.max()),
         "rss": rss,
@@ -180,7 +180,7 @@ async def _ws_churn(sizes: Sizes) -> dict[str, Any]:
     from websockets.asyncio.client import connect
 
     udp = free_udp_port()
-    service = Service(ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False))
+    service = live_service(ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False))
     stop = asyncio.Event()
     task = await service.start(stop)
     emu_stop = asyncio.Event()
@@ -229,7 +229,7 @@ async def _ws_churn(sizes: Sizes) -> dict[str, Any]:
         "dropped_for_silent": dropped_silent,
         "reader_max_gap_s": round(max(gaps), 3) if gaps else None,
         "reader_messages": [len(t) for t in times],
-        "late_ticks": service.late_ticks,
+        "late_ticks": service.ticker.late_ticks,
         "rss_growth_mib": round((rss_bytes() - rss_before) / 2**20, 1),
         "tasks_leaked": len(asyncio.all_tasks()) - tasks_before,
     }
