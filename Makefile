@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast lint typecheck pytest bench browser clean
+.PHONY: setup demo test test-fast lint typecheck pytest bench browser promtool clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -25,6 +25,13 @@ browser:
 	  else echo "browser tests need Debian's chromium: sudo apt-get install chromium"; fi; \
 	fi
 
+## Debian's promtool (package prometheus) for the /metrics exposition test.
+promtool:
+	@if ! command -v promtool >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends prometheus >/dev/null; \
+	  else echo "the metrics test needs Debian's promtool: sudo apt-get install prometheus"; fi; \
+	fi
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -33,7 +40,7 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 ## Every test, slow end-to-end ones included. pytest's exit 5 (no tests ran) is a failure.
-pytest: $(STAMP) browser
+pytest: $(STAMP) browser promtool
 	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 

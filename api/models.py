@@ -1,10 +1,23 @@
-"""Request and response models of the HTTP API (pydantic; they never leave `api/`)."""
+"""Request and response models of the HTTP API (pydantic; they never leave `api/`).
+
+Each response model mirrors a frozen view of `api.views` field for field (a test keeps them
+in step); FastAPI validates the view a route returns against its `response_model`.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+
+from api.views import HealthStatus, Kind, RobotStatus
+from dcl_gcs.methods import METHODS
+
+if TYPE_CHECKING:
+    MethodName = str  # a Literal built at run time below; mypy cannot see through it
+else:
+    # The registered methods' names (the registry's keys: no solver is imported for them).
+    MethodName = Literal[tuple(METHODS)]
 
 
 def _integral_float_to_int(value: Any) -> Any:
@@ -13,18 +26,54 @@ def _integral_float_to_int(value: Any) -> Any:
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid")
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
 
 
 class ErrorBody(BaseModel):
-    detail: Any
+    detail: str
+
+
+class Problem(BaseModel):
+    """One reason a request was refused: where (`loc`) and why; never the input itself."""
+
+    loc: list[str | int]
+    msg: str
+    type: str
+
+
+class ValidationErrorBody(BaseModel):
+    detail: list[Problem]
+
+
+class RecordingStatus(BaseModel):
+    active: bool
+    path: str | None
+    ok: bool
+    error: str | None
+    messages: int
+    bytes: int
+    parts: int
+    dir_bytes: int
+    budget_bytes: int | None
+
+
+class TickTiming(BaseModel):
+    late_ticks: int
+    overrun_ticks: int
+    skipped_ticks: int
+    budget_s: float
+    last_s: float | None
+    p50_s: float | None
+    p99_s: float | None
+    max_s: float | None
 
 
 class Health(BaseModel):
-    status: Literal["ok", "degraded"]
+    status: HealthStatus
     uptime_s: float
     ticks: int
-    recording: dict[str, Any]
+    recording: RecordingStatus
+    ticking: TickTiming
     problems: list[str]
 
 
@@ -33,12 +82,37 @@ class Ready(BaseModel):
     reason: str
 
 
+class LinkShare(BaseModel):
+    packets: int
+    lost: int
+    loss_pct: float
+
+
+class VehicleLink(BaseModel):
+    mav_type: int | None
+    packets: int
+    lost: int
+    loss_pct: float
+    out_of_order: int
+    rate_hz: float
+    ranges: int
+    altitude_m: float | None
+    crc_errors: int
+    unknown_messages: int
+    signing_accepted: int
+    signing_rejected: int
+    rejected: dict[str, int]
+    links: dict[str, LinkShare]
+
+
 class Robot(BaseModel):
     id: int
-    kind: Literal["UGV", "UAV"]
+    kind: Kind
     up: bool
     last_seen_s: float | None
-    link: dict[str, Any]
+    link: VehicleLink | None
+    status: RobotStatus | None = Field(description="what the engine says of it (None: not yet)")
+    std_m: float | None = Field(description="1-sigma position uncertainty (None: not yet)")
 
 
 class Edge(BaseModel):
@@ -47,6 +121,8 @@ class Edge(BaseModel):
     range_m: float
     std_m: float
     age_s: float
+    weight: float | None = Field(description="robust-loss weight in (0, 1] (None: not yet)")
+    outlier: bool | None = Field(description="flagged as an outlier (None: not yet)")
 
 
 class Graph(BaseModel):
@@ -55,27 +131,74 @@ class Graph(BaseModel):
     edges: list[Edge]
 
 
-class Position(BaseModel):
+class RobotEstimate(BaseModel):
     id: int
     x_m: float
     y_m: float
-    kind: Literal["UGV", "UAV"]
+    kind: Kind
+    up: bool
+    status: RobotStatus | None
+    std_m: float | None
+
+
+class PlacedRobot(BaseModel):
+    id: int
+    x_m: float
+    y_m: float
 
 
 class Estimates(BaseModel):
     t_ns: int
     tick: int
     method: str
+    robots: list[RobotEstimate]
+    iterations: int
+    residual_m: float
     frame: Literal["swarm"]
-    robots: list[Position]
-    aligned_to_truth: list[Position] | None = Field(
+    aligned_to_truth: list[PlacedRobot] | None = Field(
         description="the estimate moved by the best rigid motion onto the truth, when the source gives truth"
     )
+    truth: list[PlacedRobot] | None
+    ale: float | None
+    rmse_m: float | None
+
+
+class TickMessage(BaseModel):
+    """The WebSocket stream's message, one per tick (`api.views.TickMessage`)."""
+
+    t_ns: int
+    tick: int
+    method: str
+    robots: list[RobotEstimate]
+    edges: list[tuple[int, int]]
+    aligned: list[PlacedRobot] | None
+    truth: list[PlacedRobot] | None
+    ale: float | None
+    rmse_m: float | None
+    iterations: int
+    residual_m: float
+    type: Literal["tick"]
 
 
 class AlePoint(BaseModel):
     t_ns: int
     ale: float
+
+
+class Traffic(BaseModel):
+    reads: int
+    bytes: int
+    ranges: int
+    vehicle_heartbeats: int
+    truth_samples: int
+    packets: int
+    lost: int
+
+
+class WebSocketFigures(BaseModel):
+    clients: int
+    published: int
+    dropped: int
 
 
 class Metrics(BaseModel):
@@ -87,22 +210,36 @@ class Metrics(BaseModel):
     robots: int
     edges: int
     divergences: int
-    counters: dict[str, int]
+    counters: Traffic
     rejected: dict[str, int]
-    websocket: dict[str, int]
+    websocket: WebSocketFigures
+    ticking: TickTiming
+    recording: RecordingStatus
+
+
+class SolverSettings(BaseModel):
+    alpha: float
+    beta: float
+    iterations: int
+    order: str
+
+
+class EngineSettings(BaseModel):
+    method: str
+    solver: SolverSettings
+    radius_m: float
+    edge_ttl_s: float
+    init_span_m: float
+    seed: int
 
 
 class SessionInfo(BaseModel):
-    engine: dict[str, Any]
+    engine: EngineSettings
     iterations_per_tick: int
     tick_hz: float
     links: list[str]
-    recording: dict[str, Any]
+    recording: RecordingStatus
     version: str
-
-
-# The registered methods (dcl_gcs.methods.METHODS; a test keeps the two in step).
-MethodName = Literal["baseline", "emitter", "s1", "dcl-sparse", "central", "dcl-mds"]
 
 
 class ConfigChange(Strict):
@@ -118,11 +255,3 @@ class ConfigChange(Strict):
     ) = None
     radius_m: float | None = Field(default=None, gt=0, le=1e5)
     edge_ttl_s: float | None = Field(default=None, gt=0, le=1e6)
-
-
-class Recording(BaseModel):
-    active: bool
-    path: str | None
-    ok: bool
-    error: str | None
-    messages: int

@@ -1,246 +1,497 @@
-"""The API's view of the running service (implements `api.backend.Backend`)."""
+"""The API's view of the running service (implements `api.backend.Backend`).
+
+It reads the service through `ServiceParts`, a small Protocol the composition root
+implements, and returns the frozen views of `api.views`. `estimate_view` and `tick_message`
+shape an estimate once for REST, the WebSocket stream and whoever else publishes a tick.
+"""
 
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+import numpy as np
+
+from api.views import (
+    AlePoint,
+    ConfigUpdate,
+    EdgeView,
+    EngineSettings,
+    EstimateView,
+    GraphView,
+    Health,
+    Kind,
+    LinkShare,
+    MetricsView,
+    PlacedRobot,
+    Ready,
+    RecordingStatus,
+    RobotEstimate,
+    RobotView,
+    SessionInfoView,
+    SolverSettings,
+    TickMessage,
+    TickTiming,
+    Traffic,
+    VehicleLink,
+    WebSocketFigures,
+)
 from dcl_gcs import __version__
 from dcl_gcs.errors import ConfigError
 
 if TYPE_CHECKING:
-    from dcl_gcs.app.service import Service
-    from dcl_gcs.app.session import Session
+    from api.hub import Hub
+    from dcl_gcs.app.config import ServiceConfig
+    from dcl_gcs.app.session import Scored, Session
+    from dcl_gcs.engine import EdgeView as EngineEdge
+    from dcl_gcs.engine import EngineConfig
+    from dcl_gcs.events import Estimate
 
 
-def _recording(service: Service) -> dict[str, Any]:
-    rec = service.recorder
-    if rec is None:
-        return {"active": False, "path": None, "ok": True, "error": None, "messages": 0}
-    h = rec.health
-    return {
-        "active": True,
-        "path": str(h.path),
-        "ok": h.ok,
-        "error": h.error,
-        "messages": h.messages,
-    }
+# -- what the backend needs from the service ---------------------------------------------------
+class RecordingPart(Protocol):
+    def status(self) -> RecordingStatus: ...
+    def start(self) -> RecordingStatus: ...
+    def stop(self) -> RecordingStatus: ...
 
 
+class LinksPart(Protocol):
+    @property
+    def urls(self) -> tuple[str, ...]: ...
+    @property
+    def open_count(self) -> int: ...
+
+
+class TickerPart(Protocol):
+    @property
+    def late_ticks(self) -> int: ...
+    @property
+    def overrun_ticks(self) -> int: ...
+    @property
+    def skipped_ticks(self) -> int: ...
+    def durations_s(self) -> list[float]: ...
+
+
+@runtime_checkable
+class ServiceParts(Protocol):
+    """The service's pieces the API reads. `submit` runs a control action ("reconfigure"
+    with a validated config and/or iterations per tick, or "reset") on the engine's thread
+    and returns once it ran; it raises a ConfigError for a value the engine refuses."""
+
+    @property
+    def session(self) -> Session: ...
+    @property
+    def recording(self) -> RecordingPart: ...
+    @property
+    def links(self) -> LinksPart: ...
+    @property
+    def ticker(self) -> TickerPart: ...
+    @property
+    def hub(self) -> Hub: ...
+    @property
+    def config(self) -> ServiceConfig: ...
+    @property
+    def started_ns(self) -> int: ...
+    def submit(
+        self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
+    ) -> None: ...
+
+
+# -- shaping ------------------------------------------------------------------------------------
+def _kind(rid: int, uav: set[int]) -> Kind:
+    return "UAV" if rid in uav else "UGV"
+
+
+def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -> EstimateView:
+    """One tick's estimate as the API shows it; `up`: link state by robot id (absent: up)."""
+    uav = set(est.uav_ids)
+    robots = tuple(
+        RobotEstimate(
+            id=r,
+            x_m=float(est.position_m[k, 0]),
+            y_m=float(est.position_m[k, 1]),
+            kind=_kind(r, uav),
+            up=bool(up.get(r, True)),
+        )
+        for k, r in enumerate(est.robot_ids)
+    )
+
+    def placed(points: Mapping[int, tuple[float, float]]) -> tuple[PlacedRobot, ...]:
+        return tuple(PlacedRobot(r, float(x), float(y)) for r, (x, y) in points.items())
+
+    return EstimateView(
+        t_ns=est.t_ns,
+        tick=est.tick,
+        method=est.method,
+        robots=robots,
+        iterations=est.iterations,
+        residual_m=float(est.residual_m),
+        aligned_to_truth=None if score is None else placed(score.aligned_m),
+        truth=None if score is None else placed(score.truth_m),
+        ale=None if score is None else score.ale,
+        rmse_m=None if score is None else score.rmse_m,
+    )
+
+
+def tick_message(
+    est: Estimate, score: Scored | None, up: Mapping[int, bool], edges: Iterable[EngineEdge]
+) -> TickMessage:
+    """The WebSocket message of one tick (`TickMessage.to_json()` is what the hub sends)."""
+    ids = set(est.robot_ids)
+    pairs = tuple((e.a, e.b) for e in edges if e.a in ids and e.b in ids)
+    return TickMessage.of(estimate_view(est, score, up), pairs)
+
+
+def up_by_id(vehicles: Iterable[Mapping[str, Any]]) -> dict[int, bool]:
+    """Link state by system id, from the ingest's vehicle reports."""
+    return {int(v["system_id"]): bool(v["up"]) for v in vehicles}
+
+
+def _vehicle_link(v: Mapping[str, Any]) -> VehicleLink:
+    links = v.get("links", {})
+    return VehicleLink(
+        mav_type=v.get("mav_type"),
+        packets=int(v.get("packets", 0)),
+        lost=int(v.get("lost", 0)),
+        loss_pct=float(v.get("loss_pct", 0.0)),
+        out_of_order=int(v.get("out_of_order", 0)),
+        rate_hz=float(v.get("rate_hz", 0.0)),
+        ranges=int(v.get("ranges", 0)),
+        altitude_m=v.get("altitude_m"),
+        crc_errors=int(v.get("crc_errors", 0)),
+        unknown_messages=int(v.get("unknown_messages", 0)),
+        signing_accepted=int(v.get("signing_accepted", 0)),
+        signing_rejected=int(v.get("signing_rejected", 0)),
+        rejected={str(k): int(n) for k, n in v.get("rejected", {}).items()},
+        links={
+            str(name): LinkShare(int(s["packets"]), int(s["lost"]), float(s["loss_pct"]))
+            for name, s in links.items()
+        },
+    )
+
+
+def tick_timing(ticker: TickerPart, tick_hz: float) -> TickTiming:
+    d = ticker.durations_s()
+    if d:
+        p50, p99, top = (float(x) for x in np.quantile(np.asarray(d), [0.5, 0.99, 1.0]))
+    return TickTiming(
+        late_ticks=ticker.late_ticks,
+        overrun_ticks=ticker.overrun_ticks,
+        skipped_ticks=ticker.skipped_ticks,
+        budget_s=1.0 / tick_hz,
+        last_s=float(d[-1]) if d else None,
+        p50_s=p50 if d else None,
+        p99_s=p99 if d else None,
+        max_s=top if d else None,
+    )
+
+
+def problems(
+    rec: RecordingStatus, timing: TickTiming, divergences: int, robots: Sequence[RobotView]
+) -> tuple[str, ...]:
+    """What makes health "degraded", one line each."""
+    out = []
+    if not rec.ok:
+        out.append(f"recording failed or stopped: {rec.error or 'unknown error'}")
+    if rec.budget_bytes is not None and rec.dir_bytes >= rec.budget_bytes:
+        out.append(
+            f"recording directory at its disk budget ({rec.dir_bytes / 1e6:.1f} of "
+            f"{rec.budget_bytes / 1e6:.1f} MB)"
+        )
+    if divergences:
+        out.append(f"engine restarted {divergences} time(s) after divergence")
+    if timing.p99_s is not None and timing.p99_s > timing.budget_s:
+        out.append(
+            f"ticks overrun: p99 {timing.p99_s * 1e3:.0f} ms over the "
+            f"{timing.budget_s * 1e3:.0f} ms budget ({timing.overrun_ticks} cut short, "
+            f"{timing.skipped_ticks} skipped)"
+        )
+    unsure = [r.id for r in robots if r.status is not None and r.status != "localized"]
+    if unsure:
+        out.append(f"{len(unsure)} robot(s) not localized: {', '.join(map(str, unsure[:10]))}")
+    return tuple(out)
+
+
+def engine_settings(cfg: EngineConfig) -> EngineSettings:
+    s = cfg.solver
+    return EngineSettings(
+        method=cfg.method,
+        solver=SolverSettings(alpha=s.alpha, beta=s.beta, iterations=s.iterations, order=s.order),
+        radius_m=cfg.radius_m,
+        edge_ttl_s=cfg.edge_ttl_s,
+        init_span_m=cfg.init_span_m,
+        seed=cfg.seed,
+    )
+
+
+# -- the backend --------------------------------------------------------------------------------
 class ServiceBackend:
-    def __init__(self, service: Service) -> None:
-        self.s = service
+    def __init__(self, parts: ServiceParts | _LegacyService) -> None:
+        self.parts: ServiceParts = (
+            parts if isinstance(parts, ServiceParts) else LegacyServiceParts(parts)
+        )
 
     @property
     def _session(self) -> Session:
-        return self.s.session
+        return self.parts.session
 
-    def health(self) -> dict[str, Any]:
-        rec = _recording(self.s)
-        problems = []
-        if rec["active"] and not rec["ok"]:
-            problems.append(f"recording failed: {rec['error']}")
-        if self._session.engine.divergences:
-            problems.append(
-                f"engine restarted {self._session.engine.divergences} time(s) after divergence"
-            )
-        return {
-            "status": "degraded" if problems else "ok",
-            "uptime_s": (time.time_ns() - self.s.started_ns) / 1e9,
-            "ticks": self._session.counters.ticks,
-            "recording": rec,
-            "problems": problems,
-        }
+    def _timing(self) -> TickTiming:
+        return tick_timing(self.parts.ticker, self.parts.config.tick_hz)
 
-    def ready(self) -> tuple[bool, str]:
-        if not self.s.links:
-            return False, "links not open"
+    def health(self) -> Health:
+        rec = self.parts.recording.status()
+        timing = self._timing()
+        found = problems(rec, timing, self._session.engine.divergences, self.robots())
+        return Health(
+            status="degraded" if found else "ok",
+            uptime_s=(time.time_ns() - self.parts.started_ns) / 1e9,
+            ticks=self._session.counters.ticks,
+            recording=rec,
+            ticking=timing,
+            problems=found,
+        )
+
+    def ready(self) -> Ready:
+        n = self.parts.links.open_count
+        if not n:
+            return Ready(False, "links not open")
         if self._session.counters.ticks == 0:
-            return False, "engine has not ticked yet"
-        return True, f"{len(self.s.links)} link(s) open, ticking"
+            return Ready(False, "engine has not ticked yet")
+        return Ready(True, f"{n} link(s) open, ticking")
 
-    def robots(self) -> list[dict[str, Any]]:
-        now = time.time_ns()
-        seen = {v["system_id"]: v for v in self._session.vehicles(now)}
-        uav = set(self._session.engine.uav_ids)
+    def robots(self) -> list[RobotView]:
+        seen = {int(v["system_id"]): v for v in self._session.vehicles(time.time_ns())}
+        eng = self._session.engine
+        uav = set(eng.uav_ids)
         out = []
-        for rid in sorted(set(self._session.engine.robot_ids) | set(seen)):
-            v = seen.get(rid, {})
+        for rid in sorted(set(eng.robot_ids) | set(seen)):
+            v = seen.get(rid)
             out.append(
-                {
-                    "id": rid,
-                    "kind": "UAV" if rid in uav or v.get("is_uav") else "UGV",
-                    "up": bool(v.get("up", False)),
-                    "last_seen_s": v.get("last_seen_s"),
-                    "link": {
-                        k: v[k] for k in v if k not in ("system_id", "is_uav", "up", "last_seen_s")
-                    },
-                }
+                RobotView(
+                    id=rid,
+                    kind="UAV" if rid in uav or (v is not None and v.get("is_uav")) else "UGV",
+                    up=bool(v is not None and v.get("up", False)),
+                    last_seen_s=None if v is None else v.get("last_seen_s"),
+                    link=None if v is None else _vehicle_link(v),
+                )
             )
         return out
 
-    def graph(self) -> dict[str, Any]:
+    def graph(self) -> GraphView:
         now = time.time_ns()
         eng = self._session.engine
-        return {
-            "t_ns": now,
-            "radius_m": eng.config.radius_m,
-            "edges": [
-                {
-                    "a": e.a,
-                    "b": e.b,
-                    "range_m": e.range_m,
-                    "std_m": e.std_m,
-                    "age_s": max(e.age_s, 0.0),
-                }
-                for e in eng.edges(now)
-            ],
-        }
-
-    def estimates(self) -> dict[str, Any]:
-        sess = self._session
-        est = sess.latest or sess.engine.estimate(time.time_ns())
-        uav = set(est.uav_ids)
-
-        def kind(r: int) -> str:
-            return "UAV" if r in uav else "UGV"
-
-        robots = [
-            {
-                "id": r,
-                "x_m": float(est.position_m[k, 0]),
-                "y_m": float(est.position_m[k, 1]),
-                "kind": kind(r),
-            }
-            for k, r in enumerate(est.robot_ids)
-        ]
-        score = sess.latest_score
-        aligned = (
-            None
-            if score is None
-            else [
-                {"id": r, "x_m": x, "y_m": y, "kind": kind(r)}
-                for r, (x, y) in score.aligned_m.items()
-            ]
+        edges = tuple(
+            EdgeView(a=e.a, b=e.b, range_m=e.range_m, std_m=e.std_m, age_s=max(e.age_s, 0.0))
+            for e in eng.edges(now)
         )
-        return {
-            "t_ns": est.t_ns,
-            "tick": est.tick,
-            "method": est.method,
-            "frame": "swarm",
-            "robots": robots,
-            "aligned_to_truth": aligned,
-        }
+        return GraphView(t_ns=now, radius_m=eng.config.radius_m, edges=edges)
 
-    def metrics(self) -> dict[str, Any]:
+    def estimates(self) -> EstimateView:
+        sess = self._session
+        now = time.time_ns()
+        est = sess.latest or sess.engine.estimate(now)
+        score = sess.latest_score if sess.latest is not None else None
+        return estimate_view(est, score, up_by_id(sess.vehicles(now)))
+
+    def metrics(self) -> MetricsView:
         sess = self._session
         c = sess.counters
         eng = sess.engine
         stats = sess.stats(time.time_ns())
-        rejected = dict(stats.get("rejected", {}))
+        rejected = {str(k): int(v) for k, v in stats.get("rejected", {}).items()}
         for k, v in c.rejected.items():
-            rejected[f"engine_{k}"] = v
-        hub = self.s.hub
+            rejected[f"engine_{k}"] = int(v)
+        hub = self.parts.hub
         score = sess.latest_score
-        return {
-            "ticks": c.ticks,
-            "iterations": eng.iterations,
-            "residual_m": eng.residual_m,
-            "ale": None if score is None else score.ale,
-            "rmse_m": None if score is None else score.rmse_m,
-            "robots": len(eng.robot_ids),
-            "edges": len(eng.edges(0)),
-            "divergences": eng.divergences,
-            "counters": {
-                "reads": c.frames,
-                "bytes": c.bytes,
-                "ranges": c.ranges,
-                "vehicle_heartbeats": c.vehicles_seen,
-                "truth_samples": c.truth_samples,
-                "packets": int(stats.get("packets", 0)),
-                "lost": int(stats.get("lost", 0)),
-                "late_ticks": self.s.late_ticks,
-            },
-            "rejected": rejected,
-            "websocket": {
-                "clients": len(hub.subscribers),
-                "published": hub.published,
-                "dropped": sum(s.dropped for s in hub.subscribers),
-            },
-        }
-
-    def ale_history(self) -> list[dict[str, Any]]:
-        return [{"t_ns": t, "ale": a} for t, a in self._session.ale_history]
-
-    def session(self) -> dict[str, Any]:
-        sess = self._session
-        return {
-            "engine": sess.control_config(sess.engine.config),
-            "iterations_per_tick": sess.iterations_per_tick,
-            "tick_hz": self.s.config.tick_hz,
-            "links": list(self.s.config.links),
-            "recording": _recording(self.s),
-            "version": __version__,
-        }
-
-    def prometheus(self) -> str:
-        m = self.metrics()
-        lines = []
-
-        def g(name: str, value: Any, help_: str, kind: str = "gauge", labels: str = "") -> None:
-            if value is None:
-                return
-            lines.append(f"# HELP dcl_gcs_{name} {help_}")
-            lines.append(f"# TYPE dcl_gcs_{name} {kind}")
-            lines.append(f"dcl_gcs_{name}{labels} {float(value)}")
-
-        g("ticks_total", m["ticks"], "engine ticks", "counter")
-        g("iterations_total", m["iterations"], "solver iterations", "counter")
-        g("residual_m", m["residual_m"], "RMS range residual of the last tick")
-        g("ale", m["ale"], "ALE against the source's truth")
-        g("rmse_m", m["rmse_m"], "aligned RMSE against the source's truth")
-        g("robots", m["robots"], "robots known to the engine")
-        g("edges", m["edges"], "edges held by the engine")
-        g("divergences_total", m["divergences"], "engine restarts after divergence", "counter")
-        for k, v in m["counters"].items():
-            g(f"{k}_total", v, f"{k.replace('_', ' ')}", "counter")
-        lines.append("# HELP dcl_gcs_rejected_total inputs rejected, by kind")
-        lines.append("# TYPE dcl_gcs_rejected_total counter")
-        for k, v in sorted(m["rejected"].items()):
-            lines.append(f'dcl_gcs_rejected_total{{kind="{k}"}} {float(v)}')
-        g("websocket_clients", m["websocket"]["clients"], "connected WebSocket clients")
-        g(
-            "websocket_dropped_total",
-            m["websocket"]["dropped"],
-            "messages dropped for slow clients",
-            "counter",
+        return MetricsView(
+            ticks=c.ticks,
+            iterations=eng.iterations,
+            residual_m=float(eng.residual_m),
+            ale=None if score is None else score.ale,
+            rmse_m=None if score is None else score.rmse_m,
+            robots=len(eng.robot_ids),
+            edges=len(eng.edges(0)),
+            divergences=eng.divergences,
+            counters=Traffic(
+                reads=c.frames,
+                bytes=c.bytes,
+                ranges=c.ranges,
+                vehicle_heartbeats=c.vehicles_seen,
+                truth_samples=c.truth_samples,
+                packets=int(stats.get("packets", 0)),
+                lost=int(stats.get("lost", 0)),
+            ),
+            rejected=rejected,
+            websocket=WebSocketFigures(
+                clients=len(hub.subscribers),
+                published=hub.published,
+                dropped=sum(s.dropped for s in hub.subscribers),
+            ),
+            ticking=self._timing(),
+            recording=self.parts.recording.status(),
         )
-        return "\n".join(lines) + "\n"
 
-    def configure(self, changes: dict[str, Any]) -> dict[str, Any]:
+    def ale_history(self) -> list[AlePoint]:
+        return [AlePoint(t, a) for t, a in self._session.ale_history]
+
+    def session(self) -> SessionInfoView:
         sess = self._session
-        new = sess.engine.config.changed(changes)
-        if "iterations_per_tick" in changes and changes["iterations_per_tick"] < 1:
-            raise ConfigError("iterations_per_tick must be >= 1")
-        sess.reconfigure(time.time_ns(), new, changes.get("iterations_per_tick"))
+        return SessionInfoView(
+            engine=engine_settings(sess.engine.config),
+            iterations_per_tick=sess.iterations_per_tick,
+            tick_hz=self.parts.config.tick_hz,
+            links=self.parts.links.urls,
+            recording=self.parts.recording.status(),
+            version=__version__,
+        )
+
+    def configure(self, change: ConfigUpdate) -> SessionInfoView:
+        """Validate here (a ConfigError is the client's 400), then run it on the engine."""
+        changes = {k: v for k, v in asdict(change).items() if v is not None}
+        new = self._session.engine.config.changed(changes)
+        ipt = change.iterations_per_tick
+        if ipt is not None and ipt < 1:
+            raise ConfigError(f"iterations per tick must be >= 1, got {ipt}")
+        self.parts.submit("reconfigure", new, ipt)
         return self.session()
 
-    def reset(self) -> None:
-        self._session.reset(time.time_ns())
+    def reset(self) -> SessionInfoView:
+        self.parts.submit("reset", None, None)
+        return self.session()
 
-    def start_recording(self) -> dict[str, Any]:
+    def start_recording(self) -> RecordingStatus:
+        return self.parts.recording.start()
+
+    def stop_recording(self) -> RecordingStatus:
+        return self.parts.recording.stop()
+
+
+# -- transitional: today's Service as ServiceParts ---------------------------------------------
+# Until the composition root hands ServiceBackend its parts, it hands the Service itself;
+# this adapter reads the Service's attributes. Delete it with the Service's split.
+class _RecorderHealth(Protocol):
+    @property
+    def path(self) -> object: ...
+    @property
+    def ok(self) -> bool: ...
+    @property
+    def error(self) -> str | None: ...
+    @property
+    def messages(self) -> int: ...
+
+
+class _Recorder(Protocol):
+    @property
+    def health(self) -> _RecorderHealth: ...
+
+
+class _LegacyService(Protocol):
+    @property
+    def session(self) -> Session: ...
+    @property
+    def config(self) -> ServiceConfig: ...
+    @property
+    def hub(self) -> Hub: ...
+    @property
+    def started_ns(self) -> int: ...
+    @property
+    def late_ticks(self) -> int: ...
+    @property
+    def tick_durations_s(self) -> list[float]: ...
+    @property
+    def links(self) -> Sequence[object]: ...
+    @property
+    def recorder(self) -> _Recorder | None: ...
+    def start_recording(self) -> object: ...
+    def stop_recording(self) -> _Recorder | None: ...
+
+
+def _status(rec: _Recorder | None, active: bool) -> RecordingStatus:
+    if rec is None:
+        return RecordingStatus(active=False)
+    h = rec.health
+    return RecordingStatus(
+        active=active, path=str(h.path), ok=h.ok, error=h.error, messages=h.messages
+    )
+
+
+class _LegacyRecording:
+    def __init__(self, service: _LegacyService) -> None:
+        self.s = service
+
+    def status(self) -> RecordingStatus:
+        return _status(self.s.recorder, True)
+
+    def start(self) -> RecordingStatus:
         self.s.start_recording()
-        return _recording(self.s)
+        return self.status()
 
-    def stop_recording(self) -> dict[str, Any]:
+    def stop(self) -> RecordingStatus:
         rec = self.s.stop_recording()
-        if rec is None:
-            return _recording(self.s)
-        h = rec.health
-        return {
-            "active": False,
-            "path": str(h.path),
-            "ok": h.ok,
-            "error": h.error,
-            "messages": h.messages,
-        }
+        return _status(rec, False)
+
+
+class _LegacyLinks:
+    def __init__(self, service: _LegacyService) -> None:
+        self.s = service
+
+    @property
+    def urls(self) -> tuple[str, ...]:
+        return tuple(self.s.config.links)
+
+    @property
+    def open_count(self) -> int:
+        return len(self.s.links)
+
+
+class _LegacyTicker:
+    def __init__(self, service: _LegacyService) -> None:
+        self.s = service
+        self.overrun_ticks = 0
+        self.skipped_ticks = 0
+
+    @property
+    def late_ticks(self) -> int:
+        return self.s.late_ticks
+
+    def durations_s(self) -> list[float]:
+        return list(self.s.tick_durations_s)
+
+
+class LegacyServiceParts:
+    """ServiceParts over today's Service (control runs at once, on the caller's thread)."""
+
+    def __init__(self, service: _LegacyService) -> None:
+        self.s = service
+        self.recording = _LegacyRecording(service)
+        self.links = _LegacyLinks(service)
+        self.ticker = _LegacyTicker(service)
+
+    @property
+    def session(self) -> Session:
+        return self.s.session
+
+    @property
+    def hub(self) -> Hub:
+        return self.s.hub
+
+    @property
+    def config(self) -> ServiceConfig:
+        return self.s.config
+
+    @property
+    def started_ns(self) -> int:
+        return self.s.started_ns
+
+    def submit(
+        self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
+    ) -> None:
+        now = time.time_ns()
+        if action == "reset":
+            self.s.session.reset(now)
+        elif action == "reconfigure" and config is not None:
+            self.s.session.reconfigure(now, config, iterations_per_tick)
+        else:
+            raise ConfigError(f"unknown control action {action!r}")
