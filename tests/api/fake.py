@@ -45,9 +45,11 @@ class FakeBackend:
     """Two robots, one edge; `ready_now` and `calls` let a test steer and observe it."""
 
     ready_now: bool = True
-    recording: RecordingStatus = RecordingStatus(active=False)
-    settings: EngineSettings = EngineSettings(
-        "dcl-sparse", SolverSettings(0.5, 0.5, 20, "synchronous"), 0.4, 5.0, 1.0, 0
+    recording: RecordingStatus = field(default_factory=lambda: RecordingStatus(active=False))
+    settings: EngineSettings = field(
+        default_factory=lambda: EngineSettings(
+            "dcl-sparse", SolverSettings(0.5, 0.5, 20, "synchronous"), 0.4, 5.0, 1.0, 0
+        )
     )
     iterations_per_tick: int = 20
     calls: list[str] = field(default_factory=list)

@@ -1,4 +1,4 @@
-"""The HTTP API over a real Service backend holding emulator data (FastAPI's TestClient)."""
+"""The HTTP API over the real backend of a Service holding emulator data (TestClient)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from api.app import create_app
+from api.security import ApiSecurity
 from tests.conftest import TOKEN
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -17,7 +18,9 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 def client(service: Any, token: str | None = TOKEN, protect_reads: bool = False) -> TestClient:
     from dcl_gcs.app.backend import ServiceBackend
 
-    return TestClient(create_app(ServiceBackend(service), service.hub, token, protect_reads))
+    security = ApiSecurity(token=token, protect_reads=protect_reads)
+    app = create_app(ServiceBackend(service), service.hub, security)
+    return TestClient(app, base_url="http://127.0.0.1:8000")
 
 
 def test_reads_show_the_swarm(fed_service: Any) -> None:
@@ -36,7 +39,7 @@ def test_reads_show_the_swarm(fed_service: Any) -> None:
     assert m["ticks"] == fed_service.session.counters.ticks > 5
     assert m["ale"] is not None and m["counters"]["ranges"] > 100
     text = c.get("/metrics").text
-    assert "dcl_gcs_ticks_total" in text and "dcl_gcs_ale" in text
+    assert "dcl_gcs_ticks_total" in text and "dcl_gcs_ale_meters" in text
     assert c.get("/api/v1/health").json()["status"] == "ok"
     assert c.get("/").status_code == 200 and "app.js" in c.get("/").text
 
@@ -115,7 +118,8 @@ def test_protected_reads(fed_service: Any) -> None:
     assert c.get("/api/v1/metrics").status_code == 401
     assert c.get("/metrics").status_code == 401
     assert c.get("/api/v1/metrics", headers=AUTH).status_code == 200
-    with pytest.raises(WebSocketDisconnect) as exc, c.websocket_connect("/api/v1/stream") as ws:
+    url = "ws://127.0.0.1:8000/api/v1/stream"
+    with pytest.raises(WebSocketDisconnect) as exc, c.websocket_connect(url) as ws:
         ws.receive_text()
     assert exc.value.code == 1008
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi.testclient import TestClient
 
 from api.app import create_app
@@ -15,8 +17,8 @@ BASE = "http://127.0.0.1:8000"
 WS = "ws://127.0.0.1:8000/api/v1/stream"
 
 
-def client(backend: FakeBackend | None = None, **security: object) -> TestClient:
-    sec = ApiSecurity(**{"token": TOKEN, **security})  # type: ignore[arg-type]
+def client(backend: FakeBackend | None = None, **security: Any) -> TestClient:
+    sec = ApiSecurity(**{"token": TOKEN, **security})
     return TestClient(create_app(backend or FakeBackend(), Hub(), sec), base_url=BASE)
 
 

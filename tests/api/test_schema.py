@@ -16,6 +16,7 @@ from schemathesis.checks import not_a_server_error
 from schemathesis.generation import GenerationMode
 
 from api.app import create_app
+from api.security import ApiSecurity
 from tests.conftest import TOKEN
 
 
@@ -27,7 +28,9 @@ def has_inputs(op: Any) -> bool:
 def test_api_conforms_to_its_schema(fed_service: Any) -> None:
     from dcl_gcs.app.backend import ServiceBackend
 
-    app = create_app(ServiceBackend(fed_service), fed_service.hub, TOKEN, protect_reads=False)
+    # schemathesis calls the app as Host "testserver"
+    security = ApiSecurity(token=TOKEN, allowed_hosts=("testserver",))
+    app = create_app(ServiceBackend(fed_service), fed_service.hub, security)
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     operations = [result.ok() for result in schema.get_all_operations()]  # type: ignore[union-attr]
     assert len(operations) >= 13

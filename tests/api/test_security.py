@@ -8,6 +8,7 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import httpx
 import pytest
@@ -26,8 +27,8 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 WS = "ws://127.0.0.1:8000/api/v1/stream"
 
 
-def client(**security: object) -> TestClient:
-    sec = ApiSecurity(**{"token": TOKEN, **security})  # type: ignore[arg-type]
+def client(**security: Any) -> TestClient:
+    sec = ApiSecurity(**{"token": TOKEN, **security})
     return TestClient(create_app(FakeBackend(), Hub(), sec), base_url="http://127.0.0.1:8000")
 
 
@@ -171,20 +172,18 @@ def test_a_real_server_refuses_a_50_mb_body_without_reading_it(server: str) -> N
 def test_a_real_server_checks_host_and_origin(server: str) -> None:
     from websockets.exceptions import InvalidStatus
     from websockets.sync.client import connect
+    from websockets.typing import Origin
 
     r = httpx.get(f"http://{server}/api/v1/health", headers={"Host": "evil.example"})
     assert r.status_code == 400
     with connect(f"ws://{server}/api/v1/stream") as ws:
         ws.ping().wait(5)
+    evil = Origin("http://evil.example")
     with (
-        pytest.raises(InvalidStatus),
-        connect(
-            f"ws://{server}/api/v1/stream",
-            origin="http://evil.example",  # type: ignore[arg-type]
-        ),
+        pytest.raises(InvalidStatus) as refused,
+        connect(f"ws://{server}/api/v1/stream", origin=evil),
     ):
         pass
-    assert (
-        json.loads(httpx.get(f"http://{server}/api/v1/metrics").text)["rejected"]["http_bad_origin"]
-        == 1
-    )
+    assert refused.value.response.status_code == 403  # a close before accept, over HTTP
+    rejected = json.loads(httpx.get(f"http://{server}/api/v1/metrics").text)["rejected"]
+    assert rejected["http_bad_origin"] == 1
