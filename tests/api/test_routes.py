@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from fastapi.testclient import TestClient
@@ -95,9 +96,13 @@ def test_the_stream_sends_what_the_hub_publishes() -> None:
     c = TestClient(create_app(FakeBackend(), hub, ApiSecurity(token=TOKEN)), base_url=BASE)
     with c.websocket_connect(WS) as ws:
         assert len(hub.subscribers) == 1
-        sub = next(iter(hub.subscribers))
-        sub.queue.put_nowait('{"type": "tick"}')
+        ws.portal.call(hub.publish, '{"type": "tick"}')  # on the app's event loop
         assert ws.receive_json() == {"type": "tick"}
+        ws.close()
+        deadline = time.monotonic() + 10
+        while hub.subscribers and time.monotonic() < deadline:  # the client leaving is seen
+            time.sleep(0.01)
+        assert not hub.subscribers
 
 
 def test_the_page_and_its_files() -> None:

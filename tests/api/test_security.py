@@ -18,6 +18,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from api.app import create_app
 from api.hub import Hub
+from api.routes.deps import state_of
 from api.security import ApiSecurity, split_host
 from dcl_gcs.errors import ConfigError
 from tests.api.fake import FakeBackend
@@ -120,8 +121,16 @@ def test_a_body_over_the_limit_is_413_at_once() -> None:
 
 # -- WebSocket ----------------------------------------------------------------------------------
 def refused_code(c: TestClient, url: str = WS, **headers: str) -> int | None:
+    """The close code of a refused handshake, or None once accepted (the client then
+    leaves, and the server is seen to let its subscriber go)."""
+    hub = state_of(c.app).hub
     try:
-        with c.websocket_connect(url, headers=headers):
+        with c.websocket_connect(url, headers=headers) as ws:
+            ws.close()
+            deadline = time.monotonic() + 10
+            while hub.subscribers and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert not hub.subscribers
             return None
     except WebSocketDisconnect as exc:
         return exc.code
