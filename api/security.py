@@ -79,6 +79,20 @@ class ApiSecurity:
         return parts.scheme in ("http", "https") and same and self.host_allowed(host_header)
 
 
+def is_loopback(bind_host: str) -> bool:
+    """Whether the HTTP server's bind address is reachable from this machine only (the
+    composition root protects reads by default otherwise)."""
+    import ipaddress
+
+    name = bind_host.strip().strip("[]").lower()
+    if name == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
 def split_host(value: str) -> tuple[str, int | None]:
     """'Name:port', '[v6]:port' or a bare name -> (lower-case name, port or None).
     A malformed port gives ('', None), which no entry but `*` matches."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from fastapi import APIRouter, Depends, HTTPException, Response, status
 from fastapi.responses import PlainTextResponse
@@ -69,6 +70,11 @@ def session(b: BackendDep) -> SessionInfoView:
     return b.session()
 
 
+def stream_schema() -> dict[str, Any]:
+    """The JSON Schema of the WebSocket stream's message (`api.views.TickMessage`)."""
+    return models.TickMessage.model_json_schema()
+
+
 def exposition(s: StateDep) -> str:
     return prometheus.render(_metrics(s), s.backend.health())
 
@@ -133,6 +139,12 @@ def router(security: ApiSecurity, errors: Responses) -> APIRouter:
         session,
         response_model=models.SessionInfo,
         summary="Configuration and recording file",
+    )
+    r.add_api_route(
+        v1 + "/stream/schema",
+        stream_schema,
+        response_model=dict[str, Any],
+        summary="JSON Schema of the WebSocket stream's tick message (/api/v1/stream)",
     )
     r.add_api_route(
         "/metrics",

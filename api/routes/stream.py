@@ -1,4 +1,5 @@
-"""The WebSocket stream: one `TickMessage` (JSON) per tick, from the hub.
+"""The WebSocket stream: one `TickMessage` (JSON) per tick, from the hub; its JSON Schema
+is served at `GET /api/v1/stream/schema`.
 
 With protected reads a client gives the token as `?token=` (what a browser can do) or as an
 `Authorization: Bearer` header; a wrong or missing one closes the handshake with 1008. Host

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, cast, get_args, runtime_checkable
 
 import numpy as np
 
@@ -29,6 +29,7 @@ from api.views import (
     Ready,
     RecordingStatus,
     RobotEstimate,
+    RobotStatus,
     RobotView,
     SessionInfoView,
     SolverSettings,
@@ -104,9 +105,23 @@ def _kind(rid: int, uav: set[int]) -> Kind:
     return "UAV" if rid in uav else "UGV"
 
 
+STATUSES: frozenset[str] = frozenset(get_args(RobotStatus))
+
+
+def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float]]:
+    """Per-robot status and position std (m), in `est.robot_ids` order; empty when the
+    engine does not report them (today). The one place to read them from the estimate."""
+    return (), ()
+
+
+def _robot_status(value: str | None) -> RobotStatus | None:
+    return cast(RobotStatus, value) if value in STATUSES else None
+
+
 def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -> EstimateView:
     """One tick's estimate as the API shows it; `up`: link state by robot id (absent: up)."""
     uav = set(est.uav_ids)
+    status, std = robot_extras(est)
     robots = tuple(
         RobotEstimate(
             id=r,
@@ -114,6 +129,8 @@ def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -
             y_m=float(est.position_m[k, 1]),
             kind=_kind(r, uav),
             up=bool(up.get(r, True)),
+            status=_robot_status(status[k]) if k < len(status) else None,
+            std_m=float(std[k]) if k < len(std) else None,
         )
         for k, r in enumerate(est.robot_ids)
     )
@@ -265,9 +282,12 @@ class ServiceBackend:
         seen = {int(v["system_id"]): v for v in self._session.vehicles(time.time_ns())}
         eng = self._session.engine
         uav = set(eng.uav_ids)
+        latest = self._session.latest
+        judged = {} if latest is None else {r.id: r for r in estimate_view(latest, None, {}).robots}
         out = []
         for rid in sorted(set(eng.robot_ids) | set(seen)):
             v = seen.get(rid)
+            j = judged.get(rid)
             out.append(
                 RobotView(
                     id=rid,
@@ -275,6 +295,8 @@ class ServiceBackend:
                     up=bool(v is not None and v.get("up", False)),
                     last_seen_s=None if v is None else v.get("last_seen_s"),
                     link=None if v is None else _vehicle_link(v),
+                    status=None if j is None else j.status,
+                    std_m=None if j is None else j.std_m,
                 )
             )
         return out

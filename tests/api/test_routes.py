@@ -46,6 +46,8 @@ def test_reads() -> None:
     assert c.get("/api/v1/session").json()["engine"]["solver"]["alpha"] == 0.5
     assert c.get("/api/v1/ready").json() == {"ready": True, "reason": "1 link(s) open, ticking"}
     assert "dcl_gcs_skipped_ticks_total 3" in c.get("/metrics").text
+    schema = c.get("/api/v1/stream/schema").json()
+    assert schema["title"] == "TickMessage" and "robots" in schema["required"]
 
 
 def test_not_ready_is_503() -> None:

@@ -196,3 +196,12 @@ def test_a_real_server_checks_host_and_origin(server: str) -> None:
     assert refused.value.response.status_code == 403  # a close before accept, over HTTP
     rejected = json.loads(httpx.get(f"http://{server}/api/v1/metrics").text)["rejected"]
     assert rejected["http_bad_origin"] == 1
+
+
+def test_loopback_bind_addresses() -> None:
+    from api.security import is_loopback
+
+    for host in ("127.0.0.1", "127.1.2.3", "::1", "[::1]", "localhost"):
+        assert is_loopback(host), host
+    for host in ("0.0.0.0", "::", "192.168.1.5", "gcs.lan"):
+        assert not is_loopback(host), host
