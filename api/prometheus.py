@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from api.views import Health, MetricsView, RecordingStatus, TickTiming
 
 PREFIX = "dcl_gcs_"
+CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
 Sample = tuple[str, float | int]  # (label text, e.g. 'kind="crc"' or '', value)
 
 # Traffic field -> (family name, help)

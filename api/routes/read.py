@@ -75,8 +75,17 @@ def stream_schema() -> dict[str, Any]:
     return models.TickMessage.model_json_schema()
 
 
-def exposition(s: StateDep) -> str:
-    return prometheus.render(_metrics(s), s.backend.health())
+def exposition(s: StateDep) -> PlainTextResponse:
+    text = prometheus.render(_metrics(s), s.backend.health())
+    return PlainTextResponse(text, media_type=prometheus.CONTENT_TYPE)
+
+
+TEXT: Responses = {
+    200: {
+        "description": "Prometheus text format 0.0.4",
+        "content": {"text/plain": {"schema": {"type": "string"}}},
+    }
+}
 
 
 def router(security: ApiSecurity, errors: Responses) -> APIRouter:
@@ -149,7 +158,8 @@ def router(security: ApiSecurity, errors: Responses) -> APIRouter:
     r.add_api_route(
         "/metrics",
         exposition,
-        response_class=PlainTextResponse,
+        response_model=None,  # text; its errors stay JSON (so documented)
+        responses=TEXT,
         summary="Prometheus text exposition",
     )
     return r

@@ -1,7 +1,8 @@
 """Schemathesis over the OpenAPI document: no 5xx, no undocumented status, responses match.
 
-The app runs over a real Service backend that holds emulator data, with the token set; each
-operation is called with the right token and with none, on valid and on invalid data.
+The app runs over a real Service backend that holds emulator data, with the token set (reads
+open, then protected); each operation is called with the right token and with none, on valid
+and on invalid data.
 """
 
 from __future__ import annotations
@@ -25,11 +26,12 @@ def has_inputs(op: Any) -> bool:
 
 
 @pytest.mark.slow
-def test_api_conforms_to_its_schema(fed_service: Any) -> None:
+@pytest.mark.parametrize("protect_reads", [False, True])
+def test_api_conforms_to_its_schema(fed_service: Any, protect_reads: bool) -> None:
     from dcl_gcs.app.backend import ServiceBackend
 
     # schemathesis calls the app as Host "testserver"
-    security = ApiSecurity(token=TOKEN, allowed_hosts=("testserver",))
+    security = ApiSecurity(token=TOKEN, protect_reads=protect_reads, allowed_hosts=("testserver",))
     app = create_app(ServiceBackend(fed_service), fed_service.hub, security)
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     operations = [result.ok() for result in schema.get_all_operations()]  # type: ignore[union-attr]
