@@ -1,7 +1,8 @@
 """Fan-out of per-tick messages to WebSocket clients, each with a bounded drop-oldest queue.
 
 `publish` never blocks and never waits on a client: a slow client loses its oldest
-messages (counted), the engine and the other clients go on.
+messages (counted), the engine and the other clients go on. A tick computed on another
+thread is published with `publish_from_thread`.
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ class Hub:
 
     def unsubscribe(self, sub: Subscriber) -> None:
         self.subscribers.discard(sub)
+
+    def publish_from_thread(self, loop: asyncio.AbstractEventLoop, text: str) -> None:
+        """Queue `text` from another thread (the engine's): handed to `loop`, never blocks."""
+        loop.call_soon_threadsafe(self.publish, text)
 
     def publish(self, text: str) -> None:
         """Queue `text` for every client (call from the event loop's thread)."""

@@ -25,3 +25,21 @@ def test_fan_out_and_drop_oldest() -> None:
         assert hub.subscribers == {fast}
 
     asyncio.run(go())
+
+
+def test_publish_from_another_thread() -> None:
+    import threading
+
+    async def go() -> None:
+        hub = Hub(maxsize=4)
+        sub = hub.subscribe()
+        loop = asyncio.get_running_loop()
+        sender = threading.Thread(
+            target=lambda: [hub.publish_from_thread(loop, f"m{k}") for k in range(3)]
+        )
+        sender.start()
+        got = [await asyncio.wait_for(sub.queue.get(), 10) for _ in range(3)]
+        sender.join()
+        assert got == ["m0", "m1", "m2"] and hub.published == 3
+
+    asyncio.run(go())
