@@ -93,6 +93,21 @@ def is_loopback(bind_host: str) -> bool:
         return False
 
 
+def default_allowed_hosts(bind_host: str) -> tuple[str, ...]:
+    """Loopback names, plus the bind address itself when it is one address (a wildcard
+    bind such as 0.0.0.0 names no host: the operator lists the names clients use)."""
+    import ipaddress
+
+    name = bind_host.strip().strip("[]").lower()
+    try:
+        ip = ipaddress.ip_address(name)
+    except ValueError:
+        return (*LOOPBACK_HOSTS, name) if name and name not in LOOPBACK_HOSTS else LOOPBACK_HOSTS
+    if ip.is_unspecified or ip.is_loopback:
+        return LOOPBACK_HOSTS
+    return (*LOOPBACK_HOSTS, f"[{ip}]" if ip.version == 6 else str(ip))
+
+
 def split_host(value: str) -> tuple[str, int | None]:
     """'Name:port', '[v6]:port' or a bare name -> (lower-case name, port or None).
     A malformed port gives ('', None), which no entry but `*` matches."""

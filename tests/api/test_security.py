@@ -205,3 +205,14 @@ def test_loopback_bind_addresses() -> None:
         assert is_loopback(host), host
     for host in ("0.0.0.0", "::", "192.168.1.5", "gcs.lan"):
         assert not is_loopback(host), host
+
+
+def test_default_hosts_follow_the_bind_address() -> None:
+    from api.security import LOOPBACK_HOSTS, default_allowed_hosts
+
+    for bind in ("127.0.0.1", "0.0.0.0", "::", "localhost"):
+        assert default_allowed_hosts(bind) == LOOPBACK_HOSTS, bind
+    assert default_allowed_hosts("192.168.1.5")[-1] == "192.168.1.5"
+    assert default_allowed_hosts("fd00::5")[-1] == "[fd00::5]"
+    assert default_allowed_hosts("gcs.lan")[-1] == "gcs.lan"
+    assert ApiSecurity(allowed_hosts=default_allowed_hosts("fd00::5")).host_allowed("[fd00::5]:80")
