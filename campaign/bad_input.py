@@ -274,11 +274,12 @@ def api_schema(sizes: Sizes) -> Row:
     from schemathesis.generation import GenerationMode
 
     from api.app import create_app
+    from api.security import ApiSecurity
     from dcl_gcs.app.backend import ServiceBackend
 
     with tempfile.TemporaryDirectory(prefix="dcl-api-") as tmp:
         service = _fed_service(Path(tmp))
-        app = create_app(ServiceBackend(service), service.hub, "tok", protect_reads=False)
+        app = create_app(ServiceBackend(service), service.hub, ApiSecurity(token="tok"))
         schema = schemathesis.openapi.from_asgi("/openapi.json", app)
         calls = 0
         problems: Counter[str] = Counter()

@@ -1,238 +1,392 @@
-"""The API's view of the running service (implements `api.backend.Backend`)."""
+"""The API's view of the running service (implements `api.backend.Backend`).
+
+It reads the service through `ServiceParts`, a small Protocol the composition root
+implements, and returns the frozen views of `api.views`. `estimate_view` and `tick_message`
+shape an estimate once for REST, the WebSocket stream and whoever else publishes a tick.
+"""
 
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict
+from typing import TYPE_CHECKING, Any, Protocol, cast, get_args, runtime_checkable
 
+import numpy as np
+
+from api.views import (
+    AlePoint,
+    ConfigUpdate,
+    EdgeView,
+    EngineSettings,
+    EstimateView,
+    GraphView,
+    Health,
+    Kind,
+    LinkShare,
+    MetricsView,
+    PlacedRobot,
+    Ready,
+    RecordingStatus,
+    RobotEstimate,
+    RobotStatus,
+    RobotView,
+    SessionInfoView,
+    SolverSettings,
+    TickMessage,
+    TickTiming,
+    Traffic,
+    VehicleLink,
+    WebSocketFigures,
+)
 from dcl_gcs import __version__
 from dcl_gcs.app.session import check_iterations
-from dcl_gcs.engine import engine_config_to_dict
-from dcl_gcs.events import Control
-
-CONTROL_TIMEOUT_S = 5.0
 
 if TYPE_CHECKING:
-    from dcl_gcs.app.service import Service
-    from dcl_gcs.app.session import Session
+    from api.hub import Hub
+    from dcl_gcs.app.config import ServiceConfig
+    from dcl_gcs.app.session import Scored, Session, SessionView
+    from dcl_gcs.engine import EdgeView as EngineEdge
+    from dcl_gcs.engine import EngineConfig
+    from dcl_gcs.events import Estimate
 
 
-def _recording(service: Service) -> dict[str, Any]:
-    return service.recording.status()
+# -- what the backend needs from the service ---------------------------------------------------
+class RecordingPart(Protocol):
+    def status(self) -> RecordingStatus: ...
+    def start(self) -> RecordingStatus: ...
+    def stop(self) -> RecordingStatus: ...
 
 
-class ServiceBackend:
-    def __init__(self, service: Service) -> None:
-        self.s = service
+class LinksPart(Protocol):
+    @property
+    def urls(self) -> tuple[str, ...]: ...
+    @property
+    def open_count(self) -> int: ...
+
+
+class TickerPart(Protocol):
+    @property
+    def late_ticks(self) -> int: ...
+    @property
+    def overrun_ticks(self) -> int: ...
+    @property
+    def skipped_ticks(self) -> int: ...
+    def durations_s(self) -> list[float]: ...
+
+
+@runtime_checkable
+class ServiceParts(Protocol):
+    """The service's pieces the API reads. The session is read only through its `view`
+    (the snapshot of its last tick: the engine runs on another thread). `submit` runs a
+    control action ("reconfigure" with a validated config and/or iterations per tick, or
+    "reset") on the engine's thread and returns once it ran; it raises a ConfigError for a
+    value the engine refuses."""
 
     @property
-    def _session(self) -> Session:
-        return self.s.session
+    def session(self) -> Session: ...
+    @property
+    def recording(self) -> RecordingPart: ...
+    @property
+    def links(self) -> LinksPart: ...
+    @property
+    def ticker(self) -> TickerPart: ...
+    @property
+    def hub(self) -> Hub: ...
+    @property
+    def config(self) -> ServiceConfig: ...
+    @property
+    def started_ns(self) -> int: ...
+    def submit(
+        self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
+    ) -> None: ...
 
-    def health(self) -> dict[str, Any]:
-        rec = _recording(self.s)
-        problems = []
-        if rec["active"] and not rec["ok"]:
-            problems.append(f"recording failed: {rec['error']}")
-        if self._session.engine.divergences:
-            problems.append(
-                f"engine restarted {self._session.engine.divergences} time(s) after divergence"
-            )
-        return {
-            "status": "degraded" if problems else "ok",
-            "uptime_s": (time.time_ns() - self.s.started_ns) / 1e9,
-            "ticks": self._session.counters.ticks,
-            "recording": rec,
-            "problems": problems,
-        }
 
-    def ready(self) -> tuple[bool, str]:
-        if not self.s.links.open_count:
-            return False, "links not open"
-        if self._session.counters.ticks == 0:
-            return False, "engine has not ticked yet"
-        return True, f"{self.s.links.open_count} link(s) open, ticking"
+# -- shaping ------------------------------------------------------------------------------------
+def _kind(rid: int, uav: set[int]) -> Kind:
+    return "UAV" if rid in uav else "UGV"
 
-    def robots(self) -> list[dict[str, Any]]:
-        now = time.time_ns()
-        seen = {v["system_id"]: v for v in self._session.vehicles(now)}
-        uav = set(self._session.engine.uav_ids)
+
+STATUSES: frozenset[str] = frozenset(get_args(RobotStatus))
+
+
+def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float]]:
+    """Per-robot status and position std (m), in `est.robot_ids` order; empty when the
+    engine does not report them (today). The one place to read them from the estimate."""
+    return (), ()
+
+
+def _robot_status(value: str | None) -> RobotStatus | None:
+    return cast(RobotStatus, value) if value in STATUSES else None
+
+
+def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -> EstimateView:
+    """One tick's estimate as the API shows it; `up`: link state by robot id (absent: up)."""
+    uav = set(est.uav_ids)
+    status, std = robot_extras(est)
+    robots = tuple(
+        RobotEstimate(
+            id=r,
+            x_m=float(est.position_m[k, 0]),
+            y_m=float(est.position_m[k, 1]),
+            kind=_kind(r, uav),
+            up=bool(up.get(r, True)),
+            status=_robot_status(status[k]) if k < len(status) else None,
+            std_m=float(std[k]) if k < len(std) else None,
+        )
+        for k, r in enumerate(est.robot_ids)
+    )
+
+    def placed(points: Mapping[int, tuple[float, float]]) -> tuple[PlacedRobot, ...]:
+        return tuple(PlacedRobot(r, float(x), float(y)) for r, (x, y) in points.items())
+
+    return EstimateView(
+        t_ns=est.t_ns,
+        tick=est.tick,
+        method=est.method,
+        robots=robots,
+        iterations=est.iterations,
+        residual_m=float(est.residual_m),
+        aligned_to_truth=None if score is None else placed(score.aligned_m),
+        truth=None if score is None else placed(score.truth_m),
+        ale=None if score is None else score.ale,
+        rmse_m=None if score is None else score.rmse_m,
+    )
+
+
+def tick_message(
+    est: Estimate, score: Scored | None, up: Mapping[int, bool], edges: Iterable[EngineEdge]
+) -> TickMessage:
+    """The WebSocket message of one tick (`TickMessage.to_json()` is what the hub sends)."""
+    ids = set(est.robot_ids)
+    pairs = tuple((e.a, e.b) for e in edges if e.a in ids and e.b in ids)
+    return TickMessage.of(estimate_view(est, score, up), pairs)
+
+
+def up_by_id(vehicles: Iterable[Mapping[str, Any]]) -> dict[int, bool]:
+    """Link state by system id, from the ingest's vehicle reports."""
+    return {int(v["system_id"]): bool(v["up"]) for v in vehicles}
+
+
+def _vehicle_link(v: Mapping[str, Any]) -> VehicleLink:
+    links = v.get("links", {})
+    return VehicleLink(
+        mav_type=v.get("mav_type"),
+        packets=int(v.get("packets", 0)),
+        lost=int(v.get("lost", 0)),
+        loss_pct=float(v.get("loss_pct", 0.0)),
+        out_of_order=int(v.get("out_of_order", 0)),
+        rate_hz=float(v.get("rate_hz", 0.0)),
+        ranges=int(v.get("ranges", 0)),
+        altitude_m=v.get("altitude_m"),
+        crc_errors=int(v.get("crc_errors", 0)),
+        unknown_messages=int(v.get("unknown_messages", 0)),
+        signing_accepted=int(v.get("signing_accepted", 0)),
+        signing_rejected=int(v.get("signing_rejected", 0)),
+        rejected={str(k): int(n) for k, n in v.get("rejected", {}).items()},
+        links={
+            str(name): LinkShare(int(s["packets"]), int(s["lost"]), float(s["loss_pct"]))
+            for name, s in links.items()
+        },
+    )
+
+
+def tick_timing(ticker: TickerPart, tick_hz: float) -> TickTiming:
+    d = ticker.durations_s()
+    if d:
+        p50, p99, top = (float(x) for x in np.quantile(np.asarray(d), [0.5, 0.99, 1.0]))
+    return TickTiming(
+        late_ticks=ticker.late_ticks,
+        overrun_ticks=ticker.overrun_ticks,
+        skipped_ticks=ticker.skipped_ticks,
+        budget_s=1.0 / tick_hz,
+        last_s=float(d[-1]) if d else None,
+        p50_s=p50 if d else None,
+        p99_s=p99 if d else None,
+        max_s=top if d else None,
+    )
+
+
+def problems(
+    rec: RecordingStatus, timing: TickTiming, divergences: int, robots: Sequence[RobotView]
+) -> tuple[str, ...]:
+    """What makes health "degraded", one line each."""
+    out = []
+    if not rec.ok:
+        out.append(f"recording failed or stopped: {rec.error or 'unknown error'}")
+    if rec.budget_bytes is not None and rec.dir_bytes >= rec.budget_bytes:
+        out.append(
+            f"recording directory at its disk budget ({rec.dir_bytes / 1e6:.1f} of "
+            f"{rec.budget_bytes / 1e6:.1f} MB)"
+        )
+    if divergences:
+        out.append(f"engine restarted {divergences} time(s) after divergence")
+    if timing.p99_s is not None and timing.p99_s > timing.budget_s:
+        out.append(
+            f"ticks overrun: p99 {timing.p99_s * 1e3:.0f} ms over the "
+            f"{timing.budget_s * 1e3:.0f} ms budget ({timing.overrun_ticks} cut short, "
+            f"{timing.skipped_ticks} skipped)"
+        )
+    unsure = [r.id for r in robots if r.status is not None and r.status != "localized"]
+    if unsure:
+        out.append(f"{len(unsure)} robot(s) not localized: {', '.join(map(str, unsure[:10]))}")
+    return tuple(out)
+
+
+def engine_settings(cfg: EngineConfig) -> EngineSettings:
+    s = cfg.solver
+    return EngineSettings(
+        method=cfg.method,
+        solver=SolverSettings(alpha=s.alpha, beta=s.beta, iterations=s.iterations, order=s.order),
+        radius_m=cfg.radius_m,
+        edge_ttl_s=cfg.edge_ttl_s,
+        init_span_m=cfg.init_span_m,
+        seed=cfg.seed,
+    )
+
+
+# -- the backend --------------------------------------------------------------------------------
+class ServiceBackend:
+    def __init__(self, parts: ServiceParts) -> None:
+        self.parts = parts
+
+    @property
+    def _view(self) -> SessionView:
+        return self.parts.session.view
+
+    def _timing(self) -> TickTiming:
+        return tick_timing(self.parts.ticker, self.parts.config.tick_hz)
+
+    def health(self) -> Health:
+        view = self._view
+        rec = self.parts.recording.status()
+        timing = self._timing()
+        found = problems(rec, timing, view.divergences, self._robots(view))
+        return Health(
+            status="degraded" if found else "ok",
+            uptime_s=(time.time_ns() - self.parts.started_ns) / 1e9,
+            ticks=view.counters.ticks,
+            recording=rec,
+            ticking=timing,
+            problems=found,
+        )
+
+    def ready(self) -> Ready:
+        n = self.parts.links.open_count
+        if not n:
+            return Ready(False, "links not open")
+        if self._view.counters.ticks == 0:
+            return Ready(False, "engine has not ticked yet")
+        return Ready(True, f"{n} link(s) open, ticking")
+
+    def robots(self) -> list[RobotView]:
+        return self._robots(self._view)
+
+    @staticmethod
+    def _robots(view: SessionView) -> list[RobotView]:
+        seen = {int(v["system_id"]): v for v in view.vehicles}
+        uav = set(view.uav_ids)
+        judged = {r.id: r for r in estimate_view(view.estimate, None, {}).robots}
         out = []
-        for rid in sorted(set(self._session.engine.robot_ids) | set(seen)):
-            v = seen.get(rid, {})
+        for rid in sorted(set(view.robot_ids) | set(seen)):
+            v = seen.get(rid)
+            j = judged.get(rid)
             out.append(
-                {
-                    "id": rid,
-                    "kind": "UAV" if rid in uav or v.get("is_uav") else "UGV",
-                    "up": bool(v.get("up", False)),
-                    "last_seen_s": v.get("last_seen_s"),
-                    "link": {
-                        k: v[k] for k in v if k not in ("system_id", "is_uav", "up", "last_seen_s")
-                    },
-                }
+                RobotView(
+                    id=rid,
+                    kind="UAV" if rid in uav or (v is not None and v.get("is_uav")) else "UGV",
+                    up=bool(v is not None and v.get("up", False)),
+                    last_seen_s=None if v is None else v.get("last_seen_s"),
+                    link=None if v is None else _vehicle_link(v),
+                    status=None if j is None else j.status,
+                    std_m=None if j is None else j.std_m,
+                )
             )
         return out
 
-    def graph(self) -> dict[str, Any]:
+    def graph(self) -> GraphView:
+        view = self._view
         now = time.time_ns()
-        eng = self._session.engine
-        return {
-            "t_ns": now,
-            "radius_m": eng.config.radius_m,
-            "edges": [
-                {
-                    "a": e.a,
-                    "b": e.b,
-                    "range_m": e.range_m,
-                    "std_m": e.std_m,
-                    "age_s": max(e.age_s, 0.0),
-                }
-                for e in eng.edges(now)
-            ],
-        }
-
-    def estimates(self) -> dict[str, Any]:
-        sess = self._session
-        est = sess.latest or sess.engine.estimate(time.time_ns())
-        uav = set(est.uav_ids)
-
-        def kind(r: int) -> str:
-            return "UAV" if r in uav else "UGV"
-
-        robots = [
-            {
-                "id": r,
-                "x_m": float(est.position_m[k, 0]),
-                "y_m": float(est.position_m[k, 1]),
-                "kind": kind(r),
-            }
-            for k, r in enumerate(est.robot_ids)
-        ]
-        score = sess.latest_score
-        aligned = (
-            None
-            if score is None
-            else [
-                {"id": r, "x_m": x, "y_m": y, "kind": kind(r)}
-                for r, (x, y) in score.aligned_m.items()
-            ]
+        since_s = max(now - view.t_ns, 0) / 1e9  # the view is as old as its tick
+        edges = tuple(
+            EdgeView(
+                a=e.a, b=e.b, range_m=e.range_m, std_m=e.std_m, age_s=max(e.age_s + since_s, 0.0)
+            )
+            for e in view.edges
         )
-        return {
-            "t_ns": est.t_ns,
-            "tick": est.tick,
-            "method": est.method,
-            "frame": "swarm",
-            "robots": robots,
-            "aligned_to_truth": aligned,
-        }
+        return GraphView(t_ns=now, radius_m=view.config.radius_m, edges=edges)
 
-    def metrics(self) -> dict[str, Any]:
-        sess = self._session
-        c = sess.counters
-        eng = sess.engine
-        stats = sess.stats(time.time_ns())
-        rejected = dict(stats.get("rejected", {}))
+    def estimates(self) -> EstimateView:
+        view = self._view
+        return estimate_view(view.estimate, view.score, up_by_id(view.vehicles))
+
+    def metrics(self) -> MetricsView:
+        view = self._view
+        c = view.counters
+        stats = view.stats
+        rejected = {str(k): int(v) for k, v in stats.get("rejected", {}).items()}
         for k, v in c.rejected.items():
-            rejected[f"engine_{k}"] = v
-        hub = self.s.hub
-        score = sess.latest_score
-        return {
-            "ticks": c.ticks,
-            "iterations": eng.iterations,
-            "residual_m": eng.residual_m,
-            "ale": None if score is None else score.ale,
-            "rmse_m": None if score is None else score.rmse_m,
-            "robots": len(eng.robot_ids),
-            "edges": len(eng.edges(0)),
-            "divergences": eng.divergences,
-            "counters": {
-                "reads": c.frames,
-                "bytes": c.bytes,
-                "ranges": c.ranges,
-                "vehicle_heartbeats": c.vehicles_seen,
-                "truth_samples": c.truth_samples,
-                "packets": int(stats.get("packets", 0)),
-                "lost": int(stats.get("lost", 0)),
-                "late_ticks": self.s.ticker.late_ticks,
-                "skipped_ticks": self.s.ticker.skipped_ticks,
-                "overrun_ticks": self.s.ticker.overrun_ticks,
-                "cut_ticks": c.cut_ticks,
-            },
-            "rejected": rejected,
-            "websocket": {
-                "clients": len(hub.subscribers),
-                "published": hub.published,
-                "dropped": sum(s.dropped for s in hub.subscribers),
-            },
-        }
-
-    def ale_history(self) -> list[dict[str, Any]]:
-        return [{"t_ns": t, "ale": a} for t, a in self._session.ale_history]
-
-    def session(self) -> dict[str, Any]:
-        sess = self._session
-        return {
-            "engine": sess.control_config(sess.engine.config),
-            "iterations_per_tick": sess.iterations_per_tick,
-            "tick_hz": self.s.config.tick_hz,
-            "links": list(self.s.config.links),
-            "recording": _recording(self.s),
-            "version": __version__,
-        }
-
-    def prometheus(self) -> str:
-        m = self.metrics()
-        lines = []
-
-        def g(name: str, value: Any, help_: str, kind: str = "gauge", labels: str = "") -> None:
-            if value is None:
-                return
-            lines.append(f"# HELP dcl_gcs_{name} {help_}")
-            lines.append(f"# TYPE dcl_gcs_{name} {kind}")
-            lines.append(f"dcl_gcs_{name}{labels} {float(value)}")
-
-        g("ticks_total", m["ticks"], "engine ticks", "counter")
-        g("iterations_total", m["iterations"], "solver iterations", "counter")
-        g("residual_m", m["residual_m"], "RMS range residual of the last tick")
-        g("ale", m["ale"], "ALE against the source's truth")
-        g("rmse_m", m["rmse_m"], "aligned RMSE against the source's truth")
-        g("robots", m["robots"], "robots known to the engine")
-        g("edges", m["edges"], "edges held by the engine")
-        g("divergences_total", m["divergences"], "engine restarts after divergence", "counter")
-        for k, v in m["counters"].items():
-            g(f"{k}_total", v, f"{k.replace('_', ' ')}", "counter")
-        lines.append("# HELP dcl_gcs_rejected_total inputs rejected, by kind")
-        lines.append("# TYPE dcl_gcs_rejected_total counter")
-        for k, v in sorted(m["rejected"].items()):
-            lines.append(f'dcl_gcs_rejected_total{{kind="{k}"}} {float(v)}')
-        g("websocket_clients", m["websocket"]["clients"], "connected WebSocket clients")
-        g(
-            "websocket_dropped_total",
-            m["websocket"]["dropped"],
-            "messages dropped for slow clients",
-            "counter",
+            rejected[f"engine_{k}"] = int(v)
+        hub = self.parts.hub
+        score = view.score
+        return MetricsView(
+            ticks=c.ticks,
+            iterations=view.iterations,
+            residual_m=float(view.residual_m),
+            ale=None if score is None else score.ale,
+            rmse_m=None if score is None else score.rmse_m,
+            robots=len(view.robot_ids),
+            edges=len(view.edges),
+            divergences=view.divergences,
+            counters=Traffic(
+                reads=c.frames,
+                bytes=c.bytes,
+                ranges=c.ranges,
+                vehicle_heartbeats=c.vehicles_seen,
+                truth_samples=c.truth_samples,
+                packets=int(stats.get("packets", 0)),
+                lost=int(stats.get("lost", 0)),
+            ),
+            rejected=rejected,
+            websocket=WebSocketFigures(
+                clients=len(hub.subscribers),
+                published=hub.published,
+                dropped=sum(s.dropped for s in hub.subscribers),
+            ),
+            ticking=self._timing(),
+            recording=self.parts.recording.status(),
         )
-        return "\n".join(lines) + "\n"
 
-    def configure(self, changes: dict[str, Any]) -> dict[str, Any]:
-        sess = self._session
-        new = sess.engine.config.changed(changes)
-        ipt = changes.get("iterations_per_tick")
+    def ale_history(self) -> list[AlePoint]:
+        return [AlePoint(t, a) for t, a in self._view.ale_history]
+
+    def session(self) -> SessionInfoView:
+        view = self._view
+        return SessionInfoView(
+            engine=engine_settings(view.config),
+            iterations_per_tick=view.iterations_per_tick,
+            tick_hz=self.parts.config.tick_hz,
+            links=self.parts.links.urls,
+            recording=self.parts.recording.status(),
+            version=__version__,
+        )
+
+    def configure(self, change: ConfigUpdate) -> SessionInfoView:
+        """Validate here (a ConfigError is the client's 400), then run it on the engine."""
+        changes = {k: v for k, v in asdict(change).items() if v is not None}
+        new = self._view.config.changed(changes)
+        ipt = change.iterations_per_tick
         if ipt is not None:
             check_iterations(ipt)
-        config = {**engine_config_to_dict(new)}
-        if ipt is not None:
-            config["iterations_per_tick"] = ipt
-        ev = Control(time.time_ns(), "reconfigure", config)
-        self.s.ticker.call(lambda: sess.control(ev)).result(CONTROL_TIMEOUT_S)
+        self.parts.submit("reconfigure", new, ipt)
         return self.session()
 
-    def reset(self) -> None:
-        ev = Control(time.time_ns(), "reset", {})
-        self.s.ticker.call(lambda: self._session.control(ev)).result(CONTROL_TIMEOUT_S)
+    def reset(self) -> SessionInfoView:
+        self.parts.submit("reset", None, None)
+        return self.session()
 
-    def start_recording(self) -> dict[str, Any]:
-        return self.s.recording.start()
+    def start_recording(self) -> RecordingStatus:
+        return self.parts.recording.start()
 
-    def stop_recording(self) -> dict[str, Any]:
-        return self.s.recording.stop()
+    def stop_recording(self) -> RecordingStatus:
+        return self.parts.recording.stop()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from api.security import is_loopback
 from dcl_gcs.app.session import check_iterations
 from dcl_gcs.engine import EngineConfig
 from dcl_gcs.errors import ConfigError
@@ -20,21 +21,7 @@ DEFAULT_LINK = "udpin:0.0.0.0:14550"
 DEFAULT_HTTP_PORT = 8000
 DEFAULT_MAVLINK_PORT = 14550
 MAX_TICK_HZ = 100.0
-LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
 LIST_FIELDS = ("links", "allowed_hosts", "allowed_origins")
-
-
-def is_loopback(host: str) -> bool:
-    """Whether binding `host` keeps the HTTP server on this machine."""
-    import ipaddress
-
-    name = host.strip("[]")
-    if name == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(name).is_loopback
-    except ValueError:
-        return False
 
 
 @dataclass(frozen=True)
@@ -60,7 +47,7 @@ class ServiceConfig:
     token_file: str | None = None
     protect_reads: bool = False
     open_reads: bool = False
-    allowed_hosts: tuple[str, ...] = LOOPBACK_NAMES
+    allowed_hosts: tuple[str, ...] = ()  # (): the loopback names and the bind address
     allowed_origins: tuple[str, ...] = ()
     max_body_kb: int = 64
     signing_key_file: str | None = None

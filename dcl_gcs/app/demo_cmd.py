@@ -77,7 +77,7 @@ async def demo(args: argparse.Namespace) -> int:
         loop.call_later(args.duration, stop.set)
     svc = await service.start(stop)
     swarm = asyncio.create_task(run_emulator(emu, f"udpout:127.0.0.1:{args.mavlink_port}", stop))
-    rec = service.recording.status()["path"] or "off"
+    rec = service.recording.status().path or "off"
     print(
         f"dcl-gcs demo: live page http://127.0.0.1:{service.http_port}/  "
         f"({args.robots} robots incl. 1 UAV, R = {args.radius} m, noise {args.noise} m; recording: {rec}). Ctrl-C stops.",

@@ -6,7 +6,7 @@ A tick that runs long can therefore not stall I/O: it is cut short between solve
 at its budget, and ticks whose time has passed are skipped, both counted.
 
     clock = LiveClock(Inbox(), tick_hz=10.0)
-    ticker = EngineThread(session, clock, period_s=clock.period_s)
+    ticker = EngineThread(session, clock)
     ticker.start()
     clock.inbox.put((link, peer), RawFrame(...))  # from the event loop: never blocks
     ticker.call(lambda: session.control(...))     # runs between events; returns a Future
@@ -123,27 +123,24 @@ class EngineThread:
     events, and timing every tick.
 
     source: any iterable of session events (a LiveClock, a recording); pace/observe: as
-    `drive`. period_s: a tick longer than this counts as an overrun.
+    `drive`.
     """
 
     def __init__(
         self,
         session: Session,
         source: Iterable[Any],
-        period_s: float | None = None,
         pace: Pace | None = None,
         observe: Callable[[object], None] | None = None,
     ) -> None:
         self.session = session
         self.source = source
-        self.period_s = period_s
         self.pace = pace
         self.observe = observe
         self._calls: deque[tuple[Callable[[], Any], Future[Any]]] = deque()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._durations: deque[float] = deque(maxlen=DURATIONS_KEPT)
-        self.overrun_ticks = 0
         self.error: BaseException | None = None
         self.done = threading.Event()
 
@@ -155,6 +152,11 @@ class EngineThread:
     @property
     def skipped_ticks(self) -> int:
         return int(getattr(self.source, "skipped_ticks", 0))
+
+    @property
+    def overrun_ticks(self) -> int:
+        """Ticks cut short by their time budget."""
+        return self.session.counters.cut_ticks
 
     def durations_s(self) -> list[float]:
         return list(self._durations)
@@ -207,10 +209,7 @@ class EngineThread:
                 continue
             t0 = clock()
             yield ev
-            took = clock() - t0
-            self._durations.append(took)
-            if self.period_s is not None and took > self.period_s:
-                self.overrun_ticks += 1
+            self._durations.append(clock() - t0)
 
     def _run(self) -> None:
         try:

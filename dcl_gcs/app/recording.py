@@ -13,6 +13,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from api.views import RecordingStatus
 from dcl_gcs.app.engine_thread import EngineThread
 from dcl_gcs.app.session import Session
 from logs.recorder import Recorder, session_path
@@ -20,17 +21,13 @@ from logs.recorder import Recorder, session_path
 log = logging.getLogger(__name__)
 
 
-def status_of(rec: Recorder | None, active: bool) -> dict[str, Any]:
+def status_of(rec: Recorder | None, active: bool) -> RecordingStatus:
     if rec is None:
-        return {"active": False, "path": None, "ok": True, "error": None, "messages": 0}
+        return RecordingStatus(active=False)
     h = rec.health
-    return {
-        "active": active,
-        "path": str(h.path),
-        "ok": h.ok,
-        "error": h.error,
-        "messages": h.messages,
-    }
+    return RecordingStatus(
+        active=active, path=str(h.path), ok=h.ok, error=h.error, messages=h.messages
+    )
 
 
 class Recording:
@@ -51,11 +48,11 @@ class Recording:
         self.recorder: Recorder | None = None
         self.last: Recorder | None = None
 
-    def start(self) -> dict[str, Any]:
+    def start(self) -> RecordingStatus:
         """Start a new file (no-op when one is open); the status."""
         return self.ticker.call(self._start).result()
 
-    def stop(self, timeout_s: float | None = None) -> dict[str, Any]:
+    def stop(self, timeout_s: float | None = None) -> RecordingStatus:
         """Finish the current file (no-op when none is open); the status of the last file.
         If the engine thread does not get to it within timeout_s, finish it from here."""
         try:
@@ -64,11 +61,11 @@ class Recording:
             log.warning("engine busy: finishing the recording without it")
             return self._stop()
 
-    def status(self) -> dict[str, Any]:
+    def status(self) -> RecordingStatus:
         rec = self.recorder
         return status_of(rec, True) if rec is not None else status_of(None, False)
 
-    def _start(self) -> dict[str, Any]:
+    def _start(self) -> RecordingStatus:
         if self.recorder is None:
             path = session_path(self.directory, datetime.now(UTC))
             meta = {
@@ -82,7 +79,7 @@ class Recording:
             log.info("recording to %s", path)
         return self.status()
 
-    def _stop(self) -> dict[str, Any]:
+    def _stop(self) -> RecordingStatus:
         rec, self.recorder = self.recorder, None
         self.session.recorder = None
         if rec is not None:

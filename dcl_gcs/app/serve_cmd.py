@@ -144,7 +144,7 @@ async def serve(config: ServiceConfig, announce: bool = True) -> int:
         loop.add_signal_handler(sig, stop.set)
     task = await service.start(stop)
     if announce:
-        rec = service.recording.status()["path"] or "off"
+        rec = service.recording.status().path or "off"
         print(
             f"dcl-gcs serving http://{config.host}:{service.http_port}/  links: {', '.join(config.links)}  recording: {rec}",
             flush=True,

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from api.app import create_app
 from api.auth import load_token
 from api.hub import Hub
+from api.security import ApiSecurity, default_allowed_hosts
 from bridges.ingest import Ingest, IngestConfig
 from bridges.signing import load_key
 from dcl_gcs.app.config import ServiceConfig
@@ -28,11 +29,23 @@ from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.publish import Publisher
 from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
-from dcl_gcs.engine import Localizer
+from dcl_gcs.engine import EngineConfig, Localizer
+from dcl_gcs.events import Control
 
 log = logging.getLogger(__name__)
 
 STOP_TIMEOUT_S = 2.0
+CONTROL_TIMEOUT_S = 5.0
+
+
+def api_security(config: ServiceConfig, token: str | None) -> ApiSecurity:
+    return ApiSecurity(
+        token=token,
+        protect_reads=config.reads_need_token,
+        allowed_hosts=config.allowed_hosts or default_allowed_hosts(config.host),
+        allowed_origins=config.allowed_origins,
+        max_body_bytes=config.max_body_kb * 1024,
+    )
 
 
 @dataclass
@@ -47,6 +60,19 @@ class Service:
     started_ns: int = field(default_factory=time.time_ns)
     http: HttpServer | None = None
     publisher: Publisher | None = None
+
+    def submit(
+        self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
+    ) -> None:
+        """Run an operator's control on the engine thread; returns once it ran (its error
+        raised here), or after CONTROL_TIMEOUT_S with the change still queued."""
+        settings = self.session.control_config(config) if config is not None else {}
+        if iterations_per_tick is not None:
+            settings["iterations_per_tick"] = iterations_per_tick
+        ev = Control(time.time_ns(), action, settings)
+        fut = self.ticker.call(lambda: self.session.control(ev))
+        with contextlib.suppress(TimeoutError):
+            fut.result(CONTROL_TIMEOUT_S)
 
     @property
     def http_port(self) -> int:
@@ -64,7 +90,7 @@ class Service:
             if self.config.record:
                 self.recording.start()
             await self.links.open()
-            app = create_app(ServiceBackend(self), self.hub, self.token, self.config.protect_reads)
+            app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
             self.ticker.start()
@@ -123,5 +149,5 @@ def live_service(config: ServiceConfig) -> Service:
     session = live_session(config)
     inbox = Inbox()
     clock = LiveClock(inbox, config.tick_hz)
-    ticker = EngineThread(session, clock, period_s=clock.period_s)
+    ticker = EngineThread(session, clock)
     return assemble(config, session, ticker, LiveLinks(config.links, inbox))

@@ -98,11 +98,12 @@ class Counters:
 class SessionView:
     """What the session looked like after its latest tick (safe to read from any thread).
 
-    edges: the engine's edges with their ages at `t_ns`; ale_history: (t_ns, ale) pairs.
+    estimate: the latest tick's (before the first tick, the engine's start); edges: the
+    engine's edges with their ages at `t_ns`; ale_history: (t_ns, ale) pairs.
     """
 
     t_ns: int
-    estimate: Estimate | None
+    estimate: Estimate
     score: Scored | None
     config: EngineConfig
     iterations_per_tick: int
@@ -280,7 +281,7 @@ class Session:
         eng = self.engine
         return SessionView(
             t_ns=now_ns,
-            estimate=self.latest,
+            estimate=self.latest or eng.estimate(now_ns),
             score=self.latest_score,
             config=eng.config,
             iterations_per_tick=self.iterations_per_tick,

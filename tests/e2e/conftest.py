@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import socket
 import threading
 import time
@@ -12,6 +13,7 @@ from typing import Any
 
 import pytest
 
+from api.views import TickMessage
 from bridges.emulator import EmulatorConfig, EmulatorStats, run_emulator
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import live_service
@@ -41,8 +43,8 @@ class TickLog:
     messages: list[dict[str, Any]] = field(default_factory=list)
     wall_s: list[float] = field(default_factory=list)
 
-    def __call__(self, msg: dict[str, Any]) -> None:
-        self.messages.append(msg)
+    def __call__(self, msg: TickMessage) -> None:
+        self.messages.append(json.loads(msg.to_json()))  # as a WebSocket client gets it
         self.wall_s.append(time.monotonic())
 
 

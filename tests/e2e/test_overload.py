@@ -48,7 +48,7 @@ def test_heaviest_accepted_tick_never_stalls_the_service(crowd: LiveService) -> 
         time.sleep(0.1)
     m = httpx.get(url + "/api/v1/metrics", timeout=2.0).json()
     assert answered == 10
-    assert m["counters"]["cut_ticks"] > 0, m["counters"]  # the budget cut the heavy ticks
+    assert m["ticking"]["overrun_ticks"] > 0, m["ticking"]  # the budget cut the heavy ticks
     assert m["counters"]["reads"] > reads_before  # MAVLink input kept flowing
     light = {"method": "dcl-sparse", "iterations_per_tick": 20}
     r = httpx.put(url + "/api/v1/engine/config", json=light, headers=AUTH, timeout=10)

@@ -122,7 +122,7 @@ def test_sigterm_ends_within_3_s_while_ticks_overrun(tmp_path: Path) -> None:
         assert r.status_code == 200
         wait_for(
             lambda: (
-                httpx.get(url + "/api/v1/metrics", timeout=2).json()["counters"]["cut_ticks"] > 0
+                httpx.get(url + "/api/v1/metrics", timeout=2).json()["ticking"]["overrun_ticks"] > 0
             ),
             10,
             "a tick cut short",

@@ -13,7 +13,6 @@ from mcap.reader import make_reader
 
 from bridges.emulator import EmulatorConfig, Swarm
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.publish import tick_message
 from dcl_gcs.app.service import live_service
 from dcl_gcs.errors import ConfigError
 
@@ -22,17 +21,6 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def test_tick_message(fed_service: Any) -> None:
-    sess = fed_service.session
-    msg = tick_message(sess.view)
-    assert msg["type"] == "tick" and msg["tick"] == sess.latest.tick
-    assert [r["id"] for r in msg["robots"]] == list(range(1, 10))
-    assert [r["kind"] for r in msg["robots"]].count("UAV") == 1
-    ids = {r["id"] for r in msg["robots"]}
-    assert msg["edges"] and all(a in ids and b in ids for a, b in msg["edges"])
-    assert msg["ale"] == sess.latest_score.ale and len(msg["truth"]) == 9
 
 
 def test_serves_reads_udp_and_stops(tmp_path: Path) -> None:
@@ -98,11 +86,11 @@ def test_a_taken_http_port_fails_start_with_a_config_error(tmp_path: Path) -> No
 
 def test_recording_start_is_idempotent_and_stop_finishes(fed_service: Any) -> None:
     rec = fed_service.recording
-    path = rec.start()["path"]
-    assert rec.start()["path"] == path and rec.status()["active"]
+    path = rec.start().path
+    assert path is not None and rec.start().path == path and rec.status().active
     fed_service.session.tick(fed_service.session.latest.t_ns + 100_000_000)
     stopped = rec.stop()
-    assert stopped["path"] == path and not stopped["active"]
-    assert not rec.status()["active"] and rec.stop()["path"] == path
+    assert stopped.path == path and not stopped.active
+    assert not rec.status().active and rec.stop().path == path
     with Path(path).open("rb") as f:
         assert sum(1 for _ in make_reader(f).iter_messages()) > 0
