@@ -279,7 +279,11 @@ def api_schema(sizes: Sizes) -> Row:
 
     with tempfile.TemporaryDirectory(prefix="dcl-api-") as tmp:
         service = _fed_service(Path(tmp))
-        app = create_app(ServiceBackend(service), service.hub, ApiSecurity(token="tok"))
+        app = create_app(
+            ServiceBackend(service),
+            service.hub,
+            ApiSecurity(token="tok", allowed_hosts=("testserver",)),
+        )
         schema = schemathesis.openapi.from_asgi("/openapi.json", app)
         calls = 0
         problems: Counter[str] = Counter()
