@@ -263,11 +263,14 @@ def api_schema(sizes: Sizes) -> Row:
     from schemathesis.generation import GenerationMode
 
     from api.app import create_app
+    from api.security import ApiSecurity
     from dcl_gcs.app.backend import ServiceBackend
 
     with tempfile.TemporaryDirectory(prefix="dcl-api-") as tmp:
         service = _fed_service(Path(tmp))
-        app = create_app(ServiceBackend(service), service.hub, "tok", protect_reads=False)
+        # schemathesis calls the app as Host "testserver"
+        security = ApiSecurity(token="tok", allowed_hosts=("testserver",))
+        app = create_app(ServiceBackend(service), service.hub, security)
         schema = schemathesis.openapi.from_asgi("/openapi.json", app)
         ops = [r.ok() for r in schema.get_all_operations()]  # type: ignore[union-attr]
         calls = 0
