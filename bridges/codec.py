@@ -3,7 +3,10 @@
 `scan` walks a byte string and returns every frame whose CRC checks (v1 and v2), with the
 noise, bad-CRC and unknown-id bytes counted instead of raised. It resynchronises one byte
 after any frame that fails, so a stray 0xFD with a fake length never swallows the valid
-frames behind it. The CRC (X.25 / MCRF4XX) runs in C: a reflected CRC equals the bit
+frames behind it. The work spent on candidates that fail is bounded per call (at most
+`failed_budget(len(data))` failed candidates and `len(data)` bytes of failed CRCs): a
+datagram made of fake frame headers costs about what random noise of its size costs, and
+what is left of it is counted as noise and the call as cut short. The CRC (X.25 / MCRF4XX) runs in C: a reflected CRC equals the bit
 reversal of `binascii.crc_hqx` over bit-reversed bytes.
 
 Message definitions (crc_extra, wire layout) come from the generated dialect, so the codec
@@ -13,6 +16,7 @@ agrees with pymavlink by construction; tests check it against pymavlink's own pa
 from __future__ import annotations
 
 import hashlib
+import hmac
 import struct
 from binascii import crc_hqx
 from dataclasses import dataclass, field
@@ -24,6 +28,15 @@ _REV = bytes(int(f"{b:08b}"[::-1], 2) for b in range(256))
 _V1, _V2 = 0xFE, 0xFD
 _SIGNED = 0x01
 SIGNATURE_LEN = 13
+# failed frame candidates allowed per scan: random noise has one 0xFD/0xFE per 128 bytes
+FAILED_BASE = 8
+FAILED_PER_BYTES = 128
+
+
+def failed_budget(n_bytes: int) -> int:
+    """Failed frame candidates (bad flags, truncated, unknown id, bad CRC) allowed in
+    `n_bytes` before the scan stops: about what random noise of that size holds, plus slack."""
+    return FAILED_BASE + n_bytes // FAILED_PER_BYTES
 
 
 def x25_crc(data: bytes) -> int:
@@ -56,6 +69,7 @@ class ScanCounts:
     noise_bytes: int = 0
     bad_crc: int = 0
     unknown: int = 0
+    cut_short: int = 0
     bad_crc_ids: list[int] = field(default_factory=list)
     unknown_ids: list[int] = field(default_factory=list)
 
@@ -65,11 +79,15 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
 
     final: True for a datagram (a truncated frame at the end is noise); False for a stream
     (the tail from the first incomplete frame is left unconsumed, to prepend to the next read).
+    A scan whose failed candidates exceed the budget stops there: the rest is noise, it is
+    counted in `counts.cut_short`, and all of `data` is consumed.
     """
     frames: list[Frame] = []
     n = len(data)
     i = 0
     crc_extra_rev = _CRC_EXTRA_REV
+    failures_left = failed_budget(n)
+    crc_bytes_left = n
     while i < n:
         j2 = data.find(b"\xfd", i)
         j1 = data.find(b"\xfe", i)
@@ -79,17 +97,23 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
         j = j2 if j1 < 0 or (0 <= j2 < j1) else j1
         counts.noise_bytes += j - i
         i = j
+        if failures_left <= 0 or crc_bytes_left <= 0:
+            counts.cut_short += 1
+            counts.noise_bytes += n - i
+            return frames, n
         if data[i] == _V2:
             if i + 10 > n:
                 if not final:
                     break
                 counts.noise_bytes += 1
+                failures_left -= 1
                 i += 1
                 continue
             plen = data[i + 1]
             iflags = data[i + 2]
             if iflags & ~_SIGNED:
                 counts.noise_bytes += 1
+                failures_left -= 1
                 i += 1
                 continue
             end = i + 12 + plen
@@ -98,6 +122,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
                 if not final:
                     break
                 counts.noise_bytes += 1
+                failures_left -= 1
                 i += 1
                 continue
             msg_id = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
@@ -108,6 +133,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
                 if not final:
                     break
                 counts.noise_bytes += 1
+                failures_left -= 1
                 i += 1
                 continue
             plen = data[i + 1]
@@ -117,6 +143,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
                 if not final:
                     break
                 counts.noise_bytes += 1
+                failures_left -= 1
                 i += 1
                 continue
             msg_id = data[i + 5]
@@ -128,6 +155,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
             counts.unknown += 1
             counts.unknown_ids.append(sys_id)
             counts.noise_bytes += 1
+            failures_left -= 1
             i += 1
             continue
         c = crc_hqx(data[i + 1 : end - 2].translate(_REV) + rev, 0xFFFF)
@@ -135,6 +163,8 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
             counts.bad_crc += 1
             counts.bad_crc_ids.append(sys_id)
             counts.noise_bytes += 1
+            failures_left -= 1
+            crc_bytes_left -= end - i
             i += 1
             continue
         frames.append(
@@ -155,7 +185,7 @@ def signature_fields(raw: bytes) -> tuple[int, int]:
 
 def signature_ok(raw: bytes, key: bytes) -> bool:
     """Whether a signed v2 frame's 6-byte signature matches `key`."""
-    return hashlib.sha256(key + raw[:-6]).digest()[:6] == raw[-6:]
+    return hmac.compare_digest(hashlib.sha256(key + raw[:-6]).digest()[:6], raw[-6:])
 
 
 class Decoder:

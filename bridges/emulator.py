@@ -338,7 +338,7 @@ async def run_emulator(
     from bridges.links import open_link
 
     swarm = Swarm(config, signing_t0_unix_ns=time.time_ns())
-    link = await open_link(url, lambda data, name: None)
+    link = await open_link(url, lambda data, name, peer: None)
     t0 = time.monotonic_ns()
     st = swarm.stats
     sent_since_yield = 0

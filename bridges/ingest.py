@@ -1,9 +1,20 @@
 """Ingest: MAVLink bytes in, the domain's events out (RangeReport, VehicleSeen, TruthSample).
 
 Each UDP datagram is scanned on its own (`feed`); TCP and serial keep one pending tail per
-link (`feed_stream`). Bad input (noise, bad CRC, unknown ids, unusable values, failed
-signatures) is counted by kind in `stats()` and never reaches the engine. Deterministic: the
-same bytes with the same receive times give the same events and the same stats.
+(link, peer), so the clients of one `tcpin` link never mix their bytes (`feed_stream`). Both
+return a `Decoded`: the events, how many frames were accepted, and (streams) the bytes of
+those frames, so a recorder keeps only what holds a frame. Bad input (noise, bad CRC, unknown
+ids, unusable values, failed signatures, refused system ids, spoofed truth) is counted by kind
+in `stats()` and never reaches the engine; valid frames of message types the bridge does not
+use are counted by type name. Deterministic: the same bytes with the same receive times give
+the same events and the same stats.
+
+Identity: system ids 0 (broadcast) and 255 (the ground station's own) are refused; ground
+truth is accepted only from `IngestConfig.truth_system_id`.
+
+Routes (for the downlink): the (link, peer) each system id's last accepted frame came from;
+a route lasts while the vehicle is up (down_after_s), and there are at most max_routes.
+Junk never makes a route: only accepted frames (validly signed when signing is on) do.
 
 Slant ranges become horizontal ranges here, with the latest altitude each vehicle reported
 (ALTITUDE.altitude_relative, -LOCAL_POSITION_NED.z or GLOBAL_POSITION_INT.relative_alt);
@@ -15,8 +26,8 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
 
 from bridges.codec import (
     Decoder,
@@ -29,14 +40,26 @@ from bridges.codec import (
     uav_types,
 )
 from bridges.errors import SigningError
-from bridges.stats import LinkStats, SeqCounter, VehicleStats
+from bridges.links import Peer
+from bridges.mavlink import GCS_SYSTEM_ID, TRUTH_SYSTEM_ID, dialect
+from bridges.stats import (
+    IngestReport,
+    LinkReport,
+    LinkStats,
+    SeqCounter,
+    VehicleReport,
+    VehicleStats,
+)
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Event, RangeReport, TruthSample, VehicleSeen, horizontal_range
 
 log = logging.getLogger(__name__)
 
+
 # a new signing stream may start at most one minute behind the newest accepted timestamp
 NEW_STREAM_SLACK = 60 * 100_000
+# stream tails kept at once (one per (link, peer)); each is under one frame (280 bytes)
+MAX_PENDING_STREAMS = 4096
 
 _HEARTBEAT = Decoder("HEARTBEAT", ("type",))
 _RANGE = Decoder("DCL_RANGE", ("distance", "distance_std", "target_system"))
@@ -44,17 +67,26 @@ _TRUTH = Decoder("DCL_GROUND_TRUTH", ("robot_system", "x", "y"))
 _ALTITUDE = Decoder("ALTITUDE", ("altitude_relative",))
 _LOCAL_NED = Decoder("LOCAL_POSITION_NED", ("z",))
 _GLOBAL_INT = Decoder("GLOBAL_POSITION_INT", ("relative_alt",))
+_USED = frozenset(
+    d.msg_id for d in (_HEARTBEAT, _RANGE, _TRUTH, _ALTITUDE, _LOCAL_NED, _GLOBAL_INT)
+)
+_NAMES: dict[int, str] = {mid: cls.msgname for mid, cls in dialect().mavlink_map.items()}
+_REFUSED_IDS = {0: "broadcast_system_id", GCS_SYSTEM_ID: "gcs_system_id"}
 
 
 @dataclass(frozen=True)
 class IngestConfig:
     """signing_key: 32 bytes; when set, unsigned, wrongly signed and replayed frames are
     rejected. down_after_s: a vehicle or link is down after this much silence.
-    altitude_std_m: 1-sigma of each reported altitude (enters the horizontal range's std)."""
+    altitude_std_m: 1-sigma of each reported altitude (enters the horizontal range's std).
+    truth_system_id: the only sender whose DCL_GROUND_TRUTH is believed.
+    max_routes: downlink routes kept at most (the least recently heard go first)."""
 
     signing_key: bytes | None = None
     down_after_s: float = 5.0
     altitude_std_m: float = 0.0
+    truth_system_id: int = TRUTH_SYSTEM_ID
+    max_routes: int = 1024
 
     def __post_init__(self) -> None:
         if self.signing_key is not None and len(self.signing_key) != 32:
@@ -63,6 +95,35 @@ class IngestConfig:
             raise ConfigError(
                 f"down_after_s must be a positive number of seconds, got {self.down_after_s}"
             )
+        if not 1 <= self.truth_system_id <= 254:
+            raise ConfigError(f"truth_system_id must be 1..254, got {self.truth_system_id}")
+        if not 1 <= self.max_routes <= 65536:
+            raise ConfigError(f"max_routes must be 1..65536, got {self.max_routes}")
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """What one datagram or stream chunk gave.
+
+    events: in frame order. valid_frames: frames accepted (CRC-valid, validly signed when
+    signing is on, from an acceptable system id). frame_bytes: those frames' bytes in order
+    (feeding them back through `feed_stream` gives the same events)."""
+
+    events: tuple[Event, ...] = ()
+    valid_frames: int = 0
+    frame_bytes: bytes = b""
+
+
+@dataclass(frozen=True)
+class Route:
+    """Where a vehicle was last heard: the downlink sends its frames there only."""
+
+    link: str
+    peer: Peer
+    t_ns: int
+
+
+_NOTHING = Decoded()
 
 
 class Ingest:
@@ -75,50 +136,78 @@ class Ingest:
         self._vehicles: dict[int, VehicleStats] = {}
         self._links: dict[str, LinkStats] = {}
         self._rejected: Counter[str] = Counter()
-        self._pending: dict[str, bytes] = {}
+        self._unused: Counter[str] = Counter()
+        self._pending: dict[tuple[str, Peer], bytes] = {}
+        self._routes: dict[int, Route] = {}
         self._streams: dict[tuple[int, int, int], int] = {}
         self._sign_newest = 0
         self._dh_std_m = 2.0**0.5 * self.config.altitude_std_m
         self._down_ns = int(self.config.down_after_s * 1e9)
 
     # -- input ------------------------------------------------------------------------------
-    def feed(self, data: bytes, t_ns: int, link: str) -> list[Event]:
-        """Events in one UDP datagram (scanned with fresh parser state). Never raises."""
-        return self._guarded(bytes(data), t_ns, link, final=True)
+    def feed(self, data: bytes, t_ns: int, link: str, peer: Peer = None) -> Decoded:
+        """What one UDP datagram holds (scanned with fresh parser state). Never raises."""
+        return self._guarded(bytes(data), len(data), t_ns, link, peer, final=True)
 
-    def feed_stream(self, data: bytes, t_ns: int, link: str) -> list[Event]:
-        """Events completed by the next chunk of a byte stream (TCP, serial). Never raises."""
-        return self._guarded(self._pending.pop(link, b"") + bytes(data), t_ns, link, final=False)
+    def feed_stream(self, data: bytes, t_ns: int, link: str, peer: Peer = None) -> Decoded:
+        """What the next chunk of a byte stream (TCP, serial) completes, with one pending
+        tail per (link, peer). Never raises."""
+        tail = self._pending.pop((link, peer), b"")
+        return self._guarded(tail + bytes(data), len(data), t_ns, link, peer, final=False)
 
-    def _guarded(self, data: bytes, t_ns: int, link: str, final: bool) -> list[Event]:
+    def forget(self, link: str, peer: Peer = None) -> None:
+        """Drop the pending tail of a stream that closed."""
+        self._pending.pop((link, peer), None)
+
+    def _guarded(
+        self, data: bytes, n_new: int, t_ns: int, link: str, peer: Peer, final: bool
+    ) -> Decoded:
         try:
-            return self._ingest(data, t_ns, link, final)
+            return self._ingest(data, n_new, t_ns, link, peer, final)
         except Exception:  # the bridge must survive anything a link throws at it
             log.exception("ingest failed on %d bytes from %s", len(data), link)
             self._rejected["internal_error"] += 1
-            return []
+            return _NOTHING
 
-    def _ingest(self, data: bytes, t_ns: int, link: str, final: bool) -> list[Event]:
+    def _ingest(
+        self, data: bytes, n_new: int, t_ns: int, link: str, peer: Peer, final: bool
+    ) -> Decoded:
         ls = self._links.get(link)
         if ls is None:
             ls = self._links[link] = LinkStats(link)
         ls.datagrams += 1
-        ls.bytes += len(data)
+        ls.bytes += n_new
         counts = ScanCounts()
         frames, used = scan(data, counts, final)
         if used < len(data):
-            self._pending[link] = data[used:]
+            if len(self._pending) >= MAX_PENDING_STREAMS:  # the oldest tail goes
+                self._pending.pop(next(iter(self._pending)))
+            self._pending[(link, peer)] = data[used:]
         if counts.noise_bytes:
             ls.noise_bytes += counts.noise_bytes
             self._rejected["noise_bytes"] += counts.noise_bytes
+        if counts.cut_short:
+            ls.cut_short += 1
+            self._rejected["cut_short"] += 1
         events: list[Event] = []
+        accepted: list[bytes] = []
         for f in frames:
-            self._frame(f, t_ns, link, ls, events)
+            if self._frame(f, t_ns, link, peer, ls, events):
+                accepted.append(f.raw)
         if counts.bad_crc:
             self._count_bad(ls, counts.bad_crc_ids, "bad_crc")
         if counts.unknown:
             self._count_bad(ls, counts.unknown_ids, "unknown_message")
-        return events
+        kept = b"".join(accepted)
+        if not accepted:
+            ls.unrecorded_datagrams += 1
+        if final:
+            ls.unrecorded_bytes += 0 if accepted else n_new  # a datagram is kept whole or not
+        else:
+            ls.unrecorded_bytes += used - len(kept)  # a stream keeps only its frames
+        if not events and not accepted:
+            return _NOTHING
+        return Decoded(tuple(events), len(accepted), kept)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:
         self._rejected[kind] += len(system_ids)
@@ -157,7 +246,15 @@ class Ingest:
             self._sign_newest = ts
         return None
 
-    def _frame(self, f: Frame, t_ns: int, link: str, ls: LinkStats, out: list[Event]) -> None:
+    def _frame(
+        self, f: Frame, t_ns: int, link: str, peer: Peer, ls: LinkStats, out: list[Event]
+    ) -> bool:
+        """Account for one CRC-valid frame; True if it was accepted."""
+        refused = _REFUSED_IDS.get(f.system_id)
+        if refused is not None:
+            self._rejected[refused] += 1
+            ls.rejected[refused] += 1
+            return False
         v = self._vehicle(f.system_id)
         key = self.config.signing_key
         if key is not None:
@@ -168,8 +265,10 @@ class Ingest:
                 ls.rejected[why] += 1
                 v.signing_rejected += 1
                 v.rejected[why] += 1
-                return
+                return False
             v.signing_accepted += 1
+        self._route(f.system_id, link, peer, t_ns)
+        v.last_link = link
         seq = v.per_link.get(link)
         if seq is None:
             seq = v.per_link[link] = SeqCounter()
@@ -202,7 +301,9 @@ class Ingest:
                 out.append(VehicleSeen(t_ns, f.system_id, v.is_uav, link))
         elif mid == _TRUTH.msg_id:
             robot, x, y = _TRUTH(f.payload)
-            if math.isfinite(x) and math.isfinite(y):
+            if f.system_id != self.config.truth_system_id:
+                self._reject(v, ls, "spoofed_truth")
+            elif math.isfinite(x) and math.isfinite(y):
                 v.sent_truth = True
                 out.append(TruthSample(t_ns, robot, float(x), float(y)))
             else:
@@ -213,6 +314,16 @@ class Ingest:
             self._altitude(v, ls, -_LOCAL_NED(f.payload)[0])
         elif mid == _GLOBAL_INT.msg_id:
             self._altitude(v, ls, _GLOBAL_INT(f.payload)[0] / 1000.0)
+        else:
+            self._unused[_NAMES[mid]] += 1
+        return True
+
+    def _route(self, system_id: int, link: str, peer: Peer, t_ns: int) -> None:
+        routes = self._routes
+        old = routes.pop(system_id, None)
+        if old is None and len(routes) >= self.config.max_routes:
+            routes.pop(next(iter(routes)))  # the least recently heard
+        routes[system_id] = Route(link, peer, t_ns)
 
     def _reject(self, v: VehicleStats, ls: LinkStats, kind: str) -> None:
         self._rejected[kind] += 1
@@ -231,7 +342,7 @@ class Ingest:
         dist, std, target = _RANGE(f.payload)
         rep = RangeReport(t_ns, f.system_id, target, dist, std, link)
         why = rep.problem()
-        if why is None and target == 0:
+        if why is None and target in _REFUSED_IDS:
             why = "bad_target"
         if why is not None:
             self._reject(v, ls, why)
@@ -252,30 +363,60 @@ class Ingest:
         v = self._vehicles.get(system_id)
         return None if v is None else v.altitude_m
 
-    def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
+    def route(self, system_id: int, now_ns: int) -> Route | None:
+        """Where `system_id` was last heard, if it is up at `now_ns`."""
+        r = self._routes.get(system_id)
+        if r is None or now_ns - r.t_ns > self._down_ns:
+            return None
+        return r
+
+    def routes(self, now_ns: int) -> dict[int, Route]:
+        """Every vehicle the downlink can reach at `now_ns`; expired routes are dropped."""
+        down = self._down_ns
+        for sid in [s for s, r in self._routes.items() if now_ns - r.t_ns > down]:
+            del self._routes[sid]
+        return dict(self._routes)
+
+    def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]:
         """Every vehicle heard (a vehicle HEARTBEAT or a range), by system id."""
         down = self.config.down_after_s
-        return [
+        return tuple(
             v.report(now_ns, down)
             for sid, v in sorted(self._vehicles.items())
             if v.is_vehicle and v.packets
-        ]
+        )
 
-    def stats(self, now_ns: int) -> dict[str, Any]:
-        """JSON-ready statistics at receive time `now_ns` (vehicles, links, rejected by kind)."""
+    def stats(self, now_ns: int, links: Iterable[object] = ()) -> IngestReport:
+        """Statistics at receive time `now_ns`. links: open `bridges.links.Link`s, whose
+        write drops join their LinkReport (by name)."""
         down = self.config.down_after_s
         vehicles = self.vehicles(now_ns)
-        return {
-            "vehicles": vehicles,
-            "vehicles_up": sum(1 for v in vehicles if v["up"]),
-            "truth_sources": [
+        drops = {
+            getattr(k, "name", ""): (
+                getattr(k, "dropped_frames", 0),
+                getattr(k, "dropped_bytes", 0),
+            )
+            for k in links
+        }
+        reports: list[LinkReport] = []
+        for name, ls in sorted(self._links.items()):
+            r = ls.report(now_ns, down)
+            if name in drops:
+                r = replace(r, dropped_frames=drops[name][0], dropped_bytes=drops[name][1])
+            reports.append(r)
+        return IngestReport(
+            vehicles=vehicles,
+            vehicles_up=sum(1 for v in vehicles if v.up),
+            truth_sources=tuple(
                 v.report(now_ns, down)
                 for _, v in sorted(self._vehicles.items())
                 if v.sent_truth and not v.is_vehicle
-            ],
-            "links": [ls.report(now_ns, down) for _, ls in sorted(self._links.items())],
-            "rejected": dict(sorted(self._rejected.items())),
-            "packets": sum(ls.packets for ls in self._links.values()),
-            "lost": sum(ls.lost for ls in self._links.values()),
-            "signing": self.config.signing_key is not None,
-        }
+            ),
+            links=tuple(reports),
+            rejected=dict(sorted(self._rejected.items())),
+            unused=dict(sorted(self._unused.items())),
+            packets=sum(ls.packets for ls in self._links.values()),
+            lost=sum(ls.lost for ls in self._links.values()),
+            signing=self.config.signing_key is not None,
+            routes=len(self.routes(now_ns)),
+        )

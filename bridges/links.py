@@ -1,24 +1,32 @@
 """Asyncio links from MAVLink connection strings.
 
-    udpin:HOST:PORT    listen for datagrams (replies go to every peer heard)
+    udpin:HOST:PORT    listen for datagrams (send_to a peer heard; send() goes nowhere)
     udpout:HOST:PORT   send datagrams to HOST:PORT (and read its replies)
     tcp:HOST:PORT      connect to a TCP server
-    tcpin:HOST:PORT    accept TCP clients (sends go to every client)
+    tcpin:HOST:PORT    accept TCP clients (send() goes to every client, send_to to one)
     DEVICE:BAUD        a serial device or pty, raw mode (e.g. /dev/ttyUSB0:57600)
 
-`udp:` is accepted as `udpin:`, as MAVProxy does. `on_data(data, link_name)` is called for
-every datagram or stream read; `Link.datagram` tells which.
+`udp:` is accepted as `udpin:`, as MAVProxy does. `on_data(data, link_name, peer)` is called
+for every datagram or stream read; `Link.datagram` tells which. The peer is hashable: the
+(host, port) a datagram came from, a connection id (int) for each TCP connection, the device
+path for serial. `on_close(link_name, peer)`, if given, is called when a TCP connection ends.
+
+Links never learn peers themselves (a UDP source that sends junk gets nothing back): the
+downlink sends with `send_to` only to peers Ingest has routes for. Writes never block and
+never buffer without limit: above WRITE_BUFFER_CAP_BYTES queued on a connection (a TCP client
+that does not read) a frame is dropped and counted in `dropped_frames` / `dropped_bytes`.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 import logging
 import os
 import socket
 import termios
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,8 +34,12 @@ from bridges.errors import LinkError
 
 log = logging.getLogger(__name__)
 
-OnData = Callable[[bytes, str], None]
+Peer = Hashable  # (host, port) for UDP, a connection id for TCP, the device path for serial
+OnData = Callable[[bytes, str, Peer], None]
+OnClose = Callable[[str, Peer], None]
 KINDS = ("udpin", "udpout", "tcp", "tcpin")
+STREAM_KINDS = ("tcp", "tcpin", "serial")
+WRITE_BUFFER_CAP_BYTES = 256 * 1024
 
 
 UDP_RECV_BUFFER_BYTES = 4 * 1024 * 1024  # capped by net.core.rmem_max
@@ -68,6 +80,14 @@ def parse_url(url: str) -> LinkSpec:
     )
 
 
+def is_stream_link(url: str) -> bool:
+    """TCP and serial links carry a byte stream (feed_stream); UDP links carry datagrams."""
+    try:
+        return parse_url(url).kind in STREAM_KINDS
+    except LinkError:
+        return url.strip().startswith("/dev/")
+
+
 def _int(text: str, url: str, what: str) -> int:
     try:
         return int(text)
@@ -83,15 +103,26 @@ _BAUDS: dict[int, int] = {
 
 
 class Link:
-    """An open link. send() never blocks; bytes that cannot be sent are counted and dropped."""
+    """An open link. Sends never block; what cannot be sent is dropped and counted."""
 
     def __init__(self, name: str, datagram: bool) -> None:
         self.name = name
         self.datagram = datagram
         self.send_errors = 0
+        self.dropped_frames = 0
+        self.dropped_bytes = 0
 
     def send(self, data: bytes) -> None:
+        """To the link's one remote (udpout, tcp client, serial; tcpin: every client)."""
         raise NotImplementedError
+
+    def send_to(self, data: bytes, peer: Peer) -> None:
+        """To one peer, as `on_data` named it."""
+        raise NotImplementedError
+
+    def _drop(self, data: bytes) -> None:
+        self.dropped_frames += 1
+        self.dropped_bytes += len(data)
 
     async def close(self) -> None:
         raise NotImplementedError
@@ -102,7 +133,6 @@ class _Udp(Link, asyncio.DatagramProtocol):
         Link.__init__(self, name, datagram=True)
         self._on_data = on_data
         self._remote = remote
-        self._peers: dict[Any, None] = {}
         self.transport: asyncio.DatagramTransport | None = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
@@ -113,23 +143,41 @@ class _Udp(Link, asyncio.DatagramProtocol):
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECV_BUFFER_BYTES)
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
-        if self._remote is None and addr not in self._peers:
-            self._peers[addr] = None
-        self._on_data(data, self.name)
+        self._on_data(data, self.name, addr)
 
     def error_received(self, exc: Exception) -> None:
         log.debug("%s: %s", self.name, exc)
         self.send_errors += 1
 
+    def _writable(self, data: bytes) -> asyncio.DatagramTransport | None:
+        t = self.transport
+        if t is None or t.is_closing():
+            self.send_errors += 1
+            return None
+        queued: int = getattr(t, "get_write_buffer_size", lambda: 0)()  # selector transports
+        if queued + len(data) > WRITE_BUFFER_CAP_BYTES:
+            self._drop(data)
+            return None
+        return t
+
     def send(self, data: bytes) -> None:
-        if self.transport is None or self.transport.is_closing():
+        if self._remote is None:  # udpin: no one remote; never every source heard
+            self._drop(data)
+            return
+        t = self._writable(data)
+        if t is not None:
+            t.sendto(data)  # a connected socket: its one remote
+
+    def send_to(self, data: bytes, peer: Peer) -> None:
+        if self._remote is not None:  # a connected socket reaches its remote only
+            self.send(data)
+            return
+        if not (isinstance(peer, tuple) and len(peer) >= 2):
             self.send_errors += 1
             return
-        if self._remote is not None:
-            self.transport.sendto(data)  # a connected socket: its one remote
-        else:
-            for peer in self._peers:
-                self.transport.sendto(data, peer)
+        t = self._writable(data)
+        if t is not None:
+            t.sendto(data, peer)
 
     async def close(self) -> None:
         if self.transport is not None:
@@ -143,44 +191,69 @@ class _Udp(Link, asyncio.DatagramProtocol):
         return addr
 
 
-class _Stream(Link):
-    """A TCP client, or a TCP server with any number of clients."""
+_CONNECTION_IDS = itertools.count(1)
 
-    def __init__(self, name: str, on_data: OnData) -> None:
+
+class _Stream(Link):
+    """A TCP client, or a TCP server with any number of clients (each its own peer id)."""
+
+    def __init__(self, name: str, on_data: OnData, on_close: OnClose | None = None) -> None:
         super().__init__(name, datagram=False)
         self._on_data = on_data
-        self._writers: list[asyncio.StreamWriter] = []
+        self._on_close = on_close
+        self._writers: dict[int, asyncio.StreamWriter] = {}
         self._tasks: set[asyncio.Task[None]] = set()
         self.server: asyncio.Server | None = None
 
+    @property
+    def peers(self) -> tuple[int, ...]:
+        """Connection ids of the open connections."""
+        return tuple(self._writers)
+
     def attach(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        self._writers.append(writer)
-        task = asyncio.get_running_loop().create_task(self._read(reader, writer))
+        conn = next(_CONNECTION_IDS)
+        self._writers[conn] = writer
+        task = asyncio.get_running_loop().create_task(self._read(conn, reader, writer))
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
-    async def _read(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+    async def _read(
+        self, conn: int, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
+    ) -> None:
         try:
             while data := await reader.read(65536):
-                self._on_data(data, self.name)
+                self._on_data(data, self.name, conn)
         except (ConnectionError, OSError) as exc:
             log.info("%s: connection lost (%s)", self.name, exc)
         finally:
-            if writer in self._writers:
-                self._writers.remove(writer)
+            self._writers.pop(conn, None)
             writer.close()
+            if self._on_close is not None:
+                self._on_close(self.name, conn)
+
+    def _write(self, w: asyncio.StreamWriter, data: bytes) -> None:
+        if w.is_closing():
+            self.send_errors += 1
+        elif w.transport.get_write_buffer_size() + len(data) > WRITE_BUFFER_CAP_BYTES:
+            self._drop(data)  # a client that does not read: never buffer without limit
+        else:
+            w.write(data)
 
     def send(self, data: bytes) -> None:
-        for w in list(self._writers):
-            if w.is_closing():
-                self.send_errors += 1
-                continue
-            w.write(data)
+        for w in list(self._writers.values()):
+            self._write(w, data)
+
+    def send_to(self, data: bytes, peer: Peer) -> None:
+        w = self._writers.get(peer) if isinstance(peer, int) else None
+        if w is None:
+            self.send_errors += 1  # that connection has gone
+            return
+        self._write(w, data)
 
     async def close(self) -> None:
         if self.server is not None:
             self.server.close()
-        for w in list(self._writers):
+        for w in list(self._writers.values()):
             w.close()
         for t in list(self._tasks):
             t.cancel()
@@ -201,10 +274,11 @@ class _Stream(Link):
 class _Serial(Link):
     """A serial device or pty in raw mode, read through the event loop."""
 
-    def __init__(self, name: str, on_data: OnData, fd: int) -> None:
+    def __init__(self, name: str, on_data: OnData, fd: int, device: str) -> None:
         super().__init__(name, datagram=False)
         self._on_data = on_data
         self._fd = fd
+        self.device = device
         self._loop = asyncio.get_running_loop()
         self._loop.add_reader(fd, self._readable)
         self._closed = False
@@ -219,7 +293,7 @@ class _Serial(Link):
             self._loop.remove_reader(self._fd)
             return
         if data:
-            self._on_data(data, self.name)
+            self._on_data(data, self.name, self.device)
 
     def send(self, data: bytes) -> None:
         if self._closed:
@@ -230,13 +304,19 @@ class _Serial(Link):
             try:
                 n = os.write(self._fd, view)
             except BlockingIOError:
-                self.send_errors += 1  # the device is full: drop, as a radio would
+                self._drop(bytes(view))  # the device is full: drop, as a radio would
                 return
             except OSError as exc:
                 log.info("%s: write failed (%s)", self.name, exc)
                 self.send_errors += 1
                 return
             view = view[n:]
+
+    def send_to(self, data: bytes, peer: Peer) -> None:
+        if peer != self.device:
+            self.send_errors += 1
+            return
+        self.send(data)
 
     async def close(self) -> None:
         if not self._closed:
@@ -276,11 +356,13 @@ def _open_serial(spec: LinkSpec, name: str, on_data: OnData) -> _Serial:
     except termios.error as exc:
         os.close(fd)
         raise LinkError(f"{spec.device} is not a serial device or pty ({exc})") from None
-    return _Serial(name, on_data, fd)
+    return _Serial(name, on_data, fd, spec.device)
 
 
-async def open_link(url: str, on_data: OnData) -> Link:
-    """Open the link a connection string names; raises LinkError if it cannot."""
+async def open_link(url: str, on_data: OnData, on_close: OnClose | None = None) -> Link:
+    """Open the link a connection string names; raises LinkError if it cannot.
+
+    on_close(link_name, peer): a TCP connection ended (drop what was kept for that peer)."""
     spec = parse_url(url)
     name = url.strip()
     loop = asyncio.get_running_loop()
@@ -294,11 +376,11 @@ async def open_link(url: str, on_data: OnData) -> Link:
             return proto
         if spec.kind == "tcp":
             reader, writer = await asyncio.open_connection(spec.host, spec.port)
-            link = _Stream(name, on_data)
+            link = _Stream(name, on_data, on_close)
             link.attach(reader, writer)
             return link
         if spec.kind == "tcpin":
-            link = _Stream(name, on_data)
+            link = _Stream(name, on_data, on_close)
             link.server = await asyncio.start_server(link.attach, spec.host, spec.port)
             return link
     except OSError as exc:

@@ -24,11 +24,11 @@ def test_same_seed_same_bytes_and_times():
 def test_uavs_are_marked_and_truth_comes_from_its_own_system():
     sw = Swarm(EmulatorConfig(robots=16, uavs=2, seed=1))
     ing = Ingest()
-    ev = [e for d in sw.datagrams(0.2) for e in ing.feed(d.data, d.t_ns, "u")]
+    ev = [e for d in sw.datagrams(0.2) for e in ing.feed(d.data, d.t_ns, "u").events]
     uavs = {e.robot_id for e in ev if isinstance(e, VehicleSeen) and e.is_uav}
     assert len(uavs) == 2
     assert {e.robot_id for e in ev if isinstance(e, TruthSample)} == set(sw.system_ids.tolist())
-    assert ing.stats(0)["truth_sources"][0]["system_id"] == 250
+    assert ing.stats(0).as_dict()["truth_sources"][0]["system_id"] == 250
 
 
 def test_bad_config_is_a_clear_error():
@@ -46,7 +46,7 @@ def _localize(cfg: EmulatorConfig) -> float:
     loc = Localizer(EngineConfig(radius_m=cfg.radius_m, seed=0))
     truth: dict[int, tuple[float, float]] = {}
     for d in Swarm(cfg).datagrams(0.3):
-        for e in ing.feed(d.data, d.t_ns, "udp"):
+        for e in ing.feed(d.data, d.t_ns, "udp").events:
             if isinstance(e, VehicleSeen):
                 loc.add_robot(e.robot_id, e.is_uav)
             elif isinstance(e, RangeReport):

@@ -40,14 +40,14 @@ def test_heartbeat_and_range_become_domain_events():
     d = dialect()
     ugv, uav = Sender(2), Sender(1)
     ing = Ingest()
-    ev = ing.feed(ugv.heartbeat(d.MAV_TYPE_GROUND_ROVER) + ugv.range(3, 0.5), 10, "udp:a")
-    ev += ing.feed(uav.heartbeat(d.MAV_TYPE_QUADROTOR), 20, "udp:a")
+    ev = ing.feed(ugv.heartbeat(d.MAV_TYPE_GROUND_ROVER) + ugv.range(3, 0.5), 10, "udp:a").events
+    ev += ing.feed(uav.heartbeat(d.MAV_TYPE_QUADROTOR), 20, "udp:a").events
     assert ev[0] == VehicleSeen(10, 2, False, "udp:a")
     assert isinstance(ev[1], RangeReport)
     assert (ev[1].t_ns, ev[1].source_id, ev[1].target_id, ev[1].link) == (10, 2, 3, "udp:a")
     assert ev[1].range_m == pytest.approx(0.5) and ev[1].std_m == pytest.approx(0.01)
     assert ev[2] == VehicleSeen(20, 1, True, "udp:a")
-    assert [v["is_uav"] for v in ing.vehicles(30)] == [True, False]
+    assert [v.is_uav for v in ing.vehicles(30)] == [True, False]
 
 
 @pytest.mark.parametrize(
@@ -65,11 +65,11 @@ def test_heartbeat_and_range_become_domain_events():
 def test_unusable_ranges_are_counted_by_kind_and_never_emitted(target, dist, std, kind):
     s = Sender(2)
     ing = Ingest()
-    ev = ing.feed(s.range(target, dist, std) + s.range(3, 0.7), 5, "l")
+    ev = ing.feed(s.range(target, dist, std) + s.range(3, 0.7), 5, "l").events
     assert len(ev) == 1 and ev[0].range_m == pytest.approx(0.7)
     st_ = ing.stats(5)
-    assert st_["rejected"] == {kind: 1}
-    assert st_["vehicles"][0]["rejected"] == {kind: 1}
+    assert st_.rejected == {kind: 1}
+    assert st_.vehicles[0].rejected == {kind: 1}
 
 
 def test_bad_crc_and_unknown_ids_are_counted_and_the_rest_survives():
@@ -80,13 +80,13 @@ def test_bad_crc_and_unknown_ids_are_counted_and_the_rest_survives():
     unknown = bytearray(s.range(3, 3.0))
     unknown[7:10] = (59999).to_bytes(3, "little")  # an id nobody defines
     ing = Ingest()
-    ev = ing.feed(good + bytes(bad) + bytes(unknown) + good, 1, "l")
+    ev = ing.feed(good + bytes(bad) + bytes(unknown) + good, 1, "l").events
     assert [e.range_m for e in ev] == pytest.approx([1.0, 1.0])
     st_ = ing.stats(1)
-    assert st_["rejected"]["bad_crc"] >= 1
-    assert st_["rejected"]["unknown_message"] >= 1
-    assert st_["links"][0]["crc_errors"] >= 1
-    assert st_["vehicles"][0]["crc_errors"] >= 1
+    assert st_.rejected["bad_crc"] >= 1
+    assert st_.rejected["unknown_message"] >= 1
+    assert st_.links[0].crc_errors >= 1
+    assert st_.vehicles[0].crc_errors >= 1
 
 
 def test_loss_is_counted_per_vehicle_from_sequence_gaps():
@@ -97,9 +97,9 @@ def test_loss_is_counted_per_vehicle_from_sequence_gaps():
         if k % 4 != 1:  # drop 1 in 4 of a's frames (not the first or last)
             ing.feed(fa, k * S // 10, "l")
         ing.feed(fb, k * S // 10, "l")
-    v = {x["system_id"]: x for x in ing.vehicles(2 * S)}
-    assert (v[2]["packets"], v[2]["lost"], v[2]["loss_pct"]) == (15, 5, 25.0)
-    assert (v[3]["packets"], v[3]["lost"]) == (20, 0)
+    v = {x.system_id: x for x in ing.vehicles(2 * S)}
+    assert (v[2].packets, v[2].lost, v[2].loss_pct) == (15, 5, 25.0)
+    assert (v[3].packets, v[3].lost) == (20, 0)
 
 
 def test_a_vehicle_is_down_after_silence_and_up_again_when_heard():
@@ -107,12 +107,12 @@ def test_a_vehicle_is_down_after_silence_and_up_again_when_heard():
     s = Sender(4)
     ing = Ingest(IngestConfig(down_after_s=5.0))
     ing.feed(s.heartbeat(d.MAV_TYPE_GROUND_ROVER), 0, "l")
-    assert ing.vehicles(5 * S)[0]["up"] is True
-    assert ing.vehicles(5 * S + 1)[0]["up"] is False
-    assert ing.stats(6 * S)["vehicles_up"] == 0
+    assert ing.vehicles(5 * S)[0].up is True
+    assert ing.vehicles(5 * S + 1)[0].up is False
+    assert ing.stats(6 * S).vehicles_up == 0
     ing.feed(s.heartbeat(d.MAV_TYPE_GROUND_ROVER), 7 * S, "l")
     v = ing.vehicles(7 * S)[0]
-    assert v["up"] is True and v["last_seen_s"] == 0.0
+    assert v.up is True and v.last_seen_s == 0.0
     with pytest.raises(ConfigError):
         IngestConfig(down_after_s=0)
 
@@ -122,26 +122,26 @@ def test_slant_ranges_become_horizontal_with_the_reported_altitudes():
     uav, ugv = Sender(1), Sender(2)
     ing = Ingest()
     ing.feed(uav.heartbeat(d.MAV_TYPE_QUADROTOR) + uav.altitude(3.0), 0, "l")
-    ev = ing.feed(uav.range(2, 5.0, 0.1), 1, "l")
+    ev = ing.feed(uav.range(2, 5.0, 0.1), 1, "l").events
     assert ev[0].range_m == pytest.approx(4.0)
     assert ev[0].std_m == pytest.approx(0.1 * 5.0 / 4.0)
     # the robot's own altitude (LOCAL_POSITION_NED is z down) counts too
     ing.feed(ugv.pack(ugv.mav.local_position_ned_encode(0, 0, 0, -1.0, 0, 0, 0)), 2, "l")
-    ev = ing.feed(uav.range(2, math.hypot(2.0, 2.0), 0.0), 3, "l")
+    ev = ing.feed(uav.range(2, math.hypot(2.0, 2.0), 0.0), 3, "l").events
     assert ev[0].range_m == pytest.approx(2.0, abs=1e-5)
     gpi = uav.mav.global_position_int_encode(0, 0, 0, 0, 1000, 0, 0, 0, 0)
     ing.feed(uav.pack(gpi), 4, "l")  # relative_alt 1000 mm: level with the robot
-    ev = ing.feed(uav.range(2, 2.5, 0.0), 5, "l")
+    ev = ing.feed(uav.range(2, 2.5, 0.0), 5, "l").events
     assert ev[0].range_m == pytest.approx(2.5)
 
 
 def test_truth_is_its_own_event_from_its_own_sender():
     t = Sender(250)
     ing = Ingest()
-    ev = ing.feed(t.pack(t.mav.dcl_ground_truth_encode(0, 0.25, 0.5, 0.0, 7)), 9, "l")
-    assert ev == [TruthSample(9, 7, 0.25, 0.5)]
+    ev = ing.feed(t.pack(t.mav.dcl_ground_truth_encode(0, 0.25, 0.5, 0.0, 7)), 9, "l").events
+    assert ev == (TruthSample(9, 7, 0.25, 0.5),)
     st_ = ing.stats(9)
-    assert st_["vehicles"] == [] and st_["truth_sources"][0]["system_id"] == 250
+    assert st_.vehicles == () and st_.truth_sources[0].system_id == 250
 
 
 KEY = bytes(range(32))
@@ -153,23 +153,23 @@ def test_signing_accepts_the_right_key_and_rejects_the_rest_by_kind():
     wrong = Sender(3, os.urandom(32), timestamp=10_000)
     plain = Sender(4)
     f1 = good.range(5, 1.0)
-    assert len(ing.feed(f1, 1, "l")) == 1
-    assert ing.feed(wrong.range(5, 1.0), 2, "l") == []
-    assert ing.feed(plain.range(5, 1.0), 3, "l") == []
-    assert ing.feed(f1, 4, "l") == []  # the same frame again: a replay
-    assert len(ing.feed(good.range(5, 2.0), 5, "l")) == 1
+    assert len(ing.feed(f1, 1, "l").events) == 1
+    assert ing.feed(wrong.range(5, 1.0), 2, "l").events == ()
+    assert ing.feed(plain.range(5, 1.0), 3, "l").events == ()
+    assert ing.feed(f1, 4, "l").events == ()  # the same frame again: a replay
+    assert len(ing.feed(good.range(5, 2.0), 5, "l").events) == 1
     st_ = ing.stats(5)
-    assert st_["rejected"] == {"bad_signature": 1, "unsigned": 1, "replayed": 1}
-    v = {x["system_id"]: x for x in ing.stats(5)["vehicles"]}
-    assert v[2]["signing_accepted"] == 2 and v[2]["signing_rejected"] == 1
+    assert st_.rejected == {"bad_signature": 1, "unsigned": 1, "replayed": 1}
+    v = {x.system_id: x for x in st_.vehicles}
+    assert v[2].signing_accepted == 2 and v[2].signing_rejected == 1
 
 
 def test_an_old_new_stream_is_a_replay():
     ing = Ingest(IngestConfig(signing_key=KEY))
     ing.feed(Sender(2, KEY, timestamp=100 * 60 * 100_000).range(5, 1.0), 1, "l")
     stale = Sender(3, KEY, timestamp=1000)  # a stream starting an hour behind
-    assert ing.feed(stale.range(5, 1.0), 2, "l") == []
-    assert ing.stats(2)["rejected"] == {"replayed": 1}
+    assert ing.feed(stale.range(5, 1.0), 2, "l").events == ()
+    assert ing.stats(2).rejected == {"replayed": 1}
 
 
 def test_stream_feeding_reassembles_frames_split_anywhere():
@@ -179,7 +179,7 @@ def test_stream_feeding_reassembles_frames_split_anywhere():
         ing = Ingest()
         ev = []
         for i in range(0, len(data), cut):
-            ev += ing.feed_stream(data[i : i + cut], i, "tcp")
+            ev += ing.feed_stream(data[i : i + cut], i, "tcp").events
         assert [round(e.range_m, 3) for e in ev] == [0.1, 0.2, 0.3, 0.4, 0.5]
 
 
@@ -192,7 +192,7 @@ def test_same_bytes_same_times_give_the_same_events_and_stats():
     runs = []
     for _ in range(2):
         ing = Ingest()
-        ev = [e for dg in dgs for e in ing.feed(dg.data, dg.t_ns, "u")]
+        ev = [e for dg in dgs for e in ing.feed(dg.data, dg.t_ns, "u").events]
         runs.append((ev, ing.stats(2 * S)))
     assert runs[0] == runs[1]
 
@@ -202,7 +202,7 @@ def test_same_bytes_same_times_give_the_same_events_and_stats():
 def test_arbitrary_bytes_never_raise_and_never_yield_unusable_reports(data: bytes, stream: bool):
     ing = Ingest(IngestConfig(signing_key=KEY if len(data) % 2 else None))
     ev = (ing.feed_stream if stream else ing.feed)(data, 1, "fuzz")
-    for e in ev:
+    for e in ev.events:
         if isinstance(e, RangeReport):
             assert e.problem() is None
-    assert "internal_error" not in ing.stats(1)["rejected"]
+    assert "internal_error" not in ing.stats(1).rejected

@@ -28,7 +28,7 @@ def test_a_reboot_after_being_down_is_not_counted_as_loss() -> None:
     for k, f in enumerate(_frames(2, 50)):  # rebooted: seq from 0 again
         ing.feed(f, back_ns + k * S // 100, "l")
     (v,) = ing.vehicles(back_ns + S)
-    assert (v["packets"], v["lost"], v["out_of_order"], v["ranges"]) == (181, 0, 0, 181)
+    assert (v.packets, v.lost, v.out_of_order, v.ranges) == (181, 0, 0, 181)
 
 
 def test_a_gap_while_up_is_still_counted_as_loss() -> None:
@@ -38,7 +38,7 @@ def test_a_gap_while_up_is_still_counted_as_loss() -> None:
         if k not in (10, 11, 12):
             ing.feed(f, k * S // 10, "l")  # 0.1 s apart: never down
     (v,) = ing.vehicles(4 * S)
-    assert (v["packets"], v["lost"]) == (37, 3)
+    assert (v.packets, v.lost) == (37, 3)
 
 
 def test_a_udp_link_asks_for_a_large_receive_buffer() -> None:
@@ -48,7 +48,7 @@ def test_a_udp_link_asks_for_a_large_receive_buffer() -> None:
     from bridges.links import open_link
 
     async def rcvbuf() -> int:
-        link = await open_link("udpin:127.0.0.1:0", lambda data, name: None)
+        link = await open_link("udpin:127.0.0.1:0", lambda data, name, peer: None)
         sock = link.transport.get_extra_info("socket")  # type: ignore[attr-defined]
         n = int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
         await link.close()

@@ -10,7 +10,7 @@ import pytest
 from bridges.emulator import EmulatorConfig, Swarm, run_emulator
 from bridges.errors import LinkError
 from bridges.ingest import Ingest, IngestConfig
-from bridges.links import open_link, parse_url
+from bridges.links import Peer, open_link, parse_url
 from dcl_gcs.events import RangeReport, VehicleSeen
 
 KEY = bytes(range(32))
@@ -45,9 +45,9 @@ async def _deliver(config: EmulatorConfig, duration_s: float, ingest: Ingest, se
     """Run the emulator against a bridge listening on `server`; returns emulator stats."""
     events: list = []
 
-    def on_data(data: bytes, name: str) -> None:
+    def on_data(data: bytes, name: str, peer: Peer) -> None:
         feed = ingest.feed if link.datagram else ingest.feed_stream
-        events.extend(feed(data, time.monotonic_ns(), name))
+        events.extend(feed(data, time.monotonic_ns(), name, peer).events)
 
     link = await open_link(server, on_data)
     host, port = link.local_address  # type: ignore[attr-defined]
@@ -69,8 +69,8 @@ def test_udp_delivers_every_heartbeat_and_range_with_zero_loss():
     assert _count(events, RangeReport) == stats.ranges > 0
     assert _count(events, VehicleSeen) == stats.heartbeats
     s = ing.stats(0)
-    assert s["lost"] == 0 and s["rejected"] == {}
-    assert len(s["vehicles"]) == 16
+    assert s.lost == 0 and s.rejected == {}
+    assert len(s.vehicles) == 16
 
 
 def test_udp_drop_pattern_shows_up_as_exactly_that_loss():
@@ -78,7 +78,7 @@ def test_udp_drop_pattern_shows_up_as_exactly_that_loss():
     ing = Ingest()
     stats, _ = asyncio.run(_deliver(cfg, 0.6, ing, "udpin:127.0.0.1:0"))
     assert stats.dropped > 0
-    lost = {v["system_id"]: v["lost"] for v in ing.vehicles(0)}
+    lost = {v.system_id: v.lost for v in ing.vehicles(0)}
     assert lost == {sid: stats.dropped_by_system[sid] for sid in lost}
     assert sum(lost.values()) == stats.dropped
 
@@ -88,7 +88,7 @@ def test_tcp_link_carries_reports_end_to_end():
     ing = Ingest()
     stats, events = asyncio.run(_deliver(cfg, 0.5, ing, "tcpin:127.0.0.1:0"))
     assert _count(events, RangeReport) == stats.ranges > 0
-    assert ing.stats(0)["lost"] == 0
+    assert ing.stats(0).lost == 0
 
 
 def test_serial_link_over_a_pty_pair_carries_reports_end_to_end():
@@ -99,14 +99,18 @@ def test_serial_link_over_a_pty_pair_carries_reports_end_to_end():
         dg.data for dg in Swarm(EmulatorConfig(robots=9, radius_m=0.6, seed=4)).datagrams(0.3)
     ]
     sent_ranges = sum(
-        1 for data in frames for e in Ingest().feed(data, 0, "x") if isinstance(e, RangeReport)
+        1
+        for data in frames
+        for e in Ingest().feed(data, 0, "x").events
+        if isinstance(e, RangeReport)
     )
 
     async def go():
         ing = Ingest()
         events: list = []
         link = await open_link(
-            f"{slave_name}:115200", lambda d, n: events.extend(ing.feed_stream(d, 0, n))
+            f"{slave_name}:115200",
+            lambda d, n, p: events.extend(ing.feed_stream(d, 0, n, p).events),
         )
         assert link.datagram is False
         for data in frames:
@@ -129,7 +133,7 @@ def test_serial_link_over_a_pty_pair_carries_reports_end_to_end():
         os.close(slave)
     assert _count(events, RangeReport) == sent_ranges > 0
     assert echoed == b"\xfd ping"
-    assert ing.stats(0)["lost"] == 0
+    assert ing.stats(0).lost == 0
 
 
 def test_corrupted_datagrams_interleaved_with_valid_ones_lose_no_valid_frame():
@@ -147,9 +151,11 @@ def test_corrupted_datagrams_interleaved_with_valid_ones_lose_no_valid_frame():
     async def go():
         ing = Ingest()
         events: list = []
-        link = await open_link("udpin:127.0.0.1:0", lambda d, n: events.extend(ing.feed(d, 0, n)))
+        link = await open_link(
+            "udpin:127.0.0.1:0", lambda d, n, p: events.extend(ing.feed(d, 0, n).events)
+        )
         host, port = link.local_address  # type: ignore[attr-defined]
-        out = await open_link(f"udpout:{host}:{port}", lambda d, n: None)
+        out = await open_link(f"udpout:{host}:{port}", lambda d, n, p: None)
         for good, bad1, bad2 in zip(dgs, junk[::2], junk[1::2], strict=True):
             out.send(bad1)
             out.send(good)
@@ -161,9 +167,11 @@ def test_corrupted_datagrams_interleaved_with_valid_ones_lose_no_valid_frame():
         return ing, events
 
     ing, events = asyncio.run(go())
-    expected = sum(1 for d in dgs for e in Ingest().feed(d, 0, "x") if isinstance(e, RangeReport))
+    expected = sum(
+        1 for d in dgs for e in Ingest().feed(d, 0, "x").events if isinstance(e, RangeReport)
+    )
     assert _count(events, RangeReport) >= expected
-    assert ing.stats(0)["rejected"].get("bad_crc", 0) > 0
+    assert ing.stats(0).as_dict()["rejected"].get("bad_crc", 0) > 0
 
 
 def test_signed_emulator_is_accepted_with_the_right_key_only():
@@ -171,20 +179,20 @@ def test_signed_emulator_is_accepted_with_the_right_key_only():
     good, bad = Ingest(IngestConfig(signing_key=KEY)), Ingest(IngestConfig(signing_key=bytes(32)))
     stats, events = asyncio.run(_deliver(cfg, 0.4, good, "udpin:127.0.0.1:0"))
     assert _count(events, RangeReport) == stats.ranges > 0
-    assert good.stats(0)["rejected"] == {}
+    assert good.stats(0).as_dict()["rejected"] == {}
     _, events = asyncio.run(_deliver(cfg, 0.3, bad, "udpin:127.0.0.1:0"))
     assert events == []
-    assert bad.stats(0)["rejected"]["bad_signature"] > 0
+    assert bad.stats(0).as_dict()["rejected"]["bad_signature"] > 0
     unsigned = Ingest(IngestConfig(signing_key=KEY))
     _, events = asyncio.run(
         _deliver(EmulatorConfig(robots=9, radius_m=0.6, seed=6), 0.3, unsigned, "udpin:127.0.0.1:0")
     )
-    assert events == [] and unsigned.stats(0)["rejected"]["unsigned"] > 0
+    assert events == [] and unsigned.stats(0).as_dict()["rejected"]["unsigned"] > 0
 
 
 def test_opening_a_missing_serial_device_is_a_link_error():
     async def go():
-        await open_link("/dev/does-not-exist:57600", lambda d, n: None)
+        await open_link("/dev/does-not-exist:57600", lambda d, n, p: None)
 
     with pytest.raises(LinkError, match="cannot open"):
         asyncio.run(go())
