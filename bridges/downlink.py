@@ -2,22 +2,110 @@
 
 VISION_POSITION_ESTIMATE (id 102) is what ArduPilot and PX4 fuse as an external position
 (x north, y east, z down, metres; covariance[0] = NaN: unknown). The message has no target
-field: it is addressed by where it is sent. Send each vehicle's frame on the link (and to
-the peer) that vehicle was heard on; on a shared broadcast link every vehicle hears all.
+field: a vehicle takes any it hears as its own. So `Downlink` sends each vehicle ITS OWN
+estimate only, and only on the link and to the peer its last accepted frame came from
+(`Ingest.route`): a vehicle that is down, or a source that never sent a valid frame (a
+validly signed one when signing is on), gets nothing. The frames come from the ground
+station's system id (255), component MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY; the frame's
+system id is the sender's, as MAVLink defines it.
+
+With a signing key every frame is signed: one signing stream per link (its own link_id and
+sequence), timestamps from the receive clock, strictly increasing per stream, as receivers
+that check replays require.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any, Protocol
 
+from bridges.links import Peer
 from bridges.mavlink import GCS_SYSTEM_ID, dialect, packer
+from bridges.signing import timestamp_from_unix_ns
 
 # MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY: the component an external position comes from
 VIO_COMPONENT_ID = 197
 
 
+class RouteLike(Protocol):
+    link: str
+    peer: Peer
+
+
+class RouteSource(Protocol):
+    """Where each vehicle can be reached (bridges.ingest.Ingest is one)."""
+
+    def route(self, system_id: int, now_ns: int) -> RouteLike | None: ...
+
+
+def _vision_position(mav: Any, x_m: float, y_m: float, z_m: float, t_ns: int) -> bytes:
+    cov = [math.nan] + [0.0] * 20
+    msg = dialect().MAVLink_vision_position_estimate_message(
+        max(0, t_ns) // 1000, float(x_m), float(y_m), float(z_m), 0.0, 0.0, 0.0, cov, 0
+    )
+    buf: bytes = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return buf
+
+
+class Downlink:
+    """Each vehicle's own estimate, to where it was heard, signed when a key is given.
+
+    Counters: `sent` frames returned, `unroutable` estimates of vehicles with no live route,
+    `non_finite` estimates skipped because a coordinate was NaN or infinite."""
+
+    def __init__(
+        self,
+        routes: RouteSource,
+        signing_key: bytes | None = None,
+        system_id: int = GCS_SYSTEM_ID,
+        component_id: int = VIO_COMPONENT_ID,
+    ) -> None:
+        self._routes = routes
+        self._key = signing_key
+        self._system_id = system_id
+        self._component_id = component_id
+        self._packers: dict[str, Any] = {}
+        self.sent = 0
+        self.unroutable = 0
+        self.non_finite = 0
+
+    def _packer(self, link: str) -> Any:
+        mav = self._packers.get(link)
+        if mav is None:
+            link_id = len(self._packers) & 0xFF  # one signing stream per link
+            mav = packer(self._system_id, self._component_id, self._key, link_id, 0)
+            self._packers[link] = mav
+        return mav
+
+    def frames(
+        self, estimate: Mapping[int, tuple[float, float, float]], t_ns: int
+    ) -> list[tuple[str, Peer, bytes]]:
+        """(link, peer, frame) to send for `estimate` (robot id -> x, y, z in metres) at
+        receive time `t_ns`: one frame per vehicle with a live route, none for the others."""
+        out: list[tuple[str, Peer, bytes]] = []
+        stamp = timestamp_from_unix_ns(t_ns)
+        for robot_id, (x_m, y_m, z_m) in sorted(estimate.items()):
+            route = self._routes.route(robot_id, t_ns)
+            if route is None:
+                self.unroutable += 1
+                continue
+            if not (math.isfinite(x_m) and math.isfinite(y_m) and math.isfinite(z_m)):
+                self.non_finite += 1
+                continue
+            mav = self._packer(route.link)
+            if self._key is not None and mav.signing.timestamp < stamp:
+                mav.signing.timestamp = stamp  # pymavlink adds 1 per frame after this
+            out.append((route.link, route.peer, _vision_position(mav, x_m, y_m, z_m, t_ns)))
+        self.sent += len(out)
+        return out
+
+
 class DownlinkEncoder:
-    """Packs estimates from the GCS, one sequence counter per encoder (optionally signed)."""
+    """Packs estimates from the GCS, one sequence counter per encoder (optionally signed).
+
+    It does not route: prefer `Downlink`, which sends each vehicle only its own estimate."""
 
     def __init__(self, signing_key: bytes | None = None, signing_timestamp: int = 0) -> None:
         self._mav = packer(GCS_SYSTEM_ID, VIO_COMPONENT_ID, signing_key, 0, signing_timestamp)
@@ -28,14 +116,7 @@ class DownlinkEncoder:
         robot_id is the vehicle it is meant for (the caller routes the frame to it).
         """
         del robot_id  # no target field in the message: routing is the caller's
-        d = dialect()
-        cov = [math.nan] + [0.0] * 20
-        msg = d.MAVLink_vision_position_estimate_message(
-            max(0, t_ns) // 1000, float(x_m), float(y_m), 0.0, 0.0, 0.0, 0.0, cov, 0
-        )
-        buf: bytes = msg.pack(self._mav)
-        self._mav.seq = (self._mav.seq + 1) & 0xFF
-        return buf
+        return _vision_position(self._mav, x_m, y_m, 0.0, t_ns)
 
 
 def encode_estimate(robot_id: int, x_m: float, y_m: float, t_ns: int) -> bytes:

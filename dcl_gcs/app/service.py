@@ -12,7 +12,7 @@ import json
 import logging
 import socket
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Hashable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -182,8 +182,8 @@ class Service:
         return rec
 
     # -- the loop ---------------------------------------------------------------------------
-    def _on_data(self, data: bytes, link: str) -> None:
-        self.session.on_data(data, time.time_ns(), link)
+    def _on_data(self, data: bytes, link: str, peer: Hashable = None) -> None:
+        self.session.on_data(data, time.time_ns(), link, peer)
 
     def _publish(self, est: Estimate, score: Scored | None) -> None:
         msg = tick_message(self.session, est, score, est.t_ns)

@@ -11,9 +11,9 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter, deque
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -23,6 +23,10 @@ from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Estimate, Event, RangeReport, TruthSample, VehicleSeen
 from dcl_gcs.metrics import ale, align_rigid, aligned_rmse
 from dcl_gcs.solver import SolverConfig
+
+if TYPE_CHECKING:
+    from bridges.ingest import Decoded
+    from bridges.stats import IngestReport, VehicleReport
 
 log = logging.getLogger(__name__)
 
@@ -36,10 +40,10 @@ def is_stream_link(link: str) -> bool:
 
 
 class IngestLike(Protocol):
-    def feed(self, data: bytes, t_ns: int, link: str) -> list[Event]: ...
-    def feed_stream(self, data: bytes, t_ns: int, link: str) -> list[Event]: ...
-    def stats(self, now_ns: int) -> dict[str, Any]: ...
-    def vehicles(self, now_ns: int) -> list[dict[str, Any]]: ...
+    def feed(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
+    def feed_stream(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
+    def stats(self, now_ns: int) -> IngestReport: ...
+    def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]: ...
 
 
 class RecorderLike(Protocol):
@@ -111,7 +115,7 @@ class Session:
         self.started_ns = time.time_ns()
 
     # -- inputs ---------------------------------------------------------------------------
-    def on_data(self, data: bytes, t_ns: int, link: str) -> None:
+    def on_data(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> None:
         """Bytes as received on `link` at `t_ns` (a datagram, or a chunk of a stream)."""
         if self.ingest is None:
             raise ConfigError("this session has no MAVLink ingest")
@@ -120,7 +124,7 @@ class Session:
         self.counters.frames += 1
         self.counters.bytes += len(data)
         feed = self.ingest.feed_stream if is_stream_link(link) else self.ingest.feed
-        for ev in feed(data, t_ns, link):
+        for ev in feed(data, t_ns, link, peer).events:
             self.on_event(ev)
 
     def on_event(self, ev: Event) -> None:
@@ -199,10 +203,12 @@ class Session:
         )
 
     def stats(self, now_ns: int) -> dict[str, Any]:
-        return self.ingest.stats(now_ns) if self.ingest is not None else {}
+        return self.ingest.stats(now_ns).as_dict() if self.ingest is not None else {}
 
     def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
-        return self.ingest.vehicles(now_ns) if self.ingest is not None else []
+        return (
+            [v.as_dict() for v in self.ingest.vehicles(now_ns)] if self.ingest is not None else []
+        )
 
     def metadata(self) -> dict[str, dict[str, str]]:
         return {

@@ -8,7 +8,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from dcl_gcs.events import Event, RangeReport
 Key = tuple[int, int, float, float]
 
 
-def _ranges(events: list[Event]) -> list[Key]:
+def _ranges(events: Sequence[Event]) -> list[Key]:
     return [
         (e.source_id, e.target_id, e.range_m, e.std_m) for e in events if isinstance(e, RangeReport)
     ]
@@ -168,8 +168,8 @@ def fuzz(sizes: Sizes) -> Row:
         kinds[kind] += 1
         where = int(rng.integers(3))
         mixed = (bad + good) if where == 0 else (good + bad) if where == 1 else bad
-        expect = _ranges(ref.feed(good, t_ns, LINK)) if where < 2 else []
-        got_events = fuzzed.feed(mixed, t_ns, LINK)
+        expect = _ranges(ref.feed(good, t_ns, LINK).events) if where < 2 else []
+        got_events = fuzzed.feed(mixed, t_ns, LINK).events
         out_events.extend(got_events)
         got = _ranges(got_events)
         missing = Counter(expect) - Counter(got)
@@ -192,7 +192,7 @@ def fuzz(sizes: Sizes) -> Row:
             if RangeReport(t_ns, s, t, r, sd).problem() is not None or t == 0
         )  # fmt: skip
     wall = time.perf_counter() - t_start
-    st = fuzzed.stats(t_ns)
+    st = fuzzed.stats(t_ns).as_dict()
     internal = st["rejected"].get("internal_error", 0)
     s = _session(None)  # the survivors go through the engine: it must stay finite
     for ev in out_events:

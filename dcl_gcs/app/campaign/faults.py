@@ -332,9 +332,7 @@ def _vehicle_gap(sizes: Sizes, reboot: bool) -> dict[str, Any]:
     ranges_before = _vehicle(ingest, x, t2)["ranges"]
     _feed([p for p in merged if p[0] >= t2 - NS // 10], s, T0_NS + int(d * NS))
     v = _vehicle(ingest, x, T0_NS + int(d * NS))
-    others_lost = sum(
-        w["lost"] for w in ingest.vehicles(T0_NS + int(d * NS)) if w["system_id"] != x
-    )
+    others_lost = sum(w.lost for w in ingest.vehicles(T0_NS + int(d * NS)) if w.system_id != x)
     assert s.latest_score is not None and s.latest is not None
     return {
         "seconds": d,
@@ -360,7 +358,7 @@ def _last_in_time(datagrams: list[tuple[int, bytes]], x: int) -> int:
 
 
 def _vehicle(ingest: Ingest, x: int, now_ns: int) -> dict[str, Any]:
-    return next(v for v in ingest.vehicles(now_ns) if v["system_id"] == x)
+    return next(v.as_dict() for v in ingest.vehicles(now_ns) if v.system_id == x)
 
 
 def _gap_checks(f: dict[str, Any]) -> list[str]:

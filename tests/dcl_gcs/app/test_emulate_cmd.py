@@ -74,7 +74,7 @@ def test_sends_real_datagrams_and_reports_json(capsys):
         pass
     sock.close()
     assert n == summary["datagrams"] > 0
-    assert sum(v["ranges"] for v in ing.vehicles(0)) == summary["ranges"]
+    assert sum(v.ranges for v in ing.vehicles(0)) == summary["ranges"]
 
 
 def test_sigint_stops_it_cleanly_with_a_summary():
