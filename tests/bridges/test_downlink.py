@@ -6,7 +6,6 @@ import math
 import socket
 
 import numpy as np
-
 from pymavlink.dialects.v20 import common
 
 from bridges.downlink import Downlink, DownlinkEncoder, encode_estimate
@@ -147,7 +146,7 @@ def test_3000_junk_udp_sources_add_zero_downlink_frames():
         dl = Downlink(ing)
         frames = 0
         for _tick in range(10):
-            for name, peer, frame in dl.frames(_estimate(*range(1, 26)), 0):
+            for _name, peer, frame in dl.frames(_estimate(*range(1, 26)), 0):
                 link.send_to(frame, peer)
                 frames += 1
         link.send(b"broadcast?")  # udpin has no one remote: goes nowhere
