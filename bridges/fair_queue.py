@@ -1,0 +1,104 @@
+"""A fair share of the engine for every source: one bounded queue per source, drained
+round-robin.
+
+The event loop puts every received datagram (keyed by its source, e.g. (link, peer)) and
+never blocks; the engine thread takes batches. A source that floods fills only its own
+queue and loses only its own items (counted), so it cannot starve the others: each
+non-empty source gets one item per round, whatever the others send.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter, deque
+from collections.abc import Hashable, Mapping
+from typing import Generic, TypeVar
+
+from dcl_gcs.errors import ConfigError
+
+T = TypeVar("T")
+
+# sources with a queue at once; a put from a new source beyond it is dropped (counted)
+MAX_SOURCES = 65536
+# drops of sources beyond max_sources distinct ones are counted under this key
+OTHER_SOURCES = "(other sources)"
+
+
+class FairQueue(Generic[T]):
+    """Thread-safe per-source FIFO queues, each holding at most `per_source_cap` items.
+
+    put() never blocks: an item beyond its source's cap (or from a new source beyond
+    `max_sources`) is dropped and counted in drops(). get_batch() takes up to max_items,
+    one per source per round, in the order sources first became non-empty."""
+
+    def __init__(self, per_source_cap: int, max_sources: int = MAX_SOURCES) -> None:
+        if per_source_cap < 1:
+            raise ConfigError(f"per_source_cap must be >= 1, got {per_source_cap}")
+        if max_sources < 1:
+            raise ConfigError(f"max_sources must be >= 1, got {max_sources}")
+        self.per_source_cap = per_source_cap
+        self.max_sources = max_sources
+        self._queues: dict[Hashable, deque[T]] = {}  # insertion order = round-robin order
+        self._drops: Counter[Hashable] = Counter()
+        self._depth = 0
+        self._ready = threading.Condition(threading.Lock())
+
+    def put(self, source: Hashable, item: T) -> bool:
+        """Queue `item` for `source`; False (and counted) if that source's queue is full."""
+        with self._ready:
+            q = self._queues.get(source)
+            if q is None:
+                if len(self._queues) >= self.max_sources:
+                    self._drop(source)
+                    return False
+                q = self._queues[source] = deque()
+            elif len(q) >= self.per_source_cap:
+                self._drop(source)
+                return False
+            q.append(item)
+            self._depth += 1
+            self._ready.notify()
+            return True
+
+    def _drop(self, source: Hashable) -> None:
+        if source not in self._drops and len(self._drops) >= self.max_sources:
+            source = OTHER_SOURCES  # the counter stays bounded too
+        self._drops[source] += 1
+
+    def get_batch(self, max_items: int, timeout_s: float) -> list[T]:
+        """Up to `max_items`, round-robin across sources; waits up to `timeout_s` for the
+        first item, and returns [] if none came."""
+        deadline = time.monotonic() + max(0.0, timeout_s)
+        with self._ready:
+            while self._depth == 0:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return []
+                self._ready.wait(left)
+            out: list[T] = []
+            queues = self._queues
+            while len(out) < max_items and queues:
+                for source in list(queues):
+                    q = queues.pop(source)
+                    out.append(q.popleft())
+                    if q:
+                        queues[source] = q  # to the back of the round
+                    if len(out) >= max_items:
+                        break
+            self._depth -= len(out)
+            return out
+
+    def drops(self) -> Mapping[Hashable, int]:
+        """Items dropped so far, by source."""
+        with self._ready:
+            return dict(self._drops)
+
+    @property
+    def depth(self) -> int:
+        """Items queued now, all sources together."""
+        with self._ready:
+            return self._depth
+
+    def __len__(self) -> int:
+        return self.depth
