@@ -4,7 +4,7 @@
 noise, bad-CRC and unknown-id bytes counted instead of raised. It resynchronises one byte
 after any frame that fails, so a stray 0xFD with a fake length never swallows the valid
 frames behind it. The work spent on candidates that fail is bounded per call (at most
-`failed_budget(len(data))` failed candidates and `len(data)` bytes of failed CRCs): a
+`failed_budget(len(data))` failed candidates and about 2 x `len(data)` bytes of failed CRCs): a
 datagram made of fake frame headers costs about what random noise of its size costs, and
 what is left of it is counted as noise and the call as cut short. The CRC (X.25 / MCRF4XX) runs in C: a reflected CRC equals the bit
 reversal of `binascii.crc_hqx` over bit-reversed bytes.
@@ -29,13 +29,16 @@ _V1, _V2 = 0xFE, 0xFD
 _SIGNED = 0x01
 SIGNATURE_LEN = 13
 # failed frame candidates allowed per scan: random noise has one 0xFD/0xFE per 128 bytes
-FAILED_BASE = 8
-FAILED_PER_BYTES = 128
+FAILED_BASE = 16
+FAILED_PER_BYTES = 64
+# bytes of failed CRCs allowed per scan: 2 x its size, plus slack for a short datagram
+CRC_SLACK_BYTES = 512
 
 
 def failed_budget(n_bytes: int) -> int:
     """Failed frame candidates (bad flags, truncated, unknown id, bad CRC) allowed in
-    `n_bytes` before the scan stops: about what random noise of that size holds, plus slack."""
+    `n_bytes` before the scan stops: random noise holds one per 128 bytes on average, so
+    this is over 3x what noise of that size holds (an MTU of noise: 11.5 of 39)."""
     return FAILED_BASE + n_bytes // FAILED_PER_BYTES
 
 
@@ -87,7 +90,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
     i = 0
     crc_extra_rev = _CRC_EXTRA_REV
     failures_left = failed_budget(n)
-    crc_bytes_left = n
+    crc_bytes_left = 2 * n + CRC_SLACK_BYTES
     while i < n:
         j2 = data.find(b"\xfd", i)
         j1 = data.find(b"\xfe", i)

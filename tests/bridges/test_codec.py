@@ -71,3 +71,43 @@ def test_valid_frames_survive_any_junk_between_them(junk: bytes, pos: int):
     # every valid frame comes out, in order (junk may, rarely, hold a valid frame itself)
     it = iter(raws)
     assert all(any(r == g for r in it) for g in good)
+
+
+# -- issue 11: a datagram of fake headers costs what noise of its size costs ---------------
+
+
+def _attacks(n: int = 1400) -> dict[str, bytes]:
+    hb_v1 = bytes([0xFE, 0x09, 0, 1, 1, 0]) + bytes(11)  # v1 HEARTBEAT header, bad CRC
+    return {
+        "all_fe": b"\xfe" * n,  # every byte a v1 header of a 254-byte known message
+        "fd01": b"\xfd\x01" * (n // 2),
+        "v1_heartbeats": (hb_v1 * (n // len(hb_v1) + 1))[:n],
+    }
+
+
+def test_fake_header_datagrams_are_cut_short_within_the_failure_budget():
+    from bridges.codec import failed_budget
+
+    for name, data in _attacks().items():
+        counts = ScanCounts()
+        frames, used = scan(data, counts)
+        assert frames == [] and used == len(data), name
+        assert counts.cut_short == 1, name
+        assert counts.bad_crc + counts.unknown <= failed_budget(len(data)), name
+        assert counts.noise_bytes == len(data), name
+
+
+def test_random_noise_and_valid_traffic_are_never_cut_short():
+    from bridges.emulator import EmulatorConfig, Swarm
+
+    rng = np.random.default_rng(9)
+    cut = 0
+    for _ in range(2000):
+        counts = ScanCounts()
+        scan(rng.bytes(1472), counts)
+        cut += counts.cut_short
+    assert cut == 0
+    for dg in Swarm(EmulatorConfig(robots=25, seed=9)).datagrams(2.0):
+        counts = ScanCounts()
+        frames, _ = scan(dg.data, counts)
+        assert counts.cut_short == 0 and frames

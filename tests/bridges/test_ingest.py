@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bridges.codec import failed_budget
 from bridges.ingest import Ingest, IngestConfig
 from bridges.mavlink import dialect, packer
 from dcl_gcs.errors import ConfigError
@@ -206,3 +207,124 @@ def test_arbitrary_bytes_never_raise_and_never_yield_unusable_reports(data: byte
         if isinstance(e, RangeReport):
             assert e.problem() is None
     assert "internal_error" not in ing.stats(1).rejected
+
+
+# -- issue 11: identity, recording only what holds a frame, one tail per peer ---------------
+
+
+def test_system_ids_0_and_255_are_refused_and_counted_by_kind():
+    d = dialect()
+    ing = Ingest()
+    for sid in (0, 255):
+        s = Sender(sid)
+        dec = ing.feed(s.heartbeat(d.MAV_TYPE_GROUND_ROVER) + s.range(3, 1.0), 1, "l")
+        assert dec.events == () and dec.valid_frames == 0
+    ev = ing.feed(Sender(2).range(255, 1.0), 2, "l").events  # nor as a range target
+    st_ = ing.stats(2)
+    assert ev == ()
+    assert st_.rejected == {"broadcast_system_id": 2, "gcs_system_id": 2, "bad_target": 1}
+    assert st_.vehicles == () and ing.routes(2).keys() == {2}  # 2 sent a valid frame
+
+
+def test_truth_is_believed_only_from_the_configured_truth_system():
+    ing = Ingest(IngestConfig(truth_system_id=240))
+    liar, truth = Sender(7), Sender(240)
+    ev = ing.feed(liar.pack(liar.mav.dcl_ground_truth_encode(0, 3e38, 3e38, 0.0, 3)), 1, "l")
+    assert ev.events == ()
+    ev = ing.feed(truth.pack(truth.mav.dcl_ground_truth_encode(0, 1.0, 2.0, 0.0, 3)), 2, "l")
+    assert ev.events == (TruthSample(2, 3, 1.0, 2.0),)
+    assert ing.stats(2).rejected == {"spoofed_truth": 1}
+    with pytest.raises(ConfigError):
+        IngestConfig(truth_system_id=0)
+
+
+def test_known_but_unused_messages_are_counted_by_type_name():
+    s = Sender(2)
+    ing = Ingest()
+    sys_status = s.pack(s.mav.sys_status_encode(0, 0, 0, 0, 12000, -1, 50, 0, 0, 0, 0, 0, 0))
+    dec = ing.feed(sys_status + sys_status + s.range(3, 1.0), 1, "l")
+    assert len(dec.events) == 1 and dec.valid_frames == 3
+    assert ing.stats(1).unused == {"SYS_STATUS": 2}
+
+
+def test_a_heartbeat_only_vehicle_is_seen_but_has_not_ranged():
+    d = dialect()
+    a, b = Sender(2), Sender(3)
+    ing = Ingest()
+    ev = ing.feed(a.heartbeat(d.MAV_TYPE_GROUND_ROVER), 1, "l").events
+    ing.feed(b.heartbeat(d.MAV_TYPE_GROUND_ROVER) + b.range(2, 1.0), 1, "l")
+    assert ev == (VehicleSeen(1, 2, False, "l"),)
+    assert {v.system_id: v.has_ranged for v in ing.vehicles(1)} == {2: False, 3: True}
+    assert ing.vehicles(1)[0].as_dict()["has_ranged"] is False
+
+
+def test_datagrams_without_a_valid_frame_are_counted_as_not_recorded():
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    ing = Ingest(IngestConfig(signing_key=KEY))
+    junk = [rng.bytes(200) for _ in range(50)]
+    unsigned = Sender(2).range(3, 1.0)  # CRC-valid but not signed: not worth a byte of disk
+    signed = Sender(4, KEY).range(3, 1.0)
+    decs = [ing.feed(j, 1, "u") for j in junk] + [ing.feed(unsigned, 2, "u")]
+    assert all(dec.valid_frames == 0 for dec in decs)
+    good = ing.feed(b"noise" + signed, 3, "u")
+    assert good.valid_frames == 1 and good.frame_bytes == signed
+    (link,) = ing.stats(3).links
+    assert link.unrecorded_datagrams == 51
+    assert link.unrecorded_bytes == 50 * 200 + len(unsigned)
+    assert link.as_dict()["unrecorded_datagrams"] == 51
+
+
+def test_stream_frame_bytes_replay_to_the_same_events():
+    """A recorder keeps only frame_bytes of stream chunks: re-feeding them gives the same."""
+    import numpy as np
+
+    from bridges.emulator import EmulatorConfig, Swarm
+
+    rng = np.random.default_rng(12)
+    data = b"".join(
+        rng.bytes(int(rng.integers(0, 30))) + dg.data
+        for dg in Swarm(EmulatorConfig(robots=9, seed=12)).datagrams(0.5)
+    )
+    live, replay = Ingest(), Ingest()
+    live_ev, replay_ev, kept = [], [], 0
+    i = k = 0
+    while i < len(data):
+        cut = int(rng.integers(1, 400))
+        dec = live.feed_stream(data[i : i + cut], k, "tcpin:x", 1)
+        live_ev += dec.events
+        if dec.frame_bytes:
+            kept += len(dec.frame_bytes)
+            replay_ev += replay.feed_stream(dec.frame_bytes, k, "tcpin:x").events
+        i += cut
+        k += 1
+    assert live_ev and replay_ev == live_ev
+    assert kept < len(data)
+    assert live.stats(k).links[0].unrecorded_bytes == len(data) - kept
+
+
+def test_two_stream_clients_of_one_link_keep_their_own_tails():
+    """Two tcpin clients that split frames at different places (issue 11: 511 of 1,000
+    frames got through with one shared buffer)."""
+    a, b = Sender(2), Sender(3)
+    fa = [a.range(3, 0.001 * k) for k in range(500)]
+    fb = [b.range(2, 0.001 * k) for k in range(500)]
+    ing = Ingest()
+    n = 0
+    for x, y in zip(fa, fb, strict=True):
+        n += len(ing.feed_stream(x[:7], 0, "tcpin:s", 1).events)
+        n += len(ing.feed_stream(y[:13], 0, "tcpin:s", 2).events)
+        n += len(ing.feed_stream(x[7:], 0, "tcpin:s", 1).events)
+        n += len(ing.feed_stream(y[13:], 0, "tcpin:s", 2).events)
+    assert n == 1000 and ing.stats(0).rejected == {}
+
+
+def test_fake_frame_headers_are_cut_short_and_counted_and_a_frame_before_them_survives():
+    s = Sender(2)
+    ing = Ingest()
+    dec = ing.feed(s.range(3, 1.0) + b"\xfe" * 1400, 1, "u")  # each byte a v1 header
+    assert len(dec.events) == 1
+    (link,) = ing.stats(1).links
+    assert link.cut_short == 1 and ing.stats(1).rejected["cut_short"] == 1
+    assert link.crc_errors <= failed_budget(1400 + 40)

@@ -2,6 +2,7 @@
 
 import asyncio
 import os
+import socket
 import time
 import tty
 
@@ -10,7 +11,7 @@ import pytest
 from bridges.emulator import EmulatorConfig, Swarm, run_emulator
 from bridges.errors import LinkError
 from bridges.ingest import Ingest, IngestConfig
-from bridges.links import Peer, open_link, parse_url
+from bridges.links import WRITE_BUFFER_CAP_BYTES, Peer, is_stream_link, open_link, parse_url
 from dcl_gcs.events import RangeReport, VehicleSeen
 
 KEY = bytes(range(32))
@@ -196,3 +197,131 @@ def test_opening_a_missing_serial_device_is_a_link_error():
 
     with pytest.raises(LinkError, match="cannot open"):
         asyncio.run(go())
+
+
+@pytest.mark.parametrize(
+    ("url", "stream"),
+    [
+        ("udpin:0.0.0.0:14550", False),
+        ("udp:0.0.0.0:14550", False),
+        ("udpout:10.0.0.1:14550", False),
+        ("tcp:127.0.0.1:5760", True),
+        ("tcpin:0.0.0.0:5760", True),
+        ("/dev/ttyUSB0:57600", True),
+    ],
+)
+def test_is_stream_link_tells_streams_from_datagrams(url, stream):
+    assert is_stream_link(url) is stream
+
+
+def _range_frames(system_id: int, target: int, n: int) -> list[bytes]:
+    from bridges.mavlink import packer
+
+    mav = packer(system_id)
+    out = []
+    for k in range(n):
+        out.append(mav.dcl_range_encode(k, 1.0 + 0.001 * k, 0.01, target, 1).pack(mav))
+        mav.seq = (mav.seq + 1) & 0xFF
+    return out
+
+
+def test_two_tcpin_clients_splitting_frames_lose_nothing():
+    """Issue 11: with one shared buffer, two honest clients got 511 of 1,000 frames through."""
+
+    async def go():
+        ing = Ingest()
+        events: list = []
+        peers: set = set()
+
+        def on_data(data: bytes, name: str, peer: Peer) -> None:
+            peers.add(peer)
+            events.extend(ing.feed_stream(data, 0, name, peer).events)
+
+        link = await open_link(
+            "tcpin:127.0.0.1:0", on_data, lambda name, peer: ing.forget(name, peer)
+        )
+        host, port = link.local_address  # type: ignore[attr-defined]
+        (_, wa), (_, wb) = [await asyncio.open_connection(host, port) for _ in range(2)]
+        fa, fb = _range_frames(2, 3, 500), _range_frames(3, 2, 500)
+        for x, y in zip(fa, fb, strict=True):
+            for w, part in ((wa, x[:7]), (wb, y[:13]), (wa, x[7:]), (wb, y[13:])):
+                w.write(part)
+                await w.drain()
+                await asyncio.sleep(0)
+        for _ in range(300):
+            if len(events) >= 1000:
+                break
+            await asyncio.sleep(0.01)
+        for w in (wa, wb):
+            w.close()
+        await link.close()
+        return ing, events, peers
+
+    ing, events, peers = asyncio.run(go())
+    assert len(events) == 1000 and len(peers) == 2
+    assert ing.stats(0).rejected == {}
+
+
+def test_a_tcp_client_that_never_reads_gets_a_bounded_buffer_and_drops_are_counted():
+    async def go():
+        link = await open_link("tcpin:127.0.0.1:0", lambda d, n, p: None)
+        host, port = link.local_address  # type: ignore[attr-defined]
+        _reader, writer = await asyncio.open_connection(host, port)
+        sock = writer.get_extra_info("socket")
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # and never read
+        for _ in range(50):
+            if link.peers:  # type: ignore[attr-defined]
+                break
+            await asyncio.sleep(0.01)
+        frame = bytes(1000)
+        sent = 0
+        for _ in range(20):  # 20 MB offered, in rounds that let the loop write
+            for _ in range(1000):
+                link.send(frame)
+                sent += len(frame)
+            await asyncio.sleep(0)
+        (conn,) = link.peers  # type: ignore[attr-defined]
+        queued = link._writers[conn].transport.get_write_buffer_size()  # type: ignore[attr-defined]
+        dropped = link.dropped_bytes
+        writer.close()
+        await link.close()
+        return sent, queued, dropped, link.dropped_frames
+
+    sent, queued, dropped, frames = asyncio.run(go())
+    assert queued <= WRITE_BUFFER_CAP_BYTES
+    assert (
+        dropped >= sent - WRITE_BUFFER_CAP_BYTES - 8 * 1024 * 1024
+    )  # socket buffers hold the rest
+    assert frames == dropped // 1000 > 0
+
+
+def test_udpin_answers_only_with_send_to_the_peer_it_names():
+    async def go():
+        got: list = []
+        link = await open_link("udpin:127.0.0.1:0", lambda d, n, p: got.append(p))
+        host, port = link.local_address  # type: ignore[attr-defined]
+        a = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        b = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for s_ in (a, b):
+            s_.setblocking(False)
+            s_.sendto(b"hello", (host, port))
+        for _ in range(100):
+            if len(got) == 2:
+                break
+            await asyncio.sleep(0.01)
+        link.send(b"to everyone?")  # no: a udpin link has no one remote
+        link.send_to(b"to a", a.getsockname())
+        await asyncio.sleep(0.05)
+        out = []
+        for s_ in (a, b):
+            try:
+                out.append(s_.recv(100))
+            except BlockingIOError:
+                out.append(None)
+            s_.close()
+        await link.close()
+        return got, out, link.dropped_frames
+
+    got, out, dropped = asyncio.run(go())
+    assert len(set(got)) == 2
+    assert out == [b"to a", None] and dropped == 1
