@@ -28,7 +28,7 @@ def radius_for_degree(robots: int, degree: float, seed: int) -> float:
 async def realtime(cfg: EmulatorConfig, seconds: float) -> tuple[object, int, int]:
     got = {"datagrams": 0, "bytes": 0}
 
-    def on_data(data: bytes, name: str) -> None:
+    def on_data(data: bytes, name: str, peer: object) -> None:
         got["datagrams"] += 1
         got["bytes"] += len(data)
 

@@ -30,7 +30,7 @@ _SIGNED = 0x01
 SIGNATURE_LEN = 13
 # failed frame candidates allowed per scan: random noise has one 0xFD/0xFE per 128 bytes
 FAILED_BASE = 16
-FAILED_PER_BYTES = 64
+FAILED_PER_BYTES = 128
 # bytes of failed CRCs allowed per scan: 2 x its size, plus slack for a short datagram
 CRC_SLACK_BYTES = 512
 
@@ -90,7 +90,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
     i = 0
     crc_extra_rev = _CRC_EXTRA_REV
     failures_left = failed_budget(n)
-    crc_bytes_left = 2 * n + CRC_SLACK_BYTES
+    crc_bytes_left = n + CRC_SLACK_BYTES
     while i < n:
         j2 = data.find(b"\xfd", i)
         j1 = data.find(b"\xfe", i)
@@ -100,7 +100,7 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
         j = j2 if j1 < 0 or (0 <= j2 < j1) else j1
         counts.noise_bytes += j - i
         i = j
-        if failures_left <= 0 or crc_bytes_left <= 0:
+        if failures_left <= 0:
             counts.cut_short += 1
             counts.noise_bytes += n - i
             return frames, n
@@ -168,6 +168,8 @@ def scan(data: bytes, counts: ScanCounts, final: bool = True) -> tuple[list[Fram
             counts.noise_bytes += 1
             failures_left -= 1
             crc_bytes_left -= end - i
+            if crc_bytes_left <= 0:
+                failures_left = 0
             i += 1
             continue
         frames.append(

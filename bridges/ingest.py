@@ -106,8 +106,9 @@ class Decoded:
     """What one datagram or stream chunk gave.
 
     events: in frame order. valid_frames: frames accepted (CRC-valid, validly signed when
-    signing is on, from an acceptable system id). frame_bytes: those frames' bytes in order
-    (feeding them back through `feed_stream` gives the same events)."""
+    signing is on, from an acceptable system id). frame_bytes (streams only; b"" for a
+    datagram, which is recorded whole): those frames' bytes in order, so that feeding them
+    back through `feed_stream` gives the same events."""
 
     events: tuple[Event, ...] = ()
     valid_frames: int = 0
@@ -138,7 +139,6 @@ class Ingest:
         self._rejected: Counter[str] = Counter()
         self._unused: Counter[str] = Counter()
         self._pending: dict[tuple[str, Peer], bytes] = {}
-        self._routes: dict[int, Route] = {}
         self._streams: dict[tuple[int, int, int], int] = {}
         self._sign_newest = 0
         self._dh_std_m = 2.0**0.5 * self.config.altitude_std_m
@@ -190,24 +190,28 @@ class Ingest:
             ls.cut_short += 1
             self._rejected["cut_short"] += 1
         events: list[Event] = []
-        accepted: list[bytes] = []
-        for f in frames:
-            if self._frame(f, t_ns, link, peer, ls, events):
-                accepted.append(f.raw)
+        frame = self._frame
+        if final:  # a datagram is recorded whole, or not at all
+            n_ok = 0
+            for f in frames:
+                n_ok += frame(f, t_ns, link, peer, ls, events)
+            kept = b""
+            if not n_ok:
+                ls.unrecorded_bytes += n_new
+        else:  # a stream keeps only its accepted frames
+            raws = [f.raw for f in frames if frame(f, t_ns, link, peer, ls, events)]
+            n_ok = len(raws)
+            kept = b"".join(raws)
+            ls.unrecorded_bytes += used - len(kept)
         if counts.bad_crc:
             self._count_bad(ls, counts.bad_crc_ids, "bad_crc")
         if counts.unknown:
             self._count_bad(ls, counts.unknown_ids, "unknown_message")
-        kept = b"".join(accepted)
-        if not accepted:
+        if not n_ok:
             ls.unrecorded_datagrams += 1
-        if final:
-            ls.unrecorded_bytes += 0 if accepted else n_new  # a datagram is kept whole or not
-        else:
-            ls.unrecorded_bytes += used - len(kept)  # a stream keeps only its frames
-        if not events and not accepted:
-            return _NOTHING
-        return Decoded(tuple(events), len(accepted), kept)
+            if not events:
+                return _NOTHING
+        return Decoded(tuple(events), n_ok, kept)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:
         self._rejected[kind] += len(system_ids)
@@ -250,8 +254,8 @@ class Ingest:
         self, f: Frame, t_ns: int, link: str, peer: Peer, ls: LinkStats, out: list[Event]
     ) -> bool:
         """Account for one CRC-valid frame; True if it was accepted."""
-        refused = _REFUSED_IDS.get(f.system_id)
-        if refused is not None:
+        if f.system_id in _REFUSED_IDS:
+            refused = _REFUSED_IDS[f.system_id]
             self._rejected[refused] += 1
             ls.rejected[refused] += 1
             return False
@@ -267,8 +271,8 @@ class Ingest:
                 v.rejected[why] += 1
                 return False
             v.signing_accepted += 1
-        self._route(f.system_id, link, peer, t_ns)
-        v.last_link = link
+        v.last_link = link  # with last_ns below: the route to this vehicle
+        v.last_peer = peer
         seq = v.per_link.get(link)
         if seq is None:
             seq = v.per_link[link] = SeqCounter()
@@ -318,13 +322,6 @@ class Ingest:
             self._unused[_NAMES[mid]] += 1
         return True
 
-    def _route(self, system_id: int, link: str, peer: Peer, t_ns: int) -> None:
-        routes = self._routes
-        old = routes.pop(system_id, None)
-        if old is None and len(routes) >= self.config.max_routes:
-            routes.pop(next(iter(routes)))  # the least recently heard
-        routes[system_id] = Route(link, peer, t_ns)
-
     def _reject(self, v: VehicleStats, ls: LinkStats, kind: str) -> None:
         self._rejected[kind] += 1
         v.rejected[kind] += 1
@@ -364,18 +361,18 @@ class Ingest:
         return None if v is None else v.altitude_m
 
     def route(self, system_id: int, now_ns: int) -> Route | None:
-        """Where `system_id` was last heard, if it is up at `now_ns`."""
-        r = self._routes.get(system_id)
-        if r is None or now_ns - r.t_ns > self._down_ns:
-            return None
-        return r
+        """Where `system_id` was last heard, if it is up at `now_ns` and among the
+        max_routes most recently heard."""
+        return self.routes(now_ns).get(system_id)
 
     def routes(self, now_ns: int) -> dict[int, Route]:
-        """Every vehicle the downlink can reach at `now_ns`; expired routes are dropped."""
+        """Every vehicle the downlink can reach at `now_ns`: heard within down_after_s, at
+        most max_routes of them (the most recently heard)."""
         down = self._down_ns
-        for sid in [s for s, r in self._routes.items() if now_ns - r.t_ns > down]:
-            del self._routes[sid]
-        return dict(self._routes)
+        live = [v for v in self._vehicles.values() if v.last_ns >= 0 and now_ns - v.last_ns <= down]
+        if len(live) > self.config.max_routes:
+            live = sorted(live, key=lambda v: -v.last_ns)[: self.config.max_routes]
+        return {v.system_id: Route(v.last_link, v.last_peer, v.last_ns) for v in live}
 
     def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]:
         """Every vehicle heard (a vehicle HEARTBEAT or a range), by system id."""

@@ -10,7 +10,7 @@ Counters are mutable and stay inside bridges/; what leaves is a frozen report
 from __future__ import annotations
 
 from collections import Counter, deque
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -89,6 +89,7 @@ class VehicleStats:
     per_link: dict[str, SeqCounter] = field(default_factory=dict)
 
     last_link: str = ""
+    last_peer: Hashable = None
 
     def report(self, now_ns: int, down_after_s: float) -> VehicleReport:
         heard = self.last_ns >= 0
