@@ -271,6 +271,7 @@ class Ingest:
                 v.rejected[why] += 1
                 return False
             v.signing_accepted += 1
+            ls.signing_accepted += 1
         v.last_link = link  # with last_ns below: the route to this vehicle
         v.last_peer = peer
         seq = v.per_link.get(link)
@@ -416,4 +417,7 @@ class Ingest:
             lost=sum(ls.lost for ls in self._links.values()),
             signing=self.config.signing_key is not None,
             routes=len(self.routes(now_ns)),
+            unrecorded_datagrams=sum(ls.unrecorded_datagrams for ls in self._links.values()),
+            unrecorded_bytes=sum(ls.unrecorded_bytes for ls in self._links.values()),
+            cut_short=sum(ls.cut_short for ls in self._links.values()),
         )

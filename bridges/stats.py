@@ -131,6 +131,7 @@ class LinkStats:
     noise_bytes: int = 0
     crc_errors: int = 0
     unknown_messages: int = 0
+    signing_accepted: int = 0
     signing_rejected: int = 0
     rejected: Counter[str] = field(default_factory=Counter)
     first_ns: int = -1
@@ -160,6 +161,7 @@ class LinkStats:
             unrecorded_datagrams=self.unrecorded_datagrams,
             unrecorded_bytes=self.unrecorded_bytes,
             cut_short=self.cut_short,
+            signing_accepted=self.signing_accepted,
             signing_rejected=self.signing_rejected,
             rejected=dict(sorted(self.rejected.items())),
         )
@@ -255,6 +257,7 @@ class LinkReport:
     unrecorded_datagrams: int
     unrecorded_bytes: int
     cut_short: int
+    signing_accepted: int
     signing_rejected: int
     rejected: Mapping[str, int]
     dropped_frames: int = 0
@@ -277,6 +280,7 @@ class LinkReport:
             "unrecorded_datagrams": self.unrecorded_datagrams,
             "unrecorded_bytes": self.unrecorded_bytes,
             "cut_short": self.cut_short,
+            "signing_accepted": self.signing_accepted,
             "signing_rejected": self.signing_rejected,
             "rejected": dict(self.rejected),
             "dropped_frames": self.dropped_frames,
@@ -290,7 +294,8 @@ class IngestReport:
 
     vehicles: senders that are vehicles; truth_sources: senders of ground truth only.
     rejected: frames and bytes refused, by kind; unused: valid frames of known message types
-    the bridge does not use, by type name; routes: vehicles the downlink can reach now."""
+    the bridge does not use, by type name; routes: vehicles the downlink can reach now;
+    unrecorded_* and cut_short: the links' totals (see LinkReport)."""
 
     vehicles: tuple[VehicleReport, ...]
     vehicles_up: int
@@ -302,6 +307,9 @@ class IngestReport:
     lost: int
     signing: bool
     routes: int
+    unrecorded_datagrams: int
+    unrecorded_bytes: int
+    cut_short: int
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (the keys of the former stats dict, plus unused and routes)."""
@@ -316,4 +324,7 @@ class IngestReport:
             "lost": self.lost,
             "signing": self.signing,
             "routes": self.routes,
+            "unrecorded_datagrams": self.unrecorded_datagrams,
+            "unrecorded_bytes": self.unrecorded_bytes,
+            "cut_short": self.cut_short,
         }

@@ -274,6 +274,7 @@ def test_datagrams_without_a_valid_frame_are_counted_as_not_recorded():
     assert link.unrecorded_datagrams == 51
     assert link.unrecorded_bytes == 50 * 200 + len(unsigned)
     assert link.as_dict()["unrecorded_datagrams"] == 51
+    assert ing.stats(3).unrecorded_bytes == link.unrecorded_bytes
 
 
 def test_stream_frame_bytes_replay_to_the_same_events():
@@ -328,3 +329,25 @@ def test_fake_frame_headers_are_cut_short_and_counted_and_a_frame_before_them_su
     (link,) = ing.stats(1).links
     assert link.cut_short == 1 and ing.stats(1).rejected["cut_short"] == 1
     assert link.crc_errors <= failed_budget(1400 + 40)
+
+
+def test_reports_are_frozen_and_json_ready_with_the_links_write_drops():
+    import dataclasses
+    import json
+
+    d = dialect()
+    s = Sender(2, KEY)
+    ing = Ingest(IngestConfig(signing_key=KEY))
+    ing.feed(s.heartbeat(d.MAV_TYPE_GROUND_ROVER) + s.range(3, 1.0), S, "udpin:x", ("h", 1))
+
+    class FakeLink:  # what bridges.links.Link offers
+        name, dropped_frames, dropped_bytes = "udpin:x", 3, 300
+
+    rep = ing.stats(S, [FakeLink()])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rep.packets = 0  # type: ignore[misc]
+    (link,) = rep.links
+    assert (link.dropped_frames, link.dropped_bytes, link.signing_accepted) == (3, 300, 2)
+    doc = json.loads(json.dumps(rep.as_dict()))
+    assert doc["vehicles"][0]["link"] == "udpin:x" and doc["vehicles"][0]["has_ranged"]
+    assert doc["links"][0]["dropped_bytes"] == 300 and doc["routes"] == 1
