@@ -105,3 +105,27 @@ def test_get_batch_waits_for_an_item_and_times_out_empty():
 def test_bad_caps_are_config_errors():
     with pytest.raises(ConfigError):
         FairQueue(per_source_cap=0)
+
+
+def test_real_vehicles_keep_their_packets_while_one_source_floods_fake_headers():
+    """Emulated vehicles and a flood of fake-header datagrams from one address share the
+    queue; the engine drains a fixed number per round, far below what is offered."""
+    from bridges.emulator import EmulatorConfig, Swarm
+    from bridges.ingest import Ingest
+
+    flood = b"\xfe" * 1472
+    q: FairQueue[tuple[int, bytes, object]] = FairQueue(per_source_cap=128)
+    ing = Ingest()
+    for dg in Swarm(EmulatorConfig(robots=25, seed=21)).datagrams(2.0):
+        q.put(("10.0.0.1", 14550), (dg.t_ns, dg.data, ("10.0.0.1", 14550)))
+        for _ in range(50):
+            q.put(("10.6.6.6", 666), (dg.t_ns, flood, ("10.6.6.6", 666)))
+        for t_ns, data, peer in q.get_batch(8, 0.0):
+            ing.feed(data, t_ns, "udpin:x", peer)
+    for t_ns, data, peer in q.get_batch(100_000, 0.0):
+        ing.feed(data, t_ns, "udpin:x", peer)
+    rep = ing.stats(3 * 10**9)
+    assert len(rep.vehicles) == 25
+    assert sum(v.lost for v in rep.vehicles) == 0
+    assert q.drops().get(("10.0.0.1", 14550), 0) == 0
+    assert q.drops()[("10.6.6.6", 666)] > 0 and rep.cut_short > 0
