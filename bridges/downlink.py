@@ -83,7 +83,10 @@ class Downlink:
         self, estimate: Mapping[int, tuple[float, float, float]], t_ns: int
     ) -> list[tuple[str, Peer, bytes]]:
         """(link, peer, frame) to send for `estimate` (robot id -> x, y, z in metres) at
-        receive time `t_ns`: one frame per vehicle with a live route, none for the others."""
+        receive time `t_ns`: one frame per vehicle with a live route, none for the others.
+
+        t_ns is UNIX time in a live service: signing timestamps come from it, and receivers
+        refuse timestamps far behind the ones they have seen."""
         out: list[tuple[str, Peer, bytes]] = []
         stamp = timestamp_from_unix_ns(t_ns)
         for robot_id, (x_m, y_m, z_m) in sorted(estimate.items()):

@@ -325,3 +325,32 @@ def test_udpin_answers_only_with_send_to_the_peer_it_names():
     got, out, dropped = asyncio.run(go())
     assert len(set(got)) == 2
     assert out == [b"to a", None] and dropped == 1
+
+
+def test_tcpin_send_to_reaches_only_the_connection_it_names():
+    async def go():
+        peers: list = []
+        link = await open_link("tcpin:127.0.0.1:0", lambda d, n, p: peers.append(p))
+        host, port = link.local_address  # type: ignore[attr-defined]
+        (ra, wa), (rb, wb) = [await asyncio.open_connection(host, port) for _ in range(2)]
+        wa.write(b"a")
+        await wa.drain()
+        for _ in range(100):
+            if peers and len(link.peers) == 2:  # type: ignore[attr-defined]
+                break
+            await asyncio.sleep(0.01)
+        link.send_to(b"only a", peers[0])
+        link.send_to(b"nobody", 10**9)  # a connection that does not exist: counted
+        got_a = await asyncio.wait_for(ra.read(100), 2.0)
+        try:
+            got_b = await asyncio.wait_for(rb.read(100), 0.2)
+        except TimeoutError:
+            got_b = b""
+        errors = link.send_errors
+        for w in (wa, wb):
+            w.close()
+        await link.close()
+        return got_a, got_b, errors
+
+    got_a, got_b, errors = asyncio.run(go())
+    assert (got_a, got_b, errors) == (b"only a", b"", 1)
