@@ -67,9 +67,6 @@ _TRUTH = Decoder("DCL_GROUND_TRUTH", ("robot_system", "x", "y"))
 _ALTITUDE = Decoder("ALTITUDE", ("altitude_relative",))
 _LOCAL_NED = Decoder("LOCAL_POSITION_NED", ("z",))
 _GLOBAL_INT = Decoder("GLOBAL_POSITION_INT", ("relative_alt",))
-_USED = frozenset(
-    d.msg_id for d in (_HEARTBEAT, _RANGE, _TRUTH, _ALTITUDE, _LOCAL_NED, _GLOBAL_INT)
-)
 _NAMES: dict[int, str] = {mid: cls.msgname for mid, cls in dialect().mavlink_map.items()}
 _REFUSED_IDS = {0: "broadcast_system_id", GCS_SYSTEM_ID: "gcs_system_id"}
 
