@@ -40,7 +40,7 @@ from bridges.codec import (
     uav_types,
 )
 from bridges.errors import SigningError
-from bridges.links import Peer
+from bridges.links import Link, Peer
 from bridges.mavlink import GCS_SYSTEM_ID, TRUTH_SYSTEM_ID, dialect
 from bridges.stats import (
     IngestReport,
@@ -381,18 +381,12 @@ class Ingest:
             if v.is_vehicle and v.packets
         )
 
-    def stats(self, now_ns: int, links: Iterable[object] = ()) -> IngestReport:
-        """Statistics at receive time `now_ns`. links: open `bridges.links.Link`s, whose
-        write drops join their LinkReport (by name)."""
+    def stats(self, now_ns: int, links: Iterable[Link] = ()) -> IngestReport:
+        """Statistics at receive time `now_ns`. links: the open links, whose write drops
+        join their LinkReport (by name)."""
         down = self.config.down_after_s
         vehicles = self.vehicles(now_ns)
-        drops = {
-            getattr(k, "name", ""): (
-                getattr(k, "dropped_frames", 0),
-                getattr(k, "dropped_bytes", 0),
-            )
-            for k in links
-        }
+        drops = {k.name: (k.dropped_frames, k.dropped_bytes) for k in links}
         reports: list[LinkReport] = []
         for name, ls in sorted(self._links.items()):
             r = ls.report(now_ns, down)

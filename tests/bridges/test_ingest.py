@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from bridges.codec import failed_budget
 from bridges.ingest import Ingest, IngestConfig
+from bridges.links import Link
 from bridges.mavlink import dialect, packer
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import RangeReport, TruthSample, VehicleSeen
@@ -340,10 +341,9 @@ def test_reports_are_frozen_and_json_ready_with_the_links_write_drops():
     ing = Ingest(IngestConfig(signing_key=KEY))
     ing.feed(s.heartbeat(d.MAV_TYPE_GROUND_ROVER) + s.range(3, 1.0), S, "udpin:x", ("h", 1))
 
-    class FakeLink:  # what bridges.links.Link offers
-        name, dropped_frames, dropped_bytes = "udpin:x", 3, 300
-
-    rep = ing.stats(S, [FakeLink()])
+    link = Link("udpin:x", datagram=True)
+    link.dropped_frames, link.dropped_bytes = 3, 300
+    rep = ing.stats(S, [link])
     with pytest.raises(dataclasses.FrozenInstanceError):
         rep.packets = 0  # type: ignore[misc]
     (link,) = rep.links
