@@ -3,11 +3,14 @@
 `scan` walks a byte string and returns every frame whose CRC checks (v1 and v2), with the
 noise, bad-CRC and unknown-id bytes counted instead of raised. It resynchronises one byte
 after any frame that fails, so a stray 0xFD with a fake length never swallows the valid
-frames behind it. The work spent on candidates that fail is bounded per call (at most
-`failed_budget(len(data))` failed candidates and about 2 x `len(data)` bytes of failed CRCs): a
-datagram made of fake frame headers costs about what random noise of its size costs, and
-what is left of it is counted as noise and the call as cut short. The CRC (X.25 / MCRF4XX) runs in C: a reflected CRC equals the bit
+frames behind it. The CRC (X.25 / MCRF4XX) runs in C: a reflected CRC equals the bit
 reversal of `binascii.crc_hqx` over bit-reversed bytes.
+
+The work spent on candidates that fail is bounded per call: at most
+`failed_budget(len(data))` failed candidates and `len(data) + CRC_SLACK_BYTES` bytes of
+failed CRCs. A datagram made of fake frame headers then costs about what random noise of its
+size costs (benchmarks/bench_ingest.py measures the ratio); the rest of it is counted as
+noise and the call as cut short (`ScanCounts.cut_short`).
 
 Message definitions (crc_extra, wire layout) come from the generated dialect, so the codec
 agrees with pymavlink by construction; tests check it against pymavlink's own parser.
@@ -31,14 +34,14 @@ SIGNATURE_LEN = 13
 # failed frame candidates allowed per scan: random noise has one 0xFD/0xFE per 128 bytes
 FAILED_BASE = 16
 FAILED_PER_BYTES = 128
-# bytes of failed CRCs allowed per scan: 2 x its size, plus slack for a short datagram
+# bytes of failed CRCs allowed per scan: its size, plus slack for a short datagram
 CRC_SLACK_BYTES = 512
 
 
 def failed_budget(n_bytes: int) -> int:
     """Failed frame candidates (bad flags, truncated, unknown id, bad CRC) allowed in
     `n_bytes` before the scan stops: random noise holds one per 128 bytes on average, so
-    this is over 3x what noise of that size holds (an MTU of noise: 11.5 of 39)."""
+    this is over twice what noise of that size holds (an MTU of noise: 11.5 of 27)."""
     return FAILED_BASE + n_bytes // FAILED_PER_BYTES
 
 
