@@ -5,7 +5,7 @@ and asks for work with `call`; the engine thread decodes, ticks, records and pub
 A tick that runs long can therefore not stall I/O: it is cut short between solver chunks
 at its budget, and ticks whose time has passed are skipped, both counted.
 
-    clock = LiveClock(Inbox(), tick_hz=10.0)
+    clock = LiveClock(new_inbox(), tick_hz=10.0)
     ticker = EngineThread(session, clock)
     ticker.start()
     clock.inbox.put((link, peer), RawFrame(...))  # from the event loop: never blocks
@@ -19,13 +19,14 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Hashable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future
 from typing import Any, TypeVar
 
+from bridges.fair_queue import FairQueue
 from dcl_gcs.app.driver import Pace, drive
 from dcl_gcs.app.session import Session
-from dcl_gcs.events import Tick
+from dcl_gcs.events import RawFrame, Tick
 
 T = TypeVar("T")
 
@@ -35,55 +36,12 @@ BATCH = 256  # datagrams handled between two looks at the clock
 DURATIONS_KEPT = 1000
 
 
-class Inbox:
-    """Received datagrams, a bounded queue per source, drained round-robin so that one
-    flooding source cannot starve the others. put never blocks; a full queue drops."""
+Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
+INBOX_PER_SOURCE = 4096
 
-    def __init__(self, per_source: int = 4096) -> None:
-        self.per_source = per_source
-        self._queues: dict[Hashable, deque[Any]] = {}
-        self._ready: deque[Hashable] = deque()
-        self._cond = threading.Condition()
-        self.dropped = 0
 
-    def put(self, source: Hashable, item: Any) -> bool:
-        with self._cond:
-            q = self._queues.get(source)
-            if q is None:
-                q = self._queues[source] = deque()
-            if len(q) >= self.per_source:
-                self.dropped += 1
-                return False
-            if not q:
-                self._ready.append(source)
-            q.append(item)
-            self._cond.notify()
-            return True
-
-    def get_batch(self, max_items: int, timeout_s: float) -> list[Any]:
-        """Up to max_items, one per ready source in turn; waits up to timeout_s for one."""
-        with self._cond:
-            if not self._ready:
-                self._cond.wait(max(timeout_s, 0.0))
-            out: list[Any] = []
-            while self._ready and len(out) < max_items:
-                src = self._ready.popleft()
-                q = self._queues[src]
-                out.append(q.popleft())
-                if q:
-                    self._ready.append(src)
-                else:
-                    del self._queues[src]
-            return out
-
-    def wake(self) -> None:
-        with self._cond:
-            self._cond.notify_all()
-
-    @property
-    def depth(self) -> int:
-        with self._cond:
-            return sum(len(q) for q in self._queues.values())
+def new_inbox() -> Inbox:
+    return FairQueue(INBOX_PER_SOURCE)
 
 
 class LiveClock:

@@ -8,16 +8,29 @@ from collections.abc import Callable
 
 from api.hub import Hub
 from api.views import TickMessage
-from bridges.downlink import DownlinkEncoder
+from bridges.downlink import Downlink
 from dcl_gcs.app.backend import tick_message, up_by_id
+from dcl_gcs.app.live_links import SendFrames
 from dcl_gcs.app.session import Scored, Session
 from dcl_gcs.events import Estimate
+
+
+def positions_3d(session: Session, est: Estimate) -> dict[int, tuple[float, float, float]]:
+    """Robot id -> (x, y, z) m: the estimate in the plane, z from the altitude the vehicle
+    reports (0 without)."""
+    alt = getattr(session.ingest, "altitude_m", None)
+    out = {}
+    for k, rid in enumerate(est.robot_ids):
+        z = alt(rid) if alt is not None else None
+        out[rid] = (float(est.position_m[k, 0]), float(est.position_m[k, 1]), float(z or 0.0))
+    return out
 
 
 class Publisher:
     """Subscribed to the session (runs on the engine thread after each tick).
 
-    send: sends downlink frames (called on the loop); None: no downlink.
+    downlink/send: each vehicle's own estimate, as frames `send` delivers on the event
+    loop (None: no downlink).
     """
 
     def __init__(
@@ -25,14 +38,15 @@ class Publisher:
         session: Session,
         hub: Hub,
         loop: asyncio.AbstractEventLoop,
-        send: Callable[[list[bytes]], None] | None = None,
+        downlink: Downlink | None = None,
+        send: SendFrames | None = None,
         stats_every_s: float = 1.0,
     ) -> None:
         self.session = session
         self.hub = hub
         self.loop = loop
+        self.downlink = downlink
         self.send = send
-        self.downlink = DownlinkEncoder() if send is not None else None
         self.stats_every_ns = int(stats_every_s * 1e9)
         self._last_stats_ns = 0
         self.on_tick: list[Callable[[TickMessage], None]] = []
@@ -45,13 +59,9 @@ class Publisher:
         for fn in self.on_tick:
             fn(msg)
         if self.downlink is not None and self.send is not None:
-            frames = [
-                self.downlink.encode_estimate(
-                    rid, float(est.position_m[k, 0]), float(est.position_m[k, 1]), est.t_ns
-                )
-                for k, rid in enumerate(est.robot_ids)
-            ]
-            self.loop.call_soon_threadsafe(self.send, frames)
+            frames = self.downlink.frames(positions_3d(self.session, est), est.t_ns)
+            if frames:
+                self.loop.call_soon_threadsafe(self.send, frames)
         rec = self.session.recorder
         if rec is not None and est.t_ns - self._last_stats_ns >= self.stats_every_ns:
             rec.stats(est.t_ns, view.stats)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.driver import RealTime
-from dcl_gcs.app.engine_thread import EngineThread, Inbox
+from dcl_gcs.app.engine_thread import EngineThread, new_inbox
 from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.replay import (
     ReplayOptions,
@@ -35,7 +35,7 @@ async def _replay(
     pace = RealTime(options.speed or 1.0)
     ticker = EngineThread(session, counted(events, progress), pace=pace, observe=verifier)
     config = ServiceConfig(port=port, record=False)
-    service = assemble(config, session, ticker, LiveLinks((), Inbox()))
+    service = assemble(config, session, ticker, LiveLinks((), new_inbox()))
     stop = asyncio.Event()
     try:
         task = await service.start(stop)

@@ -20,10 +20,12 @@ from api.app import create_app
 from api.auth import load_token
 from api.hub import Hub
 from api.security import ApiSecurity, default_allowed_hosts
+from bridges.downlink import Downlink
 from bridges.ingest import Ingest, IngestConfig
+from bridges.links import Peer
 from bridges.signing import load_key
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.engine_thread import EngineThread, Inbox, LiveClock
+from dcl_gcs.app.engine_thread import EngineThread, LiveClock, new_inbox
 from dcl_gcs.app.http_server import HttpServer
 from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.publish import Publisher
@@ -84,8 +86,13 @@ class Service:
         from dcl_gcs.app.backend import ServiceBackend
 
         loop = asyncio.get_running_loop()
-        send = self.links.send_all if self.config.downlink else None
-        self.publisher = Publisher(self.session, self.hub, loop, send, self.config.stats_every_s)
+        downlink = None
+        if self.config.downlink and isinstance(self.session.ingest, Ingest):
+            key = self.session.ingest.config.signing_key
+            downlink = Downlink(self.session.ingest, key)
+        self.publisher = Publisher(
+            self.session, self.hub, loop, downlink, self.links.send_to, self.config.stats_every_s
+        )
         try:
             if self.config.record:
                 self.recording.start()
@@ -147,7 +154,12 @@ def live_session(config: ServiceConfig) -> Session:
 def live_service(config: ServiceConfig) -> Service:
     """Links in, the engine on its own thread ticking at config.tick_hz."""
     session = live_session(config)
-    inbox = Inbox()
+    inbox = new_inbox()
     clock = LiveClock(inbox, config.tick_hz)
     ticker = EngineThread(session, clock)
-    return assemble(config, session, ticker, LiveLinks(config.links, inbox))
+
+    def closed(link: str, peer: Peer) -> None:  # a TCP client left: free its stream tail
+        if session.ingest is not None:
+            ticker.call(lambda: session.ingest.forget(link, peer))  # type: ignore[union-attr]
+
+    return assemble(config, session, ticker, LiveLinks(config.links, inbox, closed))

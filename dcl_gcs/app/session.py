@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import logging
 from collections import Counter, deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from bridges.links import is_stream_link
 from dcl_gcs import __version__
 from dcl_gcs.engine import EdgeView, EngineConfig, Localizer, engine_config_from_dict
 from dcl_gcs.engine import engine_config_to_dict as engine_dict
@@ -34,24 +35,21 @@ from dcl_gcs.events import (
 )
 from dcl_gcs.metrics import ale, align_rigid, aligned_rmse
 
+if TYPE_CHECKING:
+    from bridges.ingest import Decoded
+    from bridges.stats import IngestReport, VehicleReport
+
 log = logging.getLogger(__name__)
 
 MAX_ITERATIONS_PER_TICK = 1000
 DEFAULT_CHUNK_ITERATIONS = 10
-STREAM_SCHEMES = ("tcp", "tcpin", "serial")
-
-
-def is_stream_link(link: str) -> bool:
-    """TCP and serial links carry a byte stream; UDP links carry whole datagrams."""
-    scheme = link.split(":", 1)[0]
-    return scheme in STREAM_SCHEMES or link.startswith("/dev/")
 
 
 class IngestLike(Protocol):
-    def feed(self, data: bytes, t_ns: int, link: str) -> list[Event]: ...
-    def feed_stream(self, data: bytes, t_ns: int, link: str) -> list[Event]: ...
-    def stats(self, now_ns: int) -> dict[str, Any]: ...
-    def vehicles(self, now_ns: int) -> list[dict[str, Any]]: ...
+    def feed(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
+    def feed_stream(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
+    def stats(self, now_ns: int) -> IngestReport: ...
+    def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]: ...
 
 
 class RecorderLike(Protocol):
@@ -163,16 +161,20 @@ class Session:
         self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
-    def on_data(self, data: bytes, t_ns: int, link: str) -> None:
+    def on_data(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> None:
         """Bytes as received on `link` at `t_ns` (a datagram, or a chunk of a stream)."""
         if self.ingest is None:
             raise ConfigError("this session has no MAVLink ingest")
-        if self.recorder is not None:
-            self.recorder.raw_frame(t_ns, link, data)
+        stream = is_stream_link(link)
+        decoded = (self.ingest.feed_stream if stream else self.ingest.feed)(data, t_ns, link, peer)
+        # Only what holds a valid frame is recorded (junk must not fill the disk): a datagram
+        # whole, a stream's complete frames. Replay decodes them to the same events.
+        kept = decoded.frame_bytes if stream else data if decoded.valid_frames else b""
+        if self.recorder is not None and kept:
+            self.recorder.raw_frame(t_ns, link, kept)
         self.counters.frames += 1
         self.counters.bytes += len(data)
-        feed = self.ingest.feed_stream if is_stream_link(link) else self.ingest.feed
-        for ev in feed(data, t_ns, link):
+        for ev in decoded.events:
             self.on_event(ev)
 
     def on_event(self, ev: Event) -> None:
@@ -271,10 +273,12 @@ class Session:
         )
 
     def stats(self, now_ns: int) -> dict[str, Any]:
-        return self.ingest.stats(now_ns) if self.ingest is not None else {}
+        return self.ingest.stats(now_ns).as_dict() if self.ingest is not None else {}
 
     def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
-        return self.ingest.vehicles(now_ns) if self.ingest is not None else []
+        return (
+            [v.as_dict() for v in self.ingest.vehicles(now_ns)] if self.ingest is not None else []
+        )
 
     def snapshot(self, now_ns: int) -> SessionView:
         """The state the API shows, copied (taken on the thread that drives the session)."""
