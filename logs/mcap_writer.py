@@ -1,40 +1,64 @@
-"""A lean MCAP writer: message records packed with struct into a chunk buffer, zstd chunks.
+"""A lean MCAP writer for the recorder: message records packed with struct into a chunk
+buffer, zstd chunks, each followed by its MessageIndex records.
 
-Why not `mcap.writer.Writer`: it builds a dataclass and several small writes per message
-(about 8 us each), most of the recorder's cost. Here a message is one `struct.pack` and two
-bytearray appends. The file is plain MCAP (read by `mcap.reader.make_reader`):
+Why not `mcap.writer.Writer` (measured by benchmarks/bench_recorder.py, "writer" line):
+  - chunks must close on a timer (the recorder ends one every flush interval, so a killed
+    process loses at most about a second); `Writer` closes a chunk only by size;
+  - zstd level 1 (about 2x faster than level 3 on this JSON, about 10% larger files);
+  - per message it is one `struct.pack` and two bytearray appends, plus two integers into
+    the channel's index array; `Writer` builds a record object and several small writes.
+
+The file is plain MCAP, read by `mcap.reader.make_reader`, `@mcap/core`'s
+`McapIndexedReader` (what Foxglove uses) and a port of `mcap doctor`'s checks
+(tests/logs/test_mcap_doctor.py):
 
   magic, Header, Metadata*, Schema*, Channel* (top level, before any chunk, so a cut file
-  still has them), Chunk* (zstd; Message records in call order), DataEnd, summary (Schema,
+  still has them), (Chunk MessageIndex*)* (zstd; Message records in call order, one
+  MessageIndex per channel per chunk, sorted by log time), DataEnd, summary (Schema,
   Channel, Statistics, ChunkIndex, MetadataIndex groups, SummaryOffsets), Footer, magic.
 
-No MessageIndex records (they cost ~40% of writing and 3/4 of the file); chunk and metadata
-indexes are written, so seeking readers and Foxglove still work. Not thread-safe: the
-recorder serialises calls.
+Not thread-safe: the recorder serialises calls.
 """
 
 from __future__ import annotations
 
 import struct
+import sys
 import zlib
+from array import array
+from collections.abc import Iterable
 from typing import IO
 
-MAGIC = b"\x89MCAP0\r\n"
-OP_MESSAGE = 0x05
-OP_CHUNK = 0x06
-MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, seq, log, publish
-MESSAGE_HEAD_BYTES = MESSAGE_HEAD.size - 9  # record length = this + len(data)
+import numpy as np
+
+from logs.mcap_format import (
+    MAGIC,
+    MESSAGE_HEAD,
+    MESSAGE_HEAD_BYTES,
+    OP_CHUNK,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+)
+
 _CHUNK_HEAD = struct.Struct("<BQQQQI")  # opcode, length, start, end, uncompressed size, crc
+_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel, records byte length
 _U32 = 0xFFFFFFFF
+_SWAP = sys.byteorder != "little"
 
 
 class McapChunkWriter:
     """Writes one MCAP file to `stream` (binary, positioned at 0).
 
     zstd_level: zstandard level of every chunk (1 is ~2x faster than 3 on JSON, ~10% larger).
+    The writer numbers messages (MCAP `sequence`) in append order, from 0.
     """
 
-    def __init__(self, stream: IO[bytes], library: str, zstd_level: int = 1) -> None:
+    def __init__(
+        self,
+        stream: IO[bytes],
+        library: str,
+        zstd_level: int = 1,
+    ) -> None:
         import zstandard
         from mcap.records import Header
 
@@ -44,14 +68,12 @@ class McapChunkWriter:
         self._channels: list[object] = []
         self._metadata_indexes: list[object] = []
         self._chunk_indexes: list[object] = []
-        self.channel_counts: dict[int, int] = {}
+        self._channel_counts: dict[int, int] = {}
         self.message_count = 0
         self._start_ns = 0
         self._end_ns = 0
-        self.chunk = bytearray()
-        self._chunk_messages = 0
-        self._chunk_start_ns = 0
-        self._chunk_end_ns = 0
+        self._chunk = bytearray()
+        self._index: dict[int, array[int]] = {}  # channel -> [t0, offset0, t1, offset1, ...]
         stream.write(MAGIC)
         self._write_record(Header(profile="", library=library))
 
@@ -90,75 +112,101 @@ class McapChunkWriter:
             id=cid, topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata={}
         )
         self._channels.append(channel)
-        self.channel_counts[cid] = 0
+        self._channel_counts[cid] = 0
         self._write_record(channel)
         return cid
 
     # -- messages --------------------------------------------------------------------------
-    def add_messages(self, n: int, start_ns: int, end_ns: int) -> None:
-        """Account for `n` Message records the caller appended to `self.chunk` (packed with
-        MESSAGE_HEAD, times within [start_ns, end_ns]); per-channel counts are the caller's
-        to add to `channel_counts`."""
-        if n <= 0:
-            return
-        if self._chunk_messages == 0:
-            self._chunk_start_ns, self._chunk_end_ns = start_ns, end_ns
-        else:
-            self._chunk_start_ns = min(self._chunk_start_ns, start_ns)
-            self._chunk_end_ns = max(self._chunk_end_ns, end_ns)
-        if self.message_count == 0:
-            self._start_ns, self._end_ns = start_ns, end_ns
-        else:
-            self._start_ns = min(self._start_ns, start_ns)
-            self._end_ns = max(self._end_ns, end_ns)
-        self._chunk_messages += n
-        self.message_count += n
+    @property
+    def chunk_bytes(self) -> int:
+        """Uncompressed bytes in the open chunk."""
+        return len(self._chunk)
 
-    def add_message(self, channel_id: int, sequence: int, t_ns: int, data: bytes) -> None:
-        """One message (log and publish time t_ns) into the current chunk."""
-        self.chunk += MESSAGE_HEAD.pack(
-            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(data), channel_id, sequence & _U32, t_ns, t_ns
-        )
-        self.chunk += data
-        self.channel_counts[channel_id] += 1
-        self.add_messages(1, t_ns, t_ns)
+    def append(self, channel_id: int, messages: Iterable[tuple[int, bytes]]) -> int:
+        """Append `messages` ((t_ns, payload), log and publish time t_ns) on `channel_id` to
+        the open chunk, numbered in order; the number appended. If the iterable raises, the
+        messages before it stay appended (and counted). The caller ends chunks (`end_chunk`)."""
+        chunk = self._chunk
+        pack = MESSAGE_HEAD.pack
+        index = self._index.get(channel_id)
+        if index is None:
+            if channel_id not in self._channel_counts:
+                raise ValueError(f"unknown channel {channel_id}")
+            index = self._index[channel_id] = array("Q")
+        mark = index.append
+        seq = self.message_count
+        try:
+            for t, data in messages:
+                head = pack(
+                    OP_MESSAGE, MESSAGE_HEAD_BYTES + len(data), channel_id, seq & _U32, t, t
+                )
+                pos = len(chunk)
+                chunk += head
+                try:
+                    chunk += data
+                except TypeError:
+                    del chunk[pos:]
+                    raise
+                mark(t)
+                mark(pos)
+                seq += 1
+        finally:
+            n = seq - self.message_count
+            self.message_count = seq
+        return n
+
+    def add_message(self, channel_id: int, t_ns: int, data: bytes) -> None:
+        """One message (log and publish time t_ns) into the open chunk."""
+        self.append(channel_id, ((t_ns, data),))
 
     def end_chunk(self) -> None:
-        """Compress and write the current chunk (nothing if it holds no message)."""
+        """Compress and write the open chunk and its message indexes (nothing if empty)."""
         from mcap.records import ChunkIndex
 
-        if self._chunk_messages == 0:
-            self.chunk.clear()
+        raw = self._chunk
+        if not raw:
             return
-        raw = self.chunk
+        indexes = {cid: _sorted_entries(a) for cid, a in self._index.items() if a}
+        start = min(lo for _, lo, _ in indexes.values())
+        end = max(hi for _, _, hi in indexes.values())
+        if self._chunk_indexes:
+            self._start_ns, self._end_ns = min(self._start_ns, start), max(self._end_ns, end)
+        else:
+            self._start_ns, self._end_ns = start, end
         packed = self._compress(raw)
         head = _CHUNK_HEAD.pack(
-            OP_CHUNK,
-            8 + 8 + 8 + 4 + 4 + 4 + 8 + len(packed),
-            self._chunk_start_ns,
-            self._chunk_end_ns,
-            len(raw),
-            zlib.crc32(raw),
+            OP_CHUNK, 8 + 8 + 8 + 4 + 4 + 4 + 8 + len(packed), start, end, len(raw), zlib.crc32(raw)
         )
-        offset = self._stream.tell()
-        self._stream.write(head + struct.pack("<I", 4) + b"zstd" + struct.pack("<Q", len(packed)))
-        self._stream.write(packed)
-        length = self._stream.tell() - offset
+        stream = self._stream
+        offset = stream.tell()
+        stream.write(head + struct.pack("<I", 4) + b"zstd" + struct.pack("<Q", len(packed)))
+        stream.write(packed)
+        chunk_length = stream.tell() - offset
+        index_offsets: dict[int, int] = {}
+        parts = []
+        pos = offset + chunk_length
+        for cid, (body, _, _) in indexes.items():
+            parts.append(_INDEX_HEAD.pack(OP_MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)))
+            parts.append(body)
+            index_offsets[cid] = pos
+            pos += _INDEX_HEAD.size + len(body)
+            self._channel_counts[cid] += len(body) // 16
+        stream.write(b"".join(parts))
         self._chunk_indexes.append(
             ChunkIndex(
-                message_start_time=self._chunk_start_ns,
-                message_end_time=self._chunk_end_ns,
+                message_start_time=start,
+                message_end_time=end,
                 chunk_start_offset=offset,
-                chunk_length=length,
-                message_index_offsets={},
-                message_index_length=0,
+                chunk_length=chunk_length,
+                message_index_offsets=index_offsets,
+                message_index_length=pos - offset - chunk_length,
                 compression="zstd",
                 compressed_size=len(packed),
                 uncompressed_size=len(raw),
             )
         )
-        self.chunk.clear()
-        self._chunk_messages = 0
+        raw.clear()
+        self._index.clear()
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self) -> None:
@@ -175,7 +223,7 @@ class McapChunkWriter:
         stats = Statistics(
             attachment_count=0,
             channel_count=len(self._channels),
-            channel_message_counts=dict(self.channel_counts),
+            channel_message_counts=dict(self._channel_counts),
             chunk_count=len(self._chunk_indexes),
             message_count=self.message_count,
             metadata_count=len(self._metadata_indexes),
@@ -204,3 +252,15 @@ class McapChunkWriter:
         self._stream.write(summary)
         self._write_record(Footer(summary_start, offset_start, crc))
         self._stream.write(MAGIC)
+
+
+def _sorted_entries(entries: array[int]) -> tuple[bytes, int, int]:
+    """A MessageIndex body from [t0, offset0, t1, offset1, ...]: (time, offset) uint64
+    little-endian pairs sorted by time (stable: the common case is already sorted), and
+    the earliest and latest time."""
+    a = np.frombuffer(entries, dtype=np.uint64).reshape(-1, 2)
+    t = a[:, 0]
+    if t.size > 1 and bool((t[1:] < t[:-1]).any()):
+        a = a[np.argsort(t, kind="stable")]
+    lo, hi = int(a[0, 0]), int(a[-1, 0])
+    return (a.byteswap() if _SWAP else a).tobytes(), lo, hi

@@ -33,13 +33,12 @@ from dcl_gcs import __version__
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
 from logs import schemas as s
 from logs.foxglove import SCENE_SCHEMA, SCENE_SCHEMA_NAME, encode_scene
-from logs.mcap_writer import MESSAGE_HEAD, MESSAGE_HEAD_BYTES, OP_MESSAGE, McapChunkWriter
+from logs.mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
 
 CHUNK_SIZE_BYTES = 1 << 20
 MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
-_U32 = 0xFFFFFFFF
 _DATAGRAM = attrgetter("t_ns", "link")
 
 
@@ -99,7 +98,6 @@ class Recorder:
     ) -> None:
         self._path = Path(path)
         self._lock = threading.Lock()
-        self._seq = 0
         self._messages = 0
         self._failures = 0
         self._bad_values = 0
@@ -237,64 +235,34 @@ class Recorder:
             self._fail(exc)
 
     def _pack(self, w: McapChunkWriter, items: list[Any]) -> None:
-        """Encode `items` in order as Message records into w.chunk (sequence = call order)."""
-        chunk = w.chunk
-        pack = MESSAGE_HEAD.pack
-        counts = w.channel_counts
+        """Append `items` in order as messages (sequence = call order); consecutive raw
+        frames and a datagram's RangeReports go in one batch."""
         raw_cid, ranges_cid = self._channels[s.RAW], self._channels[s.RANGES]
         encode_raw, encode_batch = s.encode_raw, s.encode_range_batch
-        seq = self._seq
-        times: list[int] = []
-        stamp = times.append
-        for kind, group in groupby(items, type):
-            n0 = len(times)
-            cid = 0
-            try:
-                if kind is tuple:
-                    cid = raw_cid
-                    for t, link, data in group:
-                        p = encode_raw(t, link, data)
-                        chunk += pack(
-                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
+        before = w.message_count
+        try:
+            for kind, group in groupby(items, type):
+                try:
+                    if kind is tuple:
+                        w.append(raw_cid, ((t, encode_raw(t, link, d)) for t, link, d in group))
+                    elif kind is RangeReport:
+                        w.append(
+                            ranges_cid,
+                            (
+                                (t, encode_batch(t, link, list(batch)))
+                                for (t, link), batch in groupby(group, _DATAGRAM)
+                            ),
                         )
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                elif kind is RangeReport:
-                    cid = ranges_cid
-                    for (t, link), batch in groupby(group, _DATAGRAM):
-                        p = encode_batch(t, link, list(batch))
-                        chunk += pack(
-                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
-                        )
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                else:
-                    for item in group:
-                        topic, t, p = self._encode_other(item)
-                        c = self._channels[topic]
-                        chunk += pack(OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), c, seq & _U32, t, t)
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                        counts[c] += 1
-            except (TypeError, OverflowError, struct.error, ValueError) as exc:
-                self._bad_value(kind, exc)  # the rest of this group is lost, not the session
-            if cid:
-                counts[cid] += len(times) - n0
-            if len(chunk) >= CHUNK_SIZE_BYTES:
-                self._account(w, times)
-                times.clear()
-                self._seq = seq
-                w.end_chunk()
-        self._account(w, times)
-        self._seq = seq
-
-    def _account(self, w: McapChunkWriter, times: list[int]) -> None:
-        if times:
-            w.add_messages(len(times), min(times), max(times))
-            self._messages += len(times)
+                    else:
+                        for item in group:
+                            topic, t, p = self._encode_other(item)
+                            w.add_message(self._channels[topic], t, p)
+                except (TypeError, OverflowError, struct.error, ValueError) as exc:
+                    self._bad_value(kind, exc)  # the rest of this group is lost, not the session
+                if w.chunk_bytes >= CHUNK_SIZE_BYTES:
+                    w.end_chunk()
+        finally:
+            self._messages += w.message_count - before
 
     def _encode_other(self, item: Any) -> tuple[str, int, bytes]:
         if isinstance(item, _Ready):

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -69,11 +70,22 @@ def test_recover_refuses_to_overwrite_its_input(small_session):
         recover(path, path)
 
 
+def _chunk_near(data: bytes, target: int) -> int:
+    """The offset of the first Chunk record at or after `target`."""
+    pos = 8
+    while pos < len(data) - 8:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if op == 0x06 and pos >= target:
+            return pos
+        pos += 9 + length
+    raise AssertionError("no chunk after the middle")
+
+
 def test_damaged_chunk_stops_the_read_cleanly(tmp_path):
     src = tmp_path / "s.mcap"
     record_small_session(src, frames=300)
     data = bytearray(src.read_bytes())
-    mid = len(data) // 2
+    mid = _chunk_near(bytes(data), len(data) // 2) + 60  # inside its compressed records
     data[mid : mid + 16] = bytes(16)
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
