@@ -3,6 +3,11 @@ and their Message records unpacked in place (no record objects, no per-message c
 the payload). Works on any MCAP (ours, the mcap library's), and on a cut or damaged file:
 the walk raises WalkStop with what happened, after yielding everything complete before it.
 
+Bounded whatever the file claims (decompression bombs): a chunk may declare at most
+`max_chunk_bytes` uncompressed (MAX_CHUNK_BYTES by default; ours hold about 1 MiB), zstd and
+lz4 decompress with that limit, and a chunk may hold only Schema, Channel and Message
+records (a chunk of opcode-0 records is damage, not millions of empty records).
+
 Yields tuples:
   (OP_SCHEMA, id, name, encoding, data)
   (OP_CHANNEL, id, schema_id, topic, message_encoding)
@@ -17,21 +22,37 @@ import zlib
 from collections.abc import Iterator
 from typing import IO, Any
 
-from logs.mcap_writer import MAGIC
+from logs.mcap_format import (
+    CHUNK_BODY_HEAD,
+    MAGIC,
+    MESSAGE_BODY_HEAD,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_MAX,
+    OP_MESSAGE,
+    OP_SCHEMA,
+    RECORD_HEAD,
+)
 
-OP_SCHEMA = 0x03
-OP_CHANNEL = 0x04
-OP_MESSAGE = 0x05
-OP_CHUNK = 0x06
-OP_DATA_END = 0x0F
-OP_FOOTER = 0x02
-_MAX_OP = 0x0F
+__all__ = [
+    "MAX_CHUNK_BYTES",
+    "OP_CHANNEL",
+    "OP_DATA_END",
+    "OP_MESSAGE",
+    "OP_SCHEMA",
+    "WalkStop",
+    "walk",
+]
 
-_HEAD = struct.Struct("<BQ")
+MAX_CHUNK_BYTES = 32 << 20  # uncompressed bytes a chunk may declare (a reader holds one chunk)
+
+_HEAD = RECORD_HEAD
 _U64 = struct.Struct("<Q")
 _U32 = struct.Struct("<I")
-_MSG = struct.Struct("<HIQQ")
-_CHUNK = struct.Struct("<QQQI")
+_MSG = MESSAGE_BODY_HEAD
+_CHUNK = CHUNK_BODY_HEAD
 _SCHEMA_ID = struct.Struct("<H")
 _CHANNEL_IDS = struct.Struct("<HH")
 
@@ -69,44 +90,59 @@ def _channel(body: bytes) -> tuple[Any, ...]:
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    """At most `size` + 1 bytes of the chunk's records (more means the size lies)."""
     if compression == "":
         return data
     if compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        # stream_reader never allocates what the frame header claims, unlike decompress()
+        with zstandard.ZstdDecompressor().stream_reader(data) as r:
+            return r.read(size + 1)
     if compression == "lz4":
         import lz4.frame
 
-        return bytes(lz4.frame.decompress(data))
+        return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1))
     raise ValueError(f"unknown chunk compression {compression!r}")
 
 
-def _chunk_records(body: bytes, validate_crcs: bool) -> Iterator[tuple[Any, ...]]:
+def _chunk_records(
+    body: bytes, offset: int, validate_crcs: bool, max_bytes: int
+) -> Iterator[tuple[Any, ...]]:
+    at = f"chunk at offset {offset}"
     _start, _end, size, crc = _CHUNK.unpack_from(body, 0)
+    if size > max_bytes:
+        raise WalkStop(
+            f"{at} declares {size} bytes uncompressed, above the limit of {max_bytes}", cut=False
+        )
     compression, pos = _str(body, 28)
     (n,) = _U64.unpack_from(body, pos)
     pos += 8
     if pos + n > len(body):
-        raise WalkStop("damaged chunk (records run past the chunk)", cut=False)
+        raise WalkStop(f"damaged {at} (records run past the chunk)", cut=False)
     try:
         buf = _decompress(compression, body[pos : pos + n], size)
     except Exception as exc:  # zstd/lz4 raise their own types
-        raise WalkStop(f"damaged chunk ({type(exc).__name__}: {exc})", cut=False) from None
+        raise WalkStop(f"damaged {at} ({type(exc).__name__}: {exc})", cut=False) from None
     if len(buf) != size:
-        raise WalkStop(f"damaged chunk ({len(buf)} bytes, expected {size})", cut=False)
+        what = (
+            f"decompresses to more than the {size} bytes it declares"
+            if len(buf) > size
+            else f"{len(buf)} bytes, expected {size}"
+        )
+        raise WalkStop(f"damaged {at} ({what})", cut=False)
     if validate_crcs and crc != 0 and zlib.crc32(buf) != crc:
-        raise WalkStop("damaged chunk (CRC mismatch): uncompressed data CRC differs", cut=False)
+        raise WalkStop(f"damaged {at} (CRC mismatch): uncompressed data CRC differs", cut=False)
     pos, end = 0, len(buf)
     head, unpack_msg = _HEAD.unpack_from, _MSG.unpack_from
     while pos < end:
         if pos + 9 > end:
-            raise WalkStop("damaged chunk (a record header runs past the chunk)", cut=False)
+            raise WalkStop(f"damaged {at} (a record header runs past the chunk)", cut=False)
         op, length = head(buf, pos)
         start = pos + 9
         pos = start + length
         if pos > end:
-            raise WalkStop("damaged chunk (a record runs past the chunk)", cut=False)
+            raise WalkStop(f"damaged {at} (a record runs past the chunk)", cut=False)
         if op == OP_MESSAGE:
             cid, seq, log_t, pub_t = unpack_msg(buf, start)
             yield (OP_MESSAGE, cid, seq, log_t, pub_t, buf[start + 22 : pos])
@@ -114,11 +150,15 @@ def _chunk_records(body: bytes, validate_crcs: bool) -> Iterator[tuple[Any, ...]
             yield _schema(buf[start:pos])
         elif op == OP_CHANNEL:
             yield _channel(buf[start:pos])
+        else:
+            raise WalkStop(f"damaged {at} (opcode {op:#x} inside a chunk)", cut=False)
 
 
-def walk(f: IO[bytes], size: int, validate_crcs: bool = True) -> Iterator[tuple[Any, ...]]:
+def walk(
+    f: IO[bytes], size: int, validate_crcs: bool = True, max_chunk_bytes: int = MAX_CHUNK_BYTES
+) -> Iterator[tuple[Any, ...]]:
     """Every schema, channel and message of the MCAP stream `f` (of `size` bytes) in file
-    order, then (OP_DATA_END,). Raises WalkStop at a cut or damage."""
+    order, then (OP_DATA_END,). Raises WalkStop at a cut, damage or an oversized chunk."""
     if f.read(len(MAGIC)) != MAGIC:
         raise WalkStop("not an MCAP file (bad magic bytes)", cut=False)
     pos = len(MAGIC)
@@ -131,11 +171,12 @@ def walk(f: IO[bytes], size: int, validate_crcs: bool = True) -> Iterator[tuple[
         op, length = _HEAD.unpack(head)
         if op == 0 or length > size:
             raise WalkStop(f"damaged record (opcode {op:#x}, length {length})", cut=False)
+        offset = pos
         pos += 9 + length
         if op in (OP_DATA_END, OP_FOOTER):
             yield (OP_DATA_END,)
             return
-        if op > _MAX_OP and pos <= size:  # an unknown record: skip it
+        if op > OP_MAX and pos <= size:  # an unknown record: skip it
             f.seek(length, 1)
             continue
         body = f.read(length)
@@ -143,7 +184,7 @@ def walk(f: IO[bytes], size: int, validate_crcs: bool = True) -> Iterator[tuple[
             raise WalkStop("file ends inside a record (cut mid-write)", cut=True)
         try:
             if op == OP_CHUNK:
-                yield from _chunk_records(body, validate_crcs)
+                yield from _chunk_records(body, offset, validate_crcs, max_chunk_bytes)
             elif op == OP_MESSAGE:
                 cid, seq, log_t, pub_t = _MSG.unpack_from(body, 0)
                 yield (OP_MESSAGE, cid, seq, log_t, pub_t, body[22:])

@@ -17,10 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from logs.errors import LogError
+from logs.mcap_format import MAGIC
 
 log = logging.getLogger(__name__)
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass(frozen=True)
@@ -61,12 +60,12 @@ class McapScan:
         try:
             size = self.path.stat().st_size
             with open(self.path, "rb") as f:
-                head = f.read(len(MCAP_MAGIC))
+                head = f.read(len(MAGIC))
         except OSError as exc:
             raise LogError(f"{self.path}: cannot read ({exc.strerror or exc})") from None
         if size == 0:
             raise LogError(f"{self.path}: empty file, not an MCAP session")
-        if head != MCAP_MAGIC:
+        if head != MAGIC:
             raise LogError(f"{self.path}: not an MCAP file (bad magic bytes)")
         self.size_bytes = size
         self.truncated = False
