@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast lint typecheck pytest bench browser clean
+.PHONY: setup demo test test-fast lint typecheck pytest bench browser node-tools clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -25,6 +25,15 @@ browser:
 	  else echo "browser tests need Debian's chromium: sudo apt-get install chromium"; fi; \
 	fi
 
+## npm readers the MCAP tests run (tests/js: @mcap/core, @foxglove/schemas), when node exists.
+NODE_STAMP := tests/js/node_modules/.installed
+$(NODE_STAMP): tests/js/package.json tests/js/package-lock.json
+	cd tests/js && npm ci --no-audit --no-fund --loglevel=error && touch .installed-tmp && mv .installed-tmp node_modules/.installed
+
+node-tools:
+	@if command -v npm >/dev/null 2>&1; then $(MAKE) --no-print-directory $(NODE_STAMP); \
+	else echo "MCAP reader tests need node and npm: sudo apt-get install nodejs npm"; fi
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -33,7 +42,7 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 ## Every test, slow end-to-end ones included. pytest's exit 5 (no tests ran) is a failure.
-pytest: $(STAMP) browser
+pytest: $(STAMP) browser node-tools
 	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from logs import schemas as s
-from logs.reader import open_session
+from logs.reader import metadata_value, open_session
 
 
 @dataclass(frozen=True)
@@ -59,10 +59,11 @@ class SessionSummary:
 
 
 def _config_method(meta: dict[str, dict[str, str]]) -> str | None:
-    cfg = meta.get("config", {})
-    for key in ("method", "engine.method"):
-        if key in cfg:
-            return cfg[key]
+    for record in ("config", "engine"):
+        cfg = meta.get(record, {})
+        for key in ("method", "engine.method"):
+            if key in cfg:
+                return str(metadata_value(cfg[key]))
     return None
 
 

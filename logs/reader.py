@@ -108,6 +108,15 @@ class SessionLog:
             yield info[0], log_time_ns, seq, payload
 
 
+def metadata_value(text: str) -> Any:
+    """A recorded metadata value: its JSON value, or the text itself (a plain string, or
+    a Python repr written by recordings before metadata was JSON)."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def open_session(path: str | Path) -> SessionLog:
     """Open a session file; LogError (one clear line) if it is not a readable MCAP file."""
     return SessionLog(path)

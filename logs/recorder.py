@@ -15,13 +15,14 @@ the data when only the process dies).
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import platform
 import struct
 import threading
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from itertools import groupby
@@ -75,6 +76,12 @@ def software_metadata() -> dict[str, str]:
     }
 
 
+def metadata_text(value: Any) -> str:
+    """A metadata value as text: a str as it is, anything else as JSON (None -> "null",
+    True -> "true", a dict -> its JSON object). TypeError if it is not JSON-able."""
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 class _Ready(NamedTuple):
     """A message encoded at call time (ticks, controls, estimates, stats: rare, mutable input)."""
 
@@ -90,11 +97,15 @@ class Recorder:
     """Records one session to `path` (the parent directory is created if missing).
 
     metadata: MCAP metadata records, name -> {key: value} (e.g. {"config": {...}}); a
-    "software" record (name, version) is added unless given.
+    "software" record (name, version) is added unless given. Values are JSON-able: a str is
+    stored as it is, anything else as its JSON text (`metadata_text`), never a Python repr.
     """
 
     def __init__(
-        self, path: Path, metadata: dict[str, dict[str, str]], flush_interval_s: float = 1.0
+        self,
+        path: Path,
+        metadata: Mapping[str, Mapping[str, Any]],
+        flush_interval_s: float = 1.0,
     ) -> None:
         self._path = Path(path)
         self._lock = threading.Lock()
@@ -119,14 +130,14 @@ class Recorder:
             self._flusher.start()
 
     # -- setup ------------------------------------------------------------------------------
-    def _open(self, metadata: dict[str, dict[str, str]]) -> None:
+    def _open(self, metadata: Mapping[str, Mapping[str, Any]]) -> None:
         self._path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self._path, "wb")  # noqa: SIM115 - closed in close()
         writer = McapChunkWriter(self._file, library=f"dcl-gcs {__version__}")
         records = dict(metadata)
         records.setdefault("software", software_metadata())
         for name, data in records.items():
-            writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+            writer.add_metadata(name, {str(k): metadata_text(v) for k, v in data.items()})
         for topic, (name, schema) in s.SCHEMAS.items():
             sid = writer.register_schema(name, "jsonschema", s.schema_bytes(schema))
             self._channels[topic] = writer.register_channel(topic, "json", sid)

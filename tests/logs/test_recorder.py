@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import json
 import shutil
 from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
@@ -9,6 +10,7 @@ import pytest
 from mcap.reader import make_reader
 
 from dcl_gcs.events import RangeReport
+from logs.info import summarize
 from logs.reader import open_session
 from logs.recorder import Recorder, session_path
 from logs.replay_source import RecordedEstimate, iter_session_events, read_estimates
@@ -152,3 +154,23 @@ def test_periodic_flush_makes_an_open_file_readable(tmp_path):
 def test_unknown_event_type_is_a_programming_error(tmp_path, bad):
     with Recorder(tmp_path / "s.mcap", {}) as rec, pytest.raises(TypeError):
         rec.event(bad)
+
+
+def test_metadata_values_are_json_not_python_repr(tmp_path):
+    path = tmp_path / "meta.mcap"
+    meta = {
+        "replay": {"source": "a.mcap", "overrides": {"alpha": 0.5, "methods": ["dcl-mds"]}},
+        "engine": {"method": "dcl-sparse", "seed": None, "fixed": True, "radius_m": 0.4},
+    }
+    with Recorder(path, meta):
+        pass
+    got = open_session(path).metadata
+    assert json.loads(got["replay"]["overrides"]) == {"alpha": 0.5, "methods": ["dcl-mds"]}
+    assert got["replay"]["source"] == "a.mcap"
+    assert got["engine"] == {
+        "method": "dcl-sparse",
+        "seed": "null",
+        "fixed": "true",
+        "radius_m": "0.4",
+    }
+    assert summarize(path).methods == ("dcl-sparse",)
