@@ -9,6 +9,8 @@
 3. Read-back: `iter_session_events` over a recorded 25-robot 10 Hz session where each robot
    ranges to the 24 others (6,000 ranges/s) and every frame is its own raw message (the
    worst case), as x real time. See bench_replay_read.py for the full replay pipeline.
+4. Writer alone: logs.mcap_writer (with message indexes) against the official
+   `mcap.writer.Writer` per message, same payloads.
 
 Run: .venv/bin/python benchmarks/bench_recorder.py [--seconds 10] [--repeat 5]
 """
@@ -109,6 +111,53 @@ def bench_service(seconds: float, repeat: int, directory: Path) -> dict[str, flo
     }
 
 
+def bench_writer(n: int, directory: Path) -> dict[str, float]:
+    """Seconds per message of the lean writer (logs.mcap_writer, with message indexes) and
+    of the official `mcap.writer.Writer` (zstd, same chunk size), same payloads, through
+    finish(); best of 3."""
+    from mcap.writer import CompressionType, Writer
+
+    from logs import schemas as s
+    from logs.mcap_writer import McapChunkWriter
+
+    frames = typical_frames(64)
+    payloads = [s.encode_raw(k, "udp:14550", frames[k % 64]) for k in range(n)]
+    chunk = 1 << 20
+
+    def lean() -> float:
+        with open(directory / "lean.mcap", "wb") as f:
+            t0 = time.perf_counter()
+            w = McapChunkWriter(f, library="bench")
+            cid = w.register_channel("/raw", "json", w.register_schema("raw", "jsonschema", b"{}"))
+            batch = 500  # the recorder appends a flush's worth of one channel at once
+            for k in range(0, n, batch):
+                w.append(cid, ((j, payloads[j]) for j in range(k, min(n, k + batch))))
+                if w.chunk_bytes >= chunk:
+                    w.end_chunk()
+            w.finish()
+            return time.perf_counter() - t0
+
+    def official() -> float:
+        with open(directory / "official.mcap", "wb") as f:
+            t0 = time.perf_counter()
+            w = Writer(f, chunk_size=chunk, compression=CompressionType.ZSTD)
+            w.start(profile="", library="bench")
+            cid = w.register_channel("/raw", "json", w.register_schema("raw", "jsonschema", b"{}"))
+            for j in range(n):
+                w.add_message(cid, j, payloads[j], j, j)
+            w.finish()
+            return time.perf_counter() - t0
+
+    lean_s = min(lean() for _ in range(3))
+    official_s = min(official() for _ in range(3))
+    return {
+        "messages": n,
+        "lean_us_per_message": lean_s / n * 1e6,
+        "official_us_per_message": official_s / n * 1e6,
+        "official_over_lean": official_s / lean_s,
+    }
+
+
 def bench_read(seconds: float, directory: Path) -> dict[str, float]:
     """Record a 25-robot 10 Hz session (synthetic frames) and time reading it back."""
     import numpy as np
@@ -162,13 +211,15 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=20_000, help="frames for the parse reference")
     ap.add_argument("--seconds", type=float, default=10.0, help="emulated seconds of traffic")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--writer-messages", type=int, default=100_000)
     args = ap.parse_args()
     frames = typical_frames(args.frames)
     parse_s = min(bench_parse(frames) for _ in range(3))
     with tempfile.TemporaryDirectory() as d:
         svc = bench_service(args.seconds, args.repeat, Path(d))
         read = bench_read(args.seconds, Path(d))
-    out = {"parse_frames_per_s": 1 / parse_s, "service": svc, "read_back": read}
+        wr = bench_writer(args.writer_messages, Path(d))
+    out = {"parse_frames_per_s": 1 / parse_s, "service": svc, "read_back": read, "writer": wr}
     print(f"pymavlink parse_buffer      {out['parse_frames_per_s']:>10,.0f} frames/s  (reference)")
     print(
         f"Session.on_data, 25 robots  {svc['datagrams']:,} datagrams ({svc['bytes'] / 1e3:,.0f} kB, "
@@ -184,6 +235,11 @@ def main() -> None:
     print(
         f"read-back 25 robots 10 Hz   {read['events']:,} events of {read['session_s']:.0f} s in "
         f"{read['read_s']:.2f} s = {read['x_real_time']:.1f}x real time ({read['file_mb']:.1f} MB)"
+    )
+    print(
+        f"writer per message           {wr['lean_us_per_message']:.2f} us lean (with indexes), "
+        f"{wr['official_us_per_message']:.2f} us mcap.writer.Writer: "
+        f"official / lean = {wr['official_over_lean']:.2f}"
     )
     res = Path(__file__).parent / "results"
     res.mkdir(exist_ok=True)

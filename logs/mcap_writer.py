@@ -1,12 +1,14 @@
 """A lean MCAP writer for the recorder: message records packed with struct into a chunk
 buffer, zstd chunks, each followed by its MessageIndex records.
 
-Why not `mcap.writer.Writer` (measured by benchmarks/bench_recorder.py, "writer" line):
+Why not `mcap.writer.Writer`:
   - chunks must close on a timer (the recorder ends one every flush interval, so a killed
     process loses at most about a second); `Writer` closes a chunk only by size;
   - zstd level 1 (about 2x faster than level 3 on this JSON, about 10% larger files);
-  - per message it is one `struct.pack` and two bytearray appends, plus two integers into
-    the channel's index array; `Writer` builds a record object and several small writes.
+  - speed: per message it is one `struct.pack` and two bytearray appends, plus two
+    integers into the channel's index array, where `Writer` builds a record object and
+    makes several small writes: 1.6 against 9.8 us per message, about 6x (the "writer"
+    line of benchmarks/bench_recorder.py, 100,000 raw-frame messages).
 
 The file is plain MCAP, read by `mcap.reader.make_reader`, `@mcap/core`'s
 `McapIndexedReader` (what Foxglove uses) and a port of `mcap doctor`'s checks
