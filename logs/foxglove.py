@@ -1,20 +1,40 @@
-"""Estimates as `foxglove.SceneUpdate`, so a session file opens in Foxglove as a picture.
+"""Estimates as a Foxglove 3D scene: `foxglove.SceneUpdate` on /scene and the swarm frame as
+`foxglove.FrameTransform` on /tf, so a session file opens in Foxglove as a picture.
 
-Foxglove recognises a JSON channel by its schema name; times are {sec, nsec}. One entity
-("swarm", frame "swarm") per estimate: a sphere per robot (UAVs red, UGVs blue) and a label.
-The JSON schema below covers the fields written here (a subset of the published schema).
+Foxglove recognises a JSON channel by its schema name; times are {sec, nsec}. Each scene
+has these entities, all in frame "swarm" (FRAME_ID), placed in "world" by the transform:
+
+- "robots": a sphere per UGV (blue), a cube per UAV (red), each labelled ("7", "UAV 1");
+- "graph": the sensing graph, one line per robot pair ranged within EDGE_TTL_NS;
+- "truth": when truth is known for 3 robots or more, each robot's truth as a small grey
+  sphere, moved onto the estimate by the best rigid motion (the estimate's frame is the
+  solver's own), so the gap between a robot and its ghost is its error;
+- "uncertainty": when per-robot `std_m` is given ((n,) or (n, 2) m, 1 sigma), a flat
+  translucent ellipse of 2 sigma per robot.
+
+The JSON schemas below cover the fields written here (subsets of the published ones);
+tests validate every message against `@foxglove/schemas`' full schemas.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from dcl_gcs.events import Estimate
+from dcl_gcs.metrics import align_rigid
+from logs import schemas as s
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
+TRANSFORM_SCHEMA_NAME = "foxglove.FrameTransform"
 FRAME_ID = "swarm"
+WORLD_FRAME_ID = "world"
 SPHERE_M = 0.04
+TRUTH_SPHERE_M = 0.025
+EDGE_TTL_NS = 2_000_000_000  # a pair ranged within this before the estimate is drawn
 
 _TIME = {
     "type": "object",
@@ -32,92 +52,229 @@ _POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUA
 _COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in ("r", "g", "b", "a")}}
 _ANY_ARRAY = {"type": "array", "items": {"type": "object"}}
 
+
+def _items(props: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "array", "items": {"type": "object", "properties": props}}
+
+
 SCENE_SCHEMA: dict[str, Any] = {
     "title": SCENE_SCHEMA_NAME,
     "description": "An update to the entities displayed in a 3D scene",
     "type": "object",
     "properties": {
         "deletions": _ANY_ARRAY,
-        "entities": {
-            "type": "array",
-            "items": {
-                "type": "object",
-                "properties": {
-                    "timestamp": _TIME,
-                    "frame_id": {"type": "string"},
-                    "id": {"type": "string"},
-                    "lifetime": _TIME,
-                    "frame_locked": {"type": "boolean"},
-                    "metadata": _ANY_ARRAY,
-                    "arrows": _ANY_ARRAY,
-                    "cubes": _ANY_ARRAY,
-                    "spheres": {
-                        "type": "array",
-                        "items": {
-                            "type": "object",
-                            "properties": {"pose": _POSE, "size": _VEC3, "color": _COLOR},
-                        },
-                    },
-                    "cylinders": _ANY_ARRAY,
-                    "lines": _ANY_ARRAY,
-                    "triangles": _ANY_ARRAY,
-                    "texts": _ANY_ARRAY,
-                    "models": _ANY_ARRAY,
-                },
-            },
-        },
+        "entities": _items(
+            {
+                "timestamp": _TIME,
+                "frame_id": {"type": "string"},
+                "id": {"type": "string"},
+                "lifetime": _TIME,
+                "frame_locked": {"type": "boolean"},
+                "metadata": _ANY_ARRAY,
+                "arrows": _ANY_ARRAY,
+                "cubes": _items({"pose": _POSE, "size": _VEC3, "color": _COLOR}),
+                "spheres": _items({"pose": _POSE, "size": _VEC3, "color": _COLOR}),
+                "cylinders": _items(
+                    {
+                        "pose": _POSE,
+                        "size": _VEC3,
+                        "bottom_scale": {"type": "number"},
+                        "top_scale": {"type": "number"},
+                        "color": _COLOR,
+                    }
+                ),
+                "lines": _items(
+                    {
+                        "type": {"type": "integer"},
+                        "pose": _POSE,
+                        "thickness": {"type": "number"},
+                        "scale_invariant": {"type": "boolean"},
+                        "points": {"type": "array", "items": _VEC3},
+                        "color": _COLOR,
+                        "colors": _ANY_ARRAY,
+                        "indices": {"type": "array", "items": {"type": "integer"}},
+                    }
+                ),
+                "triangles": _ANY_ARRAY,
+                "texts": _ANY_ARRAY,
+                "models": _ANY_ARRAY,
+            }
+        ),
     },
+}
+
+TRANSFORM_SCHEMA: dict[str, Any] = {
+    "title": TRANSFORM_SCHEMA_NAME,
+    "description": "A transform between two reference frames in 3D space",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "parent_frame_id": {"type": "string"},
+        "child_frame_id": {"type": "string"},
+        "translation": _VEC3,
+        "rotation": _QUAT,
+    },
+}
+
+CHANNELS: dict[str, tuple[str, dict[str, Any]]] = {
+    s.SCENE: (SCENE_SCHEMA_NAME, SCENE_SCHEMA),
+    s.TRANSFORMS: (TRANSFORM_SCHEMA_NAME, TRANSFORM_SCHEMA),
 }
 
 _UGV = {"r": 0.12, "g": 0.47, "b": 0.71, "a": 1.0}
 _UAV = {"r": 0.84, "g": 0.15, "b": 0.16, "a": 1.0}
+_EDGE = {"r": 0.6, "g": 0.6, "b": 0.6, "a": 0.6}
+_TRUTH = {"r": 0.5, "g": 0.5, "b": 0.5, "a": 0.7}
+_SIGMA = {"r": 1.0, "g": 0.65, "b": 0.0, "a": 0.25}
+_WHITE = {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0}
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+_FOREVER = {"sec": 0, "nsec": 0}
+
+
+def _stamp(t_ns: int) -> dict[str, int]:
+    return {"sec": int(t_ns // 1_000_000_000), "nsec": int(t_ns % 1_000_000_000)}
+
+
+def _point(x: float, y: float, z: float = 0.0) -> dict[str, float]:
+    return {"x": float(x), "y": float(y), "z": float(z)}
 
 
 def _pose(x: float, y: float, z: float = 0.0) -> dict[str, Any]:
-    return {"position": {"x": float(x), "y": float(y), "z": z}, "orientation": _IDENTITY}
+    return {"position": _point(x, y, z), "orientation": _IDENTITY}
 
 
-def scene_update(est: Estimate) -> dict[str, Any]:
-    """The SceneUpdate message (a dict) for one estimate."""
-    stamp = {"sec": int(est.t_ns // 1_000_000_000), "nsec": int(est.t_ns % 1_000_000_000)}
+def _entity(t_ns: int, eid: str, **prims: list[dict[str, Any]]) -> dict[str, Any]:
+    entity: dict[str, Any] = {
+        "timestamp": _stamp(t_ns),
+        "frame_id": FRAME_ID,
+        "id": eid,
+        "lifetime": _FOREVER,
+        "frame_locked": False,
+        "metadata": [],
+    }
+    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts"):
+        entity[kind] = prims.get(kind, [])
+    entity["models"] = []
+    return entity
+
+
+def _robots(est: Estimate) -> dict[str, Any]:
     uav = set(est.uav_ids)
-    size = {"x": SPHERE_M, "y": SPHERE_M, "z": SPHERE_M}
-    spheres = []
-    texts = []
+    size = _point(SPHERE_M, SPHERE_M, SPHERE_M)
+    spheres: list[dict[str, Any]] = []
+    cubes: list[dict[str, Any]] = []
+    texts: list[dict[str, Any]] = []
     for rid, (x, y) in zip(est.robot_ids, est.position_m, strict=True):
-        spheres.append({"pose": _pose(x, y), "size": size, "color": _UAV if rid in uav else _UGV})
+        shape = {"pose": _pose(x, y), "size": size, "color": _UAV if rid in uav else _UGV}
+        (cubes if rid in uav else spheres).append(shape)
         texts.append(
             {
                 "pose": _pose(x, y, SPHERE_M),
                 "billboard": True,
                 "font_size": 12.0,
                 "scale_invariant": True,
-                "color": {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0},
-                "text": str(rid),
+                "color": _WHITE,
+                "text": f"UAV {rid}" if rid in uav else str(rid),
             }
         )
-    entity = {
-        "timestamp": stamp,
-        "frame_id": FRAME_ID,
-        "id": "swarm",
-        "lifetime": {"sec": 0, "nsec": 0},
-        "frame_locked": False,
-        "metadata": [
-            {"key": "method", "value": est.method},
-            {"key": "tick", "value": str(est.tick)},
-        ],
-        "arrows": [],
-        "cubes": [],
-        "spheres": spheres,
-        "cylinders": [],
-        "lines": [],
-        "triangles": [],
-        "texts": texts,
-        "models": [],
+    entity = _entity(est.t_ns, "robots", spheres=spheres, cubes=cubes, texts=texts)
+    entity["metadata"] = [
+        {"key": "method", "value": est.method},
+        {"key": "tick", "value": str(est.tick)},
+        {"key": "residual_m", "value": repr(float(est.residual_m))},
+    ]
+    return entity
+
+
+def _graph(est: Estimate, edges: Mapping[tuple[int, int], int]) -> dict[str, Any]:
+    index = {rid: k for k, rid in enumerate(est.robot_ids)}
+    pos = est.position_m
+    points = []
+    oldest = est.t_ns - EDGE_TTL_NS
+    for (a, b), t in sorted(edges.items()):
+        ia, ib = index.get(a), index.get(b)
+        if ia is None or ib is None or t < oldest:
+            continue  # a robot the estimate does not hold, or not ranged lately
+        points += [_point(*pos[ia]), _point(*pos[ib])]
+    line = {
+        "type": 2,  # LINE_LIST: segments 0-1, 2-3, ...
+        "pose": _pose(0.0, 0.0),
+        "thickness": 1.5,
+        "scale_invariant": True,
+        "points": points,
+        "color": _EDGE,
+        "colors": [],
+        "indices": [],
     }
-    return {"deletions": [], "entities": [entity]}
+    return _entity(est.t_ns, "graph", lines=[line] if points else [])
 
 
-def encode_scene(est: Estimate) -> bytes:
-    return json.dumps(scene_update(est)).encode()
+def _truth(est: Estimate, truth: Mapping[int, tuple[float, float]]) -> dict[str, Any] | None:
+    common = [k for k, rid in enumerate(est.robot_ids) if rid in truth]
+    if len(common) < 3:
+        return None
+    t = np.array([truth[est.robot_ids[k]] for k in common], dtype=np.float64)
+    placed = align_rigid(est.position_m[common], t)  # truth moved onto the estimate
+    size = _point(TRUTH_SPHERE_M, TRUTH_SPHERE_M, TRUTH_SPHERE_M)
+    spheres = [{"pose": _pose(x, y), "size": size, "color": _TRUTH} for x, y in placed]
+    return _entity(est.t_ns, "truth", spheres=spheres)
+
+
+def _uncertainty(est: Estimate, std_m: np.ndarray) -> dict[str, Any]:
+    n = len(est.robot_ids)
+    sd = np.asarray(std_m, dtype=np.float64)
+    sd = np.repeat(sd.reshape(n, 1), 2, axis=1) if sd.shape == (n,) else sd.reshape(n, 2)
+    cylinders = [
+        {
+            "pose": _pose(x, y),
+            "size": _point(4 * sx, 4 * sy, 0.002),  # diameter 2 x 2 sigma
+            "bottom_scale": 1.0,
+            "top_scale": 1.0,
+            "color": _SIGMA,
+        }
+        for (x, y), (sx, sy) in zip(est.position_m, sd, strict=True)
+        if np.isfinite(sx) and np.isfinite(sy)
+    ]
+    return _entity(est.t_ns, "uncertainty", cylinders=cylinders)
+
+
+def scene_update(
+    est: Estimate,
+    edges: Mapping[tuple[int, int], int] | None = None,
+    truth: Mapping[int, tuple[float, float]] | None = None,
+    std_m: np.ndarray | None = None,
+) -> dict[str, Any]:
+    """The SceneUpdate message (a dict) for one estimate. edges: (id, id) -> newest range
+    time (ns), each pair once; truth: id -> (x_m, y_m) in the truth frame; std_m: (n,) or (n, 2), 1 sigma."""
+    entities = [_robots(est), _graph(est, edges or {})]
+    t = _truth(est, truth) if truth else None
+    if t is not None:
+        entities.append(t)
+    if std_m is not None:
+        entities.append(_uncertainty(est, std_m))
+    return {"deletions": [], "entities": entities}
+
+
+def frame_transform(t_ns: int) -> dict[str, Any]:
+    """The FrameTransform placing the swarm frame in the world frame (identity: the swarm
+    frame is the estimate's own; a gauge-fixed frame would set it here)."""
+    return {
+        "timestamp": _stamp(t_ns),
+        "parent_frame_id": WORLD_FRAME_ID,
+        "child_frame_id": FRAME_ID,
+        "translation": _point(0.0, 0.0),
+        "rotation": _IDENTITY,
+    }
+
+
+def encode_scene(
+    est: Estimate,
+    edges: Mapping[tuple[int, int], int] | None = None,
+    truth: Mapping[int, tuple[float, float]] | None = None,
+    std_m: np.ndarray | None = None,
+) -> bytes:
+    return json.dumps(scene_update(est, edges, truth, std_m)).encode()
+
+
+def encode_transform(t_ns: int) -> bytes:
+    return json.dumps(frame_transform(t_ns)).encode()

@@ -22,18 +22,20 @@ import platform
 import struct
 import threading
 from collections import deque
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from itertools import groupby
 from operator import attrgetter
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
+import numpy as np
+
 from dcl_gcs import __version__
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from logs import foxglove
 from logs import schemas as s
-from logs.foxglove import SCENE_SCHEMA, SCENE_SCHEMA_NAME, encode_scene
 from logs.mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
@@ -90,6 +92,13 @@ class _Ready(NamedTuple):
     data: bytes
 
 
+class _Scene(NamedTuple):
+    """An estimate whose scene is drawn when packed (with the ranges and truth before it)."""
+
+    est: Estimate
+    std_m: np.ndarray | None
+
+
 _RECORDABLE = (RangeReport, VehicleSeen, TruthSample)
 
 
@@ -118,6 +127,8 @@ class Recorder:
         self._file: IO[bytes] | None = None
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
+        self._edges: dict[tuple[int, int], int] = {}  # robot pair -> newest range (ns)
+        self._truth: dict[int, tuple[float, float]] = {}
         self._queue: deque[Any] = deque()
         self._put = self._queue.append
         self._stop = threading.Event()
@@ -141,8 +152,9 @@ class Recorder:
         for topic, (name, schema) in s.SCHEMAS.items():
             sid = writer.register_schema(name, "jsonschema", s.schema_bytes(schema))
             self._channels[topic] = writer.register_channel(topic, "json", sid)
-        sid = writer.register_schema(SCENE_SCHEMA_NAME, "jsonschema", s.schema_bytes(SCENE_SCHEMA))
-        self._channels[s.SCENE] = writer.register_channel(s.SCENE, "json", sid)
+        for topic, (name, schema) in foxglove.CHANNELS.items():
+            sid = writer.register_schema(name, "jsonschema", s.schema_bytes(schema))
+            self._channels[topic] = writer.register_channel(topic, "json", sid)
         self._writer = writer
         self._file.flush()  # header, metadata, schemas and channels reach the OS at once
         self._bytes = self._file.tell()
@@ -213,10 +225,16 @@ class Recorder:
         """An operator action (reconfigure, reset) and the engine config after it."""
         self._ready(s.CONTROL, t_ns, s.encode_control(t_ns, action, config))
 
-    def estimate(self, est: Estimate) -> None:
-        """An estimate: /estimates (exact, JSON) and /scene (foxglove.SceneUpdate)."""
+    def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None:
+        """An estimate: /estimates (exact, JSON), /scene (foxglove.SceneUpdate: robots, the
+        sensing graph and truth as recorded before it; ellipses if `std_m`, (n,) or (n, 2)
+        m, is given) and /tf (foxglove.FrameTransform)."""
         self._ready(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
-        self._ready(s.SCENE, est.t_ns, encode_scene(est))
+        if self._writer is None:
+            self._drop()
+            return
+        snapshot = replace(est, position_m=np.array(est.position_m, dtype=np.float64))
+        self._put(_Scene(snapshot, None if std_m is None else np.array(std_m, dtype=np.float64)))
 
     def stats(self, t_ns: int, stats: dict[str, Any]) -> None:
         """Vehicle and link statistics (a JSON-ready dict)."""
@@ -249,7 +267,7 @@ class Recorder:
         """Append `items` in order as messages (sequence = call order); consecutive raw
         frames and a datagram's RangeReports go in one batch."""
         raw_cid, ranges_cid = self._channels[s.RAW], self._channels[s.RANGES]
-        encode_raw, encode_batch = s.encode_raw, s.encode_range_batch
+        encode_raw = s.encode_raw
         before = w.message_count
         try:
             for kind, group in groupby(items, type):
@@ -257,13 +275,10 @@ class Recorder:
                     if kind is tuple:
                         w.append(raw_cid, ((t, encode_raw(t, link, d)) for t, link, d in group))
                     elif kind is RangeReport:
-                        w.append(
-                            ranges_cid,
-                            (
-                                (t, encode_batch(t, link, list(batch)))
-                                for (t, link), batch in groupby(group, _DATAGRAM)
-                            ),
-                        )
+                        w.append(ranges_cid, self._range_batches(group))
+                    elif kind is _Scene:
+                        for item in group:
+                            self._pack_scene(w, item)
                     else:
                         for item in group:
                             topic, t, p = self._encode_other(item)
@@ -275,6 +290,25 @@ class Recorder:
         finally:
             self._messages += w.message_count - before
 
+    def _range_batches(self, reports: Iterable[RangeReport]) -> Iterator[tuple[int, bytes]]:
+        """One /ranges message per datagram; notes each pair for the scene's graph."""
+        edges, encode = self._edges, s.encode_range_batch
+        for (t, link), batch in groupby(reports, _DATAGRAM):
+            group = list(batch)
+            for r in group:
+                a, b = r.source_id, r.target_id
+                edges[(a, b) if a < b else (b, a)] = t
+            yield t, encode(t, link, group)
+
+    def _pack_scene(self, w: McapChunkWriter, item: _Scene) -> None:
+        est = item.est
+        oldest = est.t_ns - foxglove.EDGE_TTL_NS
+        if len(self._edges) > 4 * len(est.robot_ids) ** 2 + 64:  # prune stale pairs
+            self._edges = {k: t for k, t in self._edges.items() if t >= oldest}
+        scene = foxglove.encode_scene(est, self._edges, self._truth, item.std_m)
+        w.add_message(self._channels[s.SCENE], est.t_ns, scene)
+        w.add_message(self._channels[s.TRANSFORMS], est.t_ns, foxglove.encode_transform(est.t_ns))
+
     def _encode_other(self, item: Any) -> tuple[str, int, bytes]:
         if isinstance(item, _Ready):
             return item.topic, item.t_ns, item.data
@@ -283,6 +317,7 @@ class Recorder:
         if isinstance(item, VehicleSeen):
             return s.VEHICLES, item.t_ns, s.encode_vehicle(item)
         if isinstance(item, TruthSample):
+            self._truth[item.robot_id] = (item.x_m, item.y_m)
             return s.TRUTH, item.t_ns, s.encode_truth(item)
         raise TypeError(f"not a recordable value: {type(item).__name__}")
 

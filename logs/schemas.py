@@ -45,6 +45,7 @@ CONTROL = "/control"
 ESTIMATES = "/estimates"
 STATS = "/stats"
 SCENE = "/scene"
+TRANSFORMS = "/tf"
 
 # one range report inside a /ranges batch: source_id, target_id (int32), range_m, std_m (float64)
 RANGE_RECORD = struct.Struct("<iidd")

@@ -37,6 +37,7 @@ def record_small_session(path: Path, seed: int = 0, frames: int = 200) -> dict[s
             "/control",
             "/estimates",
             "/scene",
+            "/tf",
             "/stats",
         ],
         0,
@@ -64,6 +65,7 @@ def record_small_session(path: Path, seed: int = 0, frames: int = 200) -> dict[s
                 counts["/ticks"] += 1
                 counts["/estimates"] += 1
                 counts["/scene"] += 1
+                counts["/tf"] += 1
                 counts["/stats"] += 1
                 rec.flush()  # one chunk per tick, as the 1 s flush does in a live session
     return counts

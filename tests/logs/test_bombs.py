@@ -4,7 +4,6 @@ keeps the messages before the bomb and names the chunk's offset."""
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import subprocess
@@ -14,15 +13,13 @@ from pathlib import Path
 import lz4.frame
 import pytest
 
-from logs import schemas as s
+from bridges.emulator import EmulatorConfig
+from dcl_gcs.app.synthetic import run_synthetic
 from logs.mcap_walk import MAX_CHUNK_BYTES
-from logs.mcap_writer import McapChunkWriter
 from logs.reader import open_session
 
 ROOT = Path(__file__).resolve().parents[2]
-DCL_GCS = Path(sys.executable).parent / "dcl-gcs"
 PEAK_LIMIT_MB = 200
-GOOD_MESSAGES = 20
 
 
 def zstd_rle_frame(size: int) -> bytes:
@@ -59,16 +56,21 @@ def chunk_record(declared: int, compression: str, records: bytes) -> bytes:
     return struct.pack("<BQ", 0x06, len(body)) + body
 
 
-def write_bomb(path: Path, bomb: bytes) -> None:
-    """GOOD_MESSAGES valid /ticks messages in a normal chunk, then `bomb` (no footer)."""
-    with open(path, "wb") as f:
-        w = McapChunkWriter(f, library="bomb")
-        sid = w.register_schema("dcl.Tick", "jsonschema", b"{}")
-        cid = w.register_channel(s.TICKS, "json", sid)
-        for k in range(GOOD_MESSAGES):
-            w.add_message(cid, 1000 + k, s.encode_tick(1000 + k, 5))
-        w.end_chunk()
-        f.write(bomb)
+def data_section(path: Path) -> bytes:
+    """The file up to its DataEnd record: magic, header, metadata, schemas, chunks."""
+    data = path.read_bytes()
+    pos = 8
+    while data[pos] != 0x0F:
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    return data[:pos]
+
+
+@pytest.fixture(scope="module")
+def session_head(tmp_path_factory) -> tuple[bytes, int]:
+    """A real short recording's data section, and its message count."""
+    path = tmp_path_factory.mktemp("real") / "real.mcap"
+    run_synthetic(EmulatorConfig(robots=4, seed=2), 3.0, record_to=path)
+    return data_section(path), sum(1 for _ in open_session(path).messages())
 
 
 BOMBS = {
@@ -84,32 +86,56 @@ BOMBS = {
 
 
 @pytest.fixture(scope="module", params=sorted(BOMBS))
-def bomb_file(request, tmp_path_factory) -> tuple[str, Path]:
+def bomb_file(request, tmp_path_factory, session_head) -> tuple[str, Path, int]:
+    """A real recording cut after its chunks, then the bomb (as a killed writer leaves
+    it); the number of good messages before the bomb."""
+    head, good = session_head
     path = tmp_path_factory.mktemp("bombs") / f"{request.param}.mcap"
-    write_bomb(path, BOMBS[request.param]())
-    return request.param, path
+    path.write_bytes(head + BOMBS[request.param]())
+    return request.param, path, good
+
+
+# The CLI run in a child that writes its own peak RSS (VmHWM) at exit. Not ru_maxrss: a
+# forked child inherits the parent's high-water mark (here pytest's), exec does not reset it.
+_MEASURED_CLI = """
+import atexit, os, sys
+def peak():
+    with open("/proc/self/status") as f:
+        kb = next(line.split()[1] for line in f if line.startswith("VmHWM"))
+    with open(os.environ["PEAK_FILE"], "w") as out:
+        out.write(kb)
+atexit.register(peak)
+sys.argv = ["dcl-gcs", *sys.argv[1:]]
+from dcl_gcs.app.main import main
+sys.exit(main())
+"""
 
 
 def run_measured(args: list[str], cwd: Path) -> tuple[int, str, float]:
-    """Run a command; (exit code, stdout + stderr, peak RSS of the child in MB)."""
-    out = cwd / "out.txt"
-    with open(out, "wb") as f:
-        proc = subprocess.Popen(args, stdout=f, stderr=subprocess.STDOUT, cwd=cwd)
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-    return proc.returncode, out.read_text(errors="replace"), usage.ru_maxrss / 1024
+    """`dcl-gcs ARGS` in a child; (exit code, stdout + stderr, its peak RSS in MB)."""
+    peak = cwd / "peak_kb.txt"
+    proc = subprocess.run(
+        [sys.executable, "-c", _MEASURED_CLI, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        cwd=cwd,
+        env={**os.environ, "PEAK_FILE": str(peak)},
+        timeout=300,
+        check=False,
+    )
+    return proc.returncode, proc.stdout.decode(errors="replace"), int(peak.read_text()) / 1024
 
 
 def test_bomb_files_are_small(bomb_file):
-    name, path = bomb_file
-    assert path.stat().st_size < (3 << 20 if name.startswith("lz4") else 100_000)
+    name, path, _ = bomb_file
+    assert path.stat().st_size < (3 << 20 if name.startswith("lz4") else 200_000)
 
 
 def test_the_walk_keeps_what_comes_before_and_names_the_chunk(bomb_file):
-    _, path = bomb_file
+    _, path, good = bomb_file
     log = open_session(path)
     got = list(log.messages())
-    assert len(got) == GOOD_MESSAGES
+    assert len(got) == good > 100
     assert log.truncated
     assert log.damage is not None and "chunk at offset" in log.damage
 
@@ -126,15 +152,14 @@ def test_the_walk_keeps_what_comes_before_and_names_the_chunk(bomb_file):
     ids=lambda c: " ".join(c[:2]),
 )
 def test_every_reader_stays_under_200_mb(bomb_file, command, tmp_path):
-    _, path = bomb_file
-    args = [str(DCL_GCS), *(a.format(f=path, d=tmp_path) for a in command)]
+    _, path, good = bomb_file
+    args = [a.format(f=path, d=tmp_path) for a in command]
     rc, text, peak_mb = run_measured(args, tmp_path)
-    assert peak_mb < PEAK_LIMIT_MB, f"{args[1:3]} peaked at {peak_mb:.0f} MB"
+    assert peak_mb < PEAK_LIMIT_MB, f"{args[:2]} peaked at {peak_mb:.0f} MB"
     assert "Traceback" not in text
     assert rc in (0, 1, 2), text
-    if command[0] == "logs":
-        assert "chunk at offset" in text, text
+    assert "chunk at offset" in text, text
     if command[1] == "recover":
         salvaged = open_session(tmp_path / "salvaged.mcap")
-        assert sum(1 for _ in salvaged.messages()) == GOOD_MESSAGES
-        assert json.dumps(salvaged.metadata)  # a finished, readable file
+        assert sum(1 for _ in salvaged.messages()) == good
+        assert salvaged.complete

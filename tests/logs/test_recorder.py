@@ -34,6 +34,7 @@ def test_plain_mcap_reader_sees_channels_schemas_and_counts(small_session):
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         chunks = summary.chunk_indexes
     assert schema_of["/scene"] == "foxglove.SceneUpdate"
+    assert schema_of["/tf"] == "foxglove.FrameTransform"
     assert schema_of["/estimates"] == "dcl_gcs.Estimate"
     assert schema_of["/mavlink/raw"] == "dcl_gcs.RawFrame"
     assert set(schema_of) == set(counts)
