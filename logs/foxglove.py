@@ -136,7 +136,8 @@ def _stamp(t_ns: int) -> dict[str, int]:
 
 
 def _point(x: float, y: float, z: float = 0.0) -> dict[str, float]:
-    return {"x": float(x), "y": float(y), "z": float(z)}
+    """A Vector3 rounded to 0.1 mm (a picture: /estimates holds the exact values)."""
+    return {"x": round(float(x), 4), "y": round(float(y), 4), "z": round(float(z), 4)}
 
 
 def _pose(x: float, y: float, z: float = 0.0) -> dict[str, Any]:
