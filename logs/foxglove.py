@@ -188,26 +188,25 @@ def _robots(est: Estimate) -> dict[str, Any]:
 
 
 def _graph(est: Estimate, edges: Mapping[tuple[int, int], int]) -> dict[str, Any]:
+    """One LINE_LIST over the robots' positions, pairs given as indices (no repeated points)."""
     index = {rid: k for k, rid in enumerate(est.robot_ids)}
-    pos = est.position_m
-    points = []
     oldest = est.t_ns - EDGE_TTL_NS
+    indices: list[int] = []
     for (a, b), t in sorted(edges.items()):
         ia, ib = index.get(a), index.get(b)
-        if ia is None or ib is None or t < oldest:
-            continue  # a robot the estimate does not hold, or not ranged lately
-        points += [_point(*pos[ia]), _point(*pos[ib])]
+        if ia is not None and ib is not None and t >= oldest:  # known robots, ranged lately
+            indices += (ia, ib)
     line = {
-        "type": 2,  # LINE_LIST: segments 0-1, 2-3, ...
+        "type": 2,  # LINE_LIST: segments points[indices[0]]-points[indices[1]], ...
         "pose": _pose(0.0, 0.0),
         "thickness": 1.5,
         "scale_invariant": True,
-        "points": points,
+        "points": [_point(x, y) for x, y in est.position_m],
         "color": _EDGE,
         "colors": [],
-        "indices": [],
+        "indices": indices,
     }
-    return _entity(est.t_ns, "graph", lines=[line] if points else [])
+    return _entity(est.t_ns, "graph", lines=[line] if indices else [])
 
 
 def _truth(est: Estimate, truth: Mapping[int, tuple[float, float]]) -> dict[str, Any] | None:

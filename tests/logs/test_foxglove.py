@@ -71,7 +71,8 @@ def test_the_live_scene_shows_robots_graph_and_truth(live):
     labels = sorted(t["text"] for t in robots["texts"])
     assert sum(label.startswith("UAV ") for label in labels) == 1 and len(labels) == 9
     (line,) = entities["graph"]["lines"]
-    assert line["type"] == 2 and len(line["points"]) >= 2 * 8  # a connected graph of 9
+    assert line["type"] == 2 and len(line["points"]) == 9
+    assert len(line["indices"]) >= 2 * 8  # a connected graph of 9 has 8 edges or more
     assert len(entities["truth"]["spheres"]) == 9
     assert {e["frame_id"] for e in entities.values()} == {foxglove.FRAME_ID}
     _, tf = recorded(live, s.TRANSFORMS)[-1]
@@ -108,7 +109,7 @@ def test_uncertainty_ellipses_when_std_is_given(official, std):
     first = ellipses[0]["size"]
     sx, sy = np.broadcast_to(std.reshape(4, -1)[0], (2,))
     assert (first["x"], first["y"]) == pytest.approx((4 * sx, 4 * sy))
-    assert len(entities["graph"]["lines"][0]["points"]) == 4  # two fresh edges
+    assert entities["graph"]["lines"][0]["indices"] == [0, 1, 1, 2]  # two fresh edges
     assert len(entities["truth"]["spheres"]) == 3
     assert entities["robots"]["timestamp"] == {"sec": 1_700_000_000, "nsec": 123_456_789}
 
