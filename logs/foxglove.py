@@ -278,3 +278,29 @@ def encode_scene(
 
 def encode_transform(t_ns: int) -> bytes:
     return json.dumps(frame_transform(t_ns)).encode()
+
+
+class SceneState:
+    """What a scene draws besides the estimate: the robot pairs ranged lately and each
+    robot's newest truth, fed in session order (the recorder and the live server each
+    keep one)."""
+
+    def __init__(self) -> None:
+        self.edges: dict[tuple[int, int], int] = {}  # (low id, high id) -> newest range, ns
+        self.truth: dict[int, tuple[float, float]] = {}
+
+    def note_range(self, t_ns: int, a: int, b: int) -> None:
+        self.edges[(a, b) if a < b else (b, a)] = t_ns
+
+    def note_truth(self, robot_id: int, x_m: float, y_m: float) -> None:
+        self.truth[robot_id] = (x_m, y_m)
+
+    def messages(self, est: Estimate, std_m: np.ndarray | None = None) -> list[tuple[str, bytes]]:
+        """(topic, JSON) of the /scene and /tf messages for `est` (stale pairs pruned)."""
+        if len(self.edges) > 4 * len(est.robot_ids) ** 2 + 64:
+            oldest = est.t_ns - EDGE_TTL_NS
+            self.edges = {k: t for k, t in self.edges.items() if t >= oldest}
+        return [
+            (s.SCENE, encode_scene(est, self.edges, self.truth, std_m)),
+            (s.TRANSFORMS, encode_transform(est.t_ns)),
+        ]

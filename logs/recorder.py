@@ -127,8 +127,7 @@ class Recorder:
         self._file: IO[bytes] | None = None
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
-        self._edges: dict[tuple[int, int], int] = {}  # robot pair -> newest range (ns)
-        self._truth: dict[int, tuple[float, float]] = {}
+        self._scene = foxglove.SceneState()
         self._queue: deque[Any] = deque()
         self._put = self._queue.append
         self._stop = threading.Event()
@@ -292,22 +291,16 @@ class Recorder:
 
     def _range_batches(self, reports: Iterable[RangeReport]) -> Iterator[tuple[int, bytes]]:
         """One /ranges message per datagram; notes each pair for the scene's graph."""
-        edges, encode = self._edges, s.encode_range_batch
+        note, encode = self._scene.note_range, s.encode_range_batch
         for (t, link), batch in groupby(reports, _DATAGRAM):
             group = list(batch)
             for r in group:
-                a, b = r.source_id, r.target_id
-                edges[(a, b) if a < b else (b, a)] = t
+                note(t, r.source_id, r.target_id)
             yield t, encode(t, link, group)
 
     def _pack_scene(self, w: McapChunkWriter, item: _Scene) -> None:
-        est = item.est
-        oldest = est.t_ns - foxglove.EDGE_TTL_NS
-        if len(self._edges) > 4 * len(est.robot_ids) ** 2 + 64:  # prune stale pairs
-            self._edges = {k: t for k, t in self._edges.items() if t >= oldest}
-        scene = foxglove.encode_scene(est, self._edges, self._truth, item.std_m)
-        w.add_message(self._channels[s.SCENE], est.t_ns, scene)
-        w.add_message(self._channels[s.TRANSFORMS], est.t_ns, foxglove.encode_transform(est.t_ns))
+        for topic, data in self._scene.messages(item.est, item.std_m):
+            w.add_message(self._channels[topic], item.est.t_ns, data)
 
     def _encode_other(self, item: Any) -> tuple[str, int, bytes]:
         if isinstance(item, _Ready):
@@ -317,7 +310,7 @@ class Recorder:
         if isinstance(item, VehicleSeen):
             return s.VEHICLES, item.t_ns, s.encode_vehicle(item)
         if isinstance(item, TruthSample):
-            self._truth[item.robot_id] = (item.x_m, item.y_m)
+            self._scene.note_truth(item.robot_id, item.x_m, item.y_m)
             return s.TRUTH, item.t_ns, s.encode_truth(item)
         raise TypeError(f"not a recordable value: {type(item).__name__}")
 
