@@ -7,8 +7,9 @@ Why not `mcap.writer.Writer`:
   - zstd level 1 (about 2x faster than level 3 on this JSON, about 10% larger files);
   - speed: per message it is one `struct.pack` and two bytearray appends, plus two
     integers into the channel's index array, where `Writer` builds a record object and
-    makes several small writes: 1.6 against 9.8 us per message, about 6x (the "writer"
-    line of benchmarks/bench_recorder.py, 100,000 raw-frame messages).
+    makes several small writes: 3.5x to 10x faster per message in four runs on the
+    shared 2-core machine (0.4-1.6 us against 3.1-9.8 us; the "writer" line of
+    benchmarks/bench_recorder.py, 100,000 raw-frame messages).
 
 The file is plain MCAP, read by `mcap.reader.make_reader`, `@mcap/core`'s
 `McapIndexedReader` (what Foxglove uses) and a port of `mcap doctor`'s checks
