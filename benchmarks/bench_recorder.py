@@ -11,6 +11,8 @@
    worst case), as x real time. See bench_replay_read.py for the full replay pipeline.
 4. Writer alone: logs.mcap_writer (with message indexes) against the official
    `mcap.writer.Writer` per message, same payloads.
+5. Foxglove scene at 200 robots: encoding per tick, and the live server's cost per tick
+   with one subscribed client, as a fraction of a 100 ms tick.
 
 Run: .venv/bin/python benchmarks/bench_recorder.py [--seconds 10] [--repeat 5]
 """
@@ -158,6 +160,92 @@ def bench_writer(n: int, directory: Path) -> dict[str, float]:
     }
 
 
+def bench_scene(robots: int, ticks: int = 50) -> dict[str, float]:
+    """Per tick at `robots` robots (random formation, 0.15 m radius, truth known): the
+    Foxglove scene's encoding (SceneState.messages: what the recorder's flush thread pays),
+    and FoxgloveLive.estimate with one subscribed Foxglove-protocol client (what the live
+    server costs the tick), both as a fraction of a 100 ms tick."""
+    import asyncio
+
+    import numpy as np
+    import websockets
+
+    from dcl_gcs.events import Estimate, RangeReport, TruthSample
+    from logs import schemas as s
+    from logs.foxglove import SceneState
+    from logs.foxglove_live import FoxgloveLive
+
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(size=(robots, 2))
+    ids = tuple(range(1, robots + 1))
+    t0 = 1_700_000_000_000_000_000
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    pairs = [(a + 1, b + 1) for a in range(robots) for b in range(a + 1, robots) if d[a, b] < 0.15]
+
+    def ests() -> list[Estimate]:
+        return [
+            Estimate(t0 + k, k, "dcl-sparse", ids, pos + 1e-3 * k, 20, 0.0, len(pairs), t0, (1,))
+            for k in range(ticks)
+        ]
+
+    state = SceneState()
+    for a, b in pairs:
+        state.note_range(t0, a, b)
+    for rid, (x, y) in zip(ids, pos, strict=True):
+        state.note_truth(rid, float(x), float(y))
+    batch = ests()
+    t = time.perf_counter()
+    size = sum(len(data) for est in batch for _, data in state.messages(est))
+    encode_s = (time.perf_counter() - t) / ticks
+
+    live = FoxgloveLive(port=0)
+    for a, b in pairs:
+        live.event(RangeReport(t0, a, b, 0.1, 0.01, "udp:1"))
+    for rid, (x, y) in zip(ids, pos, strict=True):
+        live.event(TruthSample(t0, rid, float(x), float(y)))
+
+    async def subscribed() -> float:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{live.port}", subprotocols=["foxglove.sdk.v1"], max_size=None
+        ) as ws:
+            scene = None
+            while scene is None:
+                msg = json.loads(await ws.recv())
+                if msg["op"] == "advertise":
+                    scene = next((c for c in msg["channels"] if c["topic"] == s.SCENE), None)
+            sub = {"op": "subscribe", "subscriptions": [{"id": 1, "channelId": scene["id"]}]}
+            await ws.send(json.dumps(sub))
+            while True:  # until the subscription is live
+                live.estimate(batch[0])
+                try:
+                    if isinstance(await asyncio.wait_for(ws.recv(), 0.05), bytes):
+                        break
+                except TimeoutError:
+                    continue
+            t = time.perf_counter()
+            for est in batch:
+                live.estimate(est)
+            dt = (time.perf_counter() - t) / ticks
+            got = 0
+            while got < ticks:
+                frame = await asyncio.wait_for(ws.recv(), 10)
+                got += isinstance(frame, bytes)
+            return dt
+
+    try:
+        live_s = asyncio.run(subscribed())
+    finally:
+        live.close()
+    return {
+        "robots": robots,
+        "edges": len(pairs),
+        "scene_bytes": size / ticks,
+        "encode_ms_per_tick": encode_s * 1e3,
+        "live_ms_per_tick": live_s * 1e3,
+        "live_fraction_of_100ms_tick": live_s / 0.1,
+    }
+
+
 def bench_read(seconds: float, directory: Path) -> dict[str, float]:
     """Record a 25-robot 10 Hz session (synthetic frames) and time reading it back."""
     import numpy as np
@@ -212,6 +300,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="emulated seconds of traffic")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--writer-messages", type=int, default=100_000)
+    ap.add_argument("--scene-robots", type=int, default=200)
     args = ap.parse_args()
     frames = typical_frames(args.frames)
     parse_s = min(bench_parse(frames) for _ in range(3))
@@ -219,7 +308,14 @@ def main() -> None:
         svc = bench_service(args.seconds, args.repeat, Path(d))
         read = bench_read(args.seconds, Path(d))
         wr = bench_writer(args.writer_messages, Path(d))
-    out = {"parse_frames_per_s": 1 / parse_s, "service": svc, "read_back": read, "writer": wr}
+    scene = bench_scene(args.scene_robots)
+    out = {
+        "parse_frames_per_s": 1 / parse_s,
+        "service": svc,
+        "read_back": read,
+        "writer": wr,
+        "scene": scene,
+    }
     print(f"pymavlink parse_buffer      {out['parse_frames_per_s']:>10,.0f} frames/s  (reference)")
     print(
         f"Session.on_data, 25 robots  {svc['datagrams']:,} datagrams ({svc['bytes'] / 1e3:,.0f} kB, "
@@ -240,6 +336,12 @@ def main() -> None:
         f"writer per message           {wr['lean_us_per_message']:.2f} us lean (with indexes), "
         f"{wr['official_us_per_message']:.2f} us mcap.writer.Writer: "
         f"official / lean = {wr['official_over_lean']:.2f}"
+    )
+    print(
+        f"Foxglove scene, {scene['robots']} robots  {scene['edges']} edges, "
+        f"{scene['scene_bytes'] / 1e3:.0f} kB: encode {scene['encode_ms_per_tick']:.2f} ms/tick, "
+        f"live server with a client {scene['live_ms_per_tick']:.2f} ms/tick "
+        f"({scene['live_fraction_of_100ms_tick']:.1%} of a 100 ms tick)"
     )
     res = Path(__file__).parent / "results"
     res.mkdir(exist_ok=True)

@@ -129,6 +129,7 @@ _SIGMA = {"r": 1.0, "g": 0.65, "b": 0.0, "a": 0.25}
 _WHITE = {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0}
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 _FOREVER = {"sec": 0, "nsec": 0}
+_COMPACT = (",", ":")
 
 
 def _stamp(t_ns: int) -> dict[str, int]:
@@ -273,11 +274,11 @@ def encode_scene(
     truth: Mapping[int, tuple[float, float]] | None = None,
     std_m: np.ndarray | None = None,
 ) -> bytes:
-    return json.dumps(scene_update(est, edges, truth, std_m)).encode()
+    return json.dumps(scene_update(est, edges, truth, std_m), separators=_COMPACT).encode()
 
 
 def encode_transform(t_ns: int) -> bytes:
-    return json.dumps(frame_transform(t_ns)).encode()
+    return json.dumps(frame_transform(t_ns), separators=_COMPACT).encode()
 
 
 class SceneState:

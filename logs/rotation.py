@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import RangeReport, TruthSample, VehicleSeen
 from logs.recorder import Recorder, RecorderHealth, session_path
 
 log = logging.getLogger(__name__)
@@ -113,7 +113,7 @@ class RotatingRecorder:
 
     raw_frame: Callable[[int, str, bytes], None]
     event: Callable[[RangeReport | VehicleSeen | TruthSample], None]
-    estimate: Callable[[Estimate], None]
+    estimate: Callable[..., None]  # (est, std_m=None)
     stats: Callable[[int, dict[str, Any]], None]
 
     def __init__(
