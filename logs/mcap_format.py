@@ -20,7 +20,6 @@ OP_CHUNK = int(Opcode.CHUNK)
 OP_MESSAGE_INDEX = int(Opcode.MESSAGE_INDEX)
 OP_CHUNK_INDEX = int(Opcode.CHUNK_INDEX)
 OP_DATA_END = int(Opcode.DATA_END)
-OP_MAX = max(int(op) for op in Opcode)  # higher opcodes are reserved: readers skip them
 
 RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time

@@ -30,7 +30,6 @@ from logs.mcap_format import (
     OP_CHUNK,
     OP_DATA_END,
     OP_FOOTER,
-    OP_MAX,
     OP_MESSAGE,
     OP_SCHEMA,
     RECORD_HEAD,
@@ -48,6 +47,7 @@ __all__ = [
 
 MAX_CHUNK_BYTES = 32 << 20  # uncompressed bytes a chunk may declare (a reader holds one chunk)
 
+_YIELDING = frozenset((OP_CHUNK, OP_MESSAGE, OP_SCHEMA, OP_CHANNEL))  # records read here
 _HEAD = RECORD_HEAD
 _U64 = struct.Struct("<Q")
 _U32 = struct.Struct("<I")
@@ -176,7 +176,7 @@ def walk(
         if op in (OP_DATA_END, OP_FOOTER):
             yield (OP_DATA_END,)
             return
-        if op > OP_MAX and pos <= size:  # an unknown record: skip it
+        if op not in _YIELDING and pos <= size:  # index, metadata, unknown...: skip it
             f.seek(length, 1)
             continue
         body = f.read(length)

@@ -80,8 +80,8 @@ def software_metadata() -> dict[str, str]:
 
 def metadata_text(value: Any) -> str:
     """A metadata value as text: a str as it is, anything else as JSON (None -> "null",
-    True -> "true", a dict -> its JSON object). TypeError if it is not JSON-able."""
-    return value if isinstance(value, str) else json.dumps(value)
+    True -> "true", a dict -> its JSON object; numpy values and dataclasses as in stats)."""
+    return value if isinstance(value, str) else json.dumps(value, default=s.jsonable)
 
 
 class _Ready(NamedTuple):

@@ -251,7 +251,7 @@ def encode_tick(t_ns: int, iterations: int) -> bytes:
 
 def encode_control(t_ns: int, action: str, config: dict[str, Any]) -> bytes:
     return json.dumps(
-        {"t_ns": int(t_ns), "action": str(action), "config": config}, default=_jsonable
+        {"t_ns": int(t_ns), "action": str(action), "config": config}, default=jsonable
     ).encode()
 
 
@@ -276,10 +276,10 @@ def encode_estimate(est: Estimate) -> bytes:
 
 
 def encode_stats(t_ns: int, stats: dict[str, Any]) -> bytes:
-    return json.dumps({"t_ns": int(t_ns), "stats": stats}, default=_jsonable).encode()
+    return json.dumps({"t_ns": int(t_ns), "stats": stats}, default=jsonable).encode()
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     """numpy scalars/arrays, tuples of dataclass fields and the like, for config and stats."""
     if isinstance(obj, np.generic):
         return obj.item()

@@ -162,6 +162,7 @@ def test_metadata_values_are_json_not_python_repr(tmp_path):
     meta = {
         "replay": {"source": "a.mcap", "overrides": {"alpha": 0.5, "methods": ["dcl-mds"]}},
         "engine": {"method": "dcl-sparse", "seed": None, "fixed": True, "radius_m": 0.4},
+        "numpy": {"n": np.int64(3), "xy": np.array([0.5, 1.0])},
     }
     with Recorder(path, meta):
         pass
@@ -174,4 +175,5 @@ def test_metadata_values_are_json_not_python_repr(tmp_path):
         "fixed": "true",
         "radius_m": "0.4",
     }
+    assert got["numpy"] == {"n": "3", "xy": "[0.5, 1.0]"}
     assert summarize(path).methods == ("dcl-sparse",)
