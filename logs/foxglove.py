@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 
 from dcl_gcs.events import Estimate
-from dcl_gcs.metrics import align_rigid
 from logs import schemas as s
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
@@ -214,6 +213,8 @@ def _truth(est: Estimate, truth: Mapping[int, tuple[float, float]]) -> dict[str,
     common = [k for k, rid in enumerate(est.robot_ids) if rid in truth]
     if len(common) < 3:
         return None
+    from dcl_gcs.metrics import align_rigid  # lazy: it pulls in scipy (dcl_gcs.graph)
+
     t = np.array([truth[est.robot_ids[k]] for k in common], dtype=np.float64)
     placed = align_rigid(est.position_m[common], t)  # truth moved onto the estimate
     size = _point(TRUTH_SPHERE_M, TRUTH_SPHERE_M, TRUTH_SPHERE_M)
