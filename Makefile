@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast lint typecheck pytest bench browser promtool clean
+.PHONY: setup demo test test-fast lint typecheck pytest bench debian-tools node-tools clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -18,19 +18,25 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/dcl-gcs demo
 
-## Debian's Chromium for the browser tests (no browser download works here).
-browser:
-	@if [ ! -x /usr/bin/chromium ]; then \
-	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
-	  else echo "browser tests need Debian's chromium: sudo apt-get install chromium"; fi; \
+## Debian's packages the tests run: chromium (browser tests; no browser download works here)
+## and prometheus (promtool checks /metrics). One apt-get update, only for what is missing.
+debian-tools:
+	@missing=""; \
+	[ -x /usr/bin/chromium ] || missing="$$missing chromium"; \
+	command -v promtool >/dev/null || missing="$$missing prometheus"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  else echo "the tests need Debian's$$missing: sudo apt-get install$$missing"; fi; \
 	fi
 
-## Debian's promtool (package prometheus) for the /metrics exposition test.
-promtool:
-	@if ! command -v promtool >/dev/null; then \
-	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends prometheus >/dev/null; \
-	  else echo "the metrics test needs Debian's promtool: sudo apt-get install prometheus"; fi; \
-	fi
+## npm readers the MCAP tests run (tests/js: @mcap/core, @foxglove/schemas), when node exists.
+NODE_STAMP := tests/js/node_modules/.installed
+$(NODE_STAMP): tests/js/package.json tests/js/package-lock.json
+	cd tests/js && npm ci --no-audit --no-fund --loglevel=error && touch .installed-tmp && mv .installed-tmp node_modules/.installed
+
+node-tools:
+	@if command -v npm >/dev/null 2>&1; then $(MAKE) --no-print-directory $(NODE_STAMP); \
+	else echo "MCAP reader tests need node and npm: sudo apt-get install nodejs npm"; fi
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -40,14 +46,14 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 ## Every test, slow end-to-end ones included. pytest's exit 5 (no tests ran) is a failure.
-pytest: $(STAMP) browser promtool
+pytest: $(STAMP) debian-tools node-tools
 	$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 
 test: lint typecheck pytest
 
 ## The quick loop: no slow end-to-end tests.
-test-fast: $(STAMP)
+test-fast: $(STAMP) node-tools
 	$(BIN)/python -m pytest -m 'not slow' -q
 
 bench: $(STAMP)

@@ -15,31 +15,33 @@ the data when only the process dies).
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import platform
 import struct
 import threading
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from itertools import groupby
 from operator import attrgetter
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
+import numpy as np
+
 from dcl_gcs import __version__
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from logs import foxglove
 from logs import schemas as s
-from logs.foxglove import SCENE_SCHEMA, SCENE_SCHEMA_NAME, encode_scene
-from logs.mcap_writer import MESSAGE_HEAD, MESSAGE_HEAD_BYTES, OP_MESSAGE, McapChunkWriter
+from logs.mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
 
 CHUNK_SIZE_BYTES = 1 << 20
 MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
-_U32 = 0xFFFFFFFF
 _DATAGRAM = attrgetter("t_ns", "link")
 
 
@@ -76,12 +78,25 @@ def software_metadata() -> dict[str, str]:
     }
 
 
+def metadata_text(value: Any) -> str:
+    """A metadata value as text: a str as it is, anything else as JSON (None -> "null",
+    True -> "true", a dict -> its JSON object; numpy values and dataclasses as in stats)."""
+    return value if isinstance(value, str) else json.dumps(value, default=s.jsonable)
+
+
 class _Ready(NamedTuple):
     """A message encoded at call time (ticks, controls, estimates, stats: rare, mutable input)."""
 
     topic: str
     t_ns: int
     data: bytes
+
+
+class _Scene(NamedTuple):
+    """An estimate whose scene is drawn when packed (with the ranges and truth before it)."""
+
+    est: Estimate
+    std_m: np.ndarray | None
 
 
 _RECORDABLE = (RangeReport, VehicleSeen, TruthSample)
@@ -91,15 +106,18 @@ class Recorder:
     """Records one session to `path` (the parent directory is created if missing).
 
     metadata: MCAP metadata records, name -> {key: value} (e.g. {"config": {...}}); a
-    "software" record (name, version) is added unless given.
+    "software" record (name, version) is added unless given. Values are JSON-able: a str is
+    stored as it is, anything else as its JSON text (`metadata_text`), never a Python repr.
     """
 
     def __init__(
-        self, path: Path, metadata: dict[str, dict[str, str]], flush_interval_s: float = 1.0
+        self,
+        path: Path,
+        metadata: Mapping[str, Mapping[str, Any]],
+        flush_interval_s: float = 1.0,
     ) -> None:
         self._path = Path(path)
         self._lock = threading.Lock()
-        self._seq = 0
         self._messages = 0
         self._failures = 0
         self._bad_values = 0
@@ -109,6 +127,7 @@ class Recorder:
         self._file: IO[bytes] | None = None
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
+        self._scene = foxglove.SceneState()
         self._queue: deque[Any] = deque()
         self._put = self._queue.append
         self._stop = threading.Event()
@@ -121,19 +140,20 @@ class Recorder:
             self._flusher.start()
 
     # -- setup ------------------------------------------------------------------------------
-    def _open(self, metadata: dict[str, dict[str, str]]) -> None:
+    def _open(self, metadata: Mapping[str, Mapping[str, Any]]) -> None:
         self._path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self._path, "wb")  # noqa: SIM115 - closed in close()
         writer = McapChunkWriter(self._file, library=f"dcl-gcs {__version__}")
         records = dict(metadata)
         records.setdefault("software", software_metadata())
         for name, data in records.items():
-            writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+            writer.add_metadata(name, {str(k): metadata_text(v) for k, v in data.items()})
         for topic, (name, schema) in s.SCHEMAS.items():
             sid = writer.register_schema(name, "jsonschema", s.schema_bytes(schema))
             self._channels[topic] = writer.register_channel(topic, "json", sid)
-        sid = writer.register_schema(SCENE_SCHEMA_NAME, "jsonschema", s.schema_bytes(SCENE_SCHEMA))
-        self._channels[s.SCENE] = writer.register_channel(s.SCENE, "json", sid)
+        for topic, (name, schema) in foxglove.CHANNELS.items():
+            sid = writer.register_schema(name, "jsonschema", s.schema_bytes(schema))
+            self._channels[topic] = writer.register_channel(topic, "json", sid)
         self._writer = writer
         self._file.flush()  # header, metadata, schemas and channels reach the OS at once
         self._bytes = self._file.tell()
@@ -204,10 +224,16 @@ class Recorder:
         """An operator action (reconfigure, reset) and the engine config after it."""
         self._ready(s.CONTROL, t_ns, s.encode_control(t_ns, action, config))
 
-    def estimate(self, est: Estimate) -> None:
-        """An estimate: /estimates (exact, JSON) and /scene (foxglove.SceneUpdate)."""
+    def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None:
+        """An estimate: /estimates (exact, JSON), /scene (foxglove.SceneUpdate: robots, the
+        sensing graph and truth as recorded before it; ellipses if `std_m`, (n,) or (n, 2)
+        m, is given) and /tf (foxglove.FrameTransform)."""
         self._ready(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
-        self._ready(s.SCENE, est.t_ns, encode_scene(est))
+        if self._writer is None:
+            self._drop()
+            return
+        snapshot = replace(est, position_m=np.array(est.position_m, dtype=np.float64))
+        self._put(_Scene(snapshot, None if std_m is None else np.array(std_m, dtype=np.float64)))
 
     def stats(self, t_ns: int, stats: dict[str, Any]) -> None:
         """Vehicle and link statistics (a JSON-ready dict)."""
@@ -237,64 +263,44 @@ class Recorder:
             self._fail(exc)
 
     def _pack(self, w: McapChunkWriter, items: list[Any]) -> None:
-        """Encode `items` in order as Message records into w.chunk (sequence = call order)."""
-        chunk = w.chunk
-        pack = MESSAGE_HEAD.pack
-        counts = w.channel_counts
+        """Append `items` in order as messages (sequence = call order); consecutive raw
+        frames and a datagram's RangeReports go in one batch."""
         raw_cid, ranges_cid = self._channels[s.RAW], self._channels[s.RANGES]
-        encode_raw, encode_batch = s.encode_raw, s.encode_range_batch
-        seq = self._seq
-        times: list[int] = []
-        stamp = times.append
-        for kind, group in groupby(items, type):
-            n0 = len(times)
-            cid = 0
-            try:
-                if kind is tuple:
-                    cid = raw_cid
-                    for t, link, data in group:
-                        p = encode_raw(t, link, data)
-                        chunk += pack(
-                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
-                        )
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                elif kind is RangeReport:
-                    cid = ranges_cid
-                    for (t, link), batch in groupby(group, _DATAGRAM):
-                        p = encode_batch(t, link, list(batch))
-                        chunk += pack(
-                            OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), cid, seq & _U32, t, t
-                        )
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                else:
-                    for item in group:
-                        topic, t, p = self._encode_other(item)
-                        c = self._channels[topic]
-                        chunk += pack(OP_MESSAGE, MESSAGE_HEAD_BYTES + len(p), c, seq & _U32, t, t)
-                        chunk += p
-                        seq += 1
-                        stamp(t)
-                        counts[c] += 1
-            except (TypeError, OverflowError, struct.error, ValueError) as exc:
-                self._bad_value(kind, exc)  # the rest of this group is lost, not the session
-            if cid:
-                counts[cid] += len(times) - n0
-            if len(chunk) >= CHUNK_SIZE_BYTES:
-                self._account(w, times)
-                times.clear()
-                self._seq = seq
-                w.end_chunk()
-        self._account(w, times)
-        self._seq = seq
+        encode_raw = s.encode_raw
+        before = w.message_count
+        try:
+            for kind, group in groupby(items, type):
+                try:
+                    if kind is tuple:
+                        w.append(raw_cid, ((t, encode_raw(t, link, d)) for t, link, d in group))
+                    elif kind is RangeReport:
+                        w.append(ranges_cid, self._range_batches(group))
+                    elif kind is _Scene:
+                        for item in group:
+                            self._pack_scene(w, item)
+                    else:
+                        for item in group:
+                            topic, t, p = self._encode_other(item)
+                            w.add_message(self._channels[topic], t, p)
+                except (TypeError, OverflowError, struct.error, ValueError) as exc:
+                    self._bad_value(kind, exc)  # the rest of this group is lost, not the session
+                if w.chunk_bytes >= CHUNK_SIZE_BYTES:
+                    w.end_chunk()
+        finally:
+            self._messages += w.message_count - before
 
-    def _account(self, w: McapChunkWriter, times: list[int]) -> None:
-        if times:
-            w.add_messages(len(times), min(times), max(times))
-            self._messages += len(times)
+    def _range_batches(self, reports: Iterable[RangeReport]) -> Iterator[tuple[int, bytes]]:
+        """One /ranges message per datagram; notes each pair for the scene's graph."""
+        note, encode = self._scene.note_range, s.encode_range_batch
+        for (t, link), batch in groupby(reports, _DATAGRAM):
+            group = list(batch)
+            for r in group:
+                note(t, r.source_id, r.target_id)
+            yield t, encode(t, link, group)
+
+    def _pack_scene(self, w: McapChunkWriter, item: _Scene) -> None:
+        for topic, data in self._scene.messages(item.est, item.std_m):
+            w.add_message(self._channels[topic], item.est.t_ns, data)
 
     def _encode_other(self, item: Any) -> tuple[str, int, bytes]:
         if isinstance(item, _Ready):
@@ -304,6 +310,7 @@ class Recorder:
         if isinstance(item, VehicleSeen):
             return s.VEHICLES, item.t_ns, s.encode_vehicle(item)
         if isinstance(item, TruthSample):
+            self._scene.note_truth(item.robot_id, item.x_m, item.y_m)
             return s.TRUTH, item.t_ns, s.encode_truth(item)
         raise TypeError(f"not a recordable value: {type(item).__name__}")
 

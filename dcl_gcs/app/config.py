@@ -15,6 +15,7 @@ from dcl_gcs.app.session import check_iterations
 from dcl_gcs.engine import EngineConfig
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.solver import SolverConfig
+from logs.rotation import RecordingPolicy
 
 ENV_PREFIX = "DCL_GCS_"
 DEFAULT_LINK = "udpin:0.0.0.0:14550"
@@ -43,6 +44,10 @@ class ServiceConfig:
     seed: int = 0
     record: bool = True
     record_dir: str = "recordings"
+    record_max_mb: float = 512.0
+    record_max_s: float = 3600.0
+    record_budget_mb: float = 10_000.0
+    record_when_full: str = "delete-oldest"
     token: str | None = field(default=None, repr=False)
     token_file: str | None = None
     protect_reads: bool = False
@@ -75,6 +80,7 @@ class ServiceConfig:
         if self.open_reads and self.protect_reads:
             raise ConfigError("open_reads and protect_reads contradict each other: choose one")
         self.engine()  # validates method, gains, radius
+        self.recording_policy()
 
     def engine(self) -> EngineConfig:
         return EngineConfig(
@@ -102,6 +108,18 @@ class ServiceConfig:
                 f"{why}: reads need an API token (--token-file or DCL_GCS_TOKEN), "
                 "or --open-reads to serve reads to anyone who can reach the port"
             )
+
+    def recording_policy(self) -> RecordingPolicy:
+        if self.record_when_full not in ("delete-oldest", "stop"):
+            raise ConfigError(
+                f"record_when_full is delete-oldest or stop, got {self.record_when_full!r}"
+            )
+        return RecordingPolicy(
+            max_mb=self.record_max_mb,
+            max_s=self.record_max_s,
+            budget_mb=self.record_budget_mb,
+            when_full="stop" if self.record_when_full == "stop" else "delete-oldest",
+        )
 
     def public(self) -> dict[str, Any]:
         """The configuration without secrets (for the API and the recording's metadata)."""

@@ -1,4 +1,5 @@
-"""The service's recording: start, stop and status of the session's MCAP file.
+"""The service's recording: start, stop and status of the session's MCAP files, rotated
+by size and time under a disk budget (`logs.rotation`).
 
 The recorder is swapped on the engine thread (`EngineThread.call`), so no event is
 written half to one file and half to none.
@@ -6,33 +7,40 @@ written half to one file and half to none.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from api.views import RecordingStatus
 from dcl_gcs.app.engine_thread import EngineThread
 from dcl_gcs.app.session import Session
-from logs.recorder import Recorder, session_path
+from logs.rotation import RecordingPolicy, RotatingRecorder
+from logs.rotation import RecordingStatus as PartsStatus
 
 log = logging.getLogger(__name__)
 
 
-def status_of(rec: Recorder | None, active: bool) -> RecordingStatus:
-    if rec is None:
+def status_view(s: PartsStatus | None) -> RecordingStatus:
+    """The recording's status as the API shows it (inactive before the first start)."""
+    if s is None:
         return RecordingStatus(active=False)
-    h = rec.health
     return RecordingStatus(
-        active=active, path=str(h.path), ok=h.ok, error=h.error, messages=h.messages
+        active=s.active,
+        path=None if s.path is None else str(s.path),
+        ok=s.ok,
+        error=s.error,
+        messages=s.messages,
+        bytes=s.bytes,
+        parts=s.parts,
+        dir_bytes=s.dir_bytes,
+        budget_bytes=s.budget_bytes,
     )
 
 
 class Recording:
-    """Records `session` to files in `directory`; `service_config`: the settings stored in
-    each file's metadata (no secrets)."""
+    """Records `session` to parts in `directory` under `policy`; `service_config`: the
+    settings stored in each file's metadata (no secrets)."""
 
     def __init__(
         self,
@@ -40,20 +48,22 @@ class Recording:
         ticker: EngineThread,
         directory: str | Path,
         service_config: dict[str, Any],
+        policy: RecordingPolicy | None = None,
     ) -> None:
         self.session = session
         self.ticker = ticker
         self.directory = Path(directory)
         self.service_config = service_config
-        self.recorder: Recorder | None = None
-        self.last: Recorder | None = None
+        self.policy = policy or RecordingPolicy()
+        self.recorder: RotatingRecorder | None = None
+        self.last: RotatingRecorder | None = None
 
     def start(self) -> RecordingStatus:
-        """Start a new file (no-op when one is open); the status."""
+        """Start a new recording (no-op when one is open); the status."""
         return self.ticker.call(self._start).result()
 
     def stop(self, timeout_s: float | None = None) -> RecordingStatus:
-        """Finish the current file (no-op when none is open); the status of the last file.
+        """Finish the current recording (no-op when none is open); the last one's status.
         If the engine thread does not get to it within timeout_s, finish it from here."""
         try:
             return self.ticker.call(self._stop).result(timeout_s)
@@ -62,21 +72,17 @@ class Recording:
             return self._stop()
 
     def status(self) -> RecordingStatus:
-        rec = self.recorder
-        return status_of(rec, True) if rec is not None else status_of(None, False)
+        rec = self.recorder or self.last
+        return status_view(None if rec is None else rec.status)
 
     def _start(self) -> RecordingStatus:
         if self.recorder is None:
-            path = session_path(self.directory, datetime.now(UTC))
-            meta = {
-                **self.session.metadata(),
-                "service": {k: json.dumps(v) for k, v in self.service_config.items()},
-            }
-            rec = Recorder(path, meta)
+            meta = {**self.session.metadata(), "service": self.service_config}
+            rec = RotatingRecorder(self.directory, meta, self.policy)
             ctl = self.session.start_control(time.time_ns())
             rec.control(ctl.t_ns, ctl.action, ctl.config)
             self.recorder = self.session.recorder = rec
-            log.info("recording to %s", path)
+            log.info("recording to %s", rec.path)
         return self.status()
 
     def _stop(self) -> RecordingStatus:
@@ -85,4 +91,4 @@ class Recording:
         if rec is not None:
             rec.close()
             self.last = rec
-        return status_of(self.last, False)
+        return self.status()

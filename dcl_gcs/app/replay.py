@@ -125,7 +125,7 @@ def replay_file(
     """Replay `path`; with options.out, write the re-run to a new MCAP file."""
     recorder = None
     if options.out is not None:
-        meta = {"replay": {"source": str(path), "overrides": str(options.overrides)}}
+        meta = {"replay": {"source": str(path), "overrides": options.overrides}}
         recorder = Recorder(options.out, meta)
     log_ = open_session(path)
     result = ReplayResult(out=options.out, truncated=False)

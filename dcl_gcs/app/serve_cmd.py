@@ -62,6 +62,23 @@ def add_service_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--no-record", dest="record", action="store_false", help="do not record")
     g.add_argument("--record-dir", help="where recordings go (default ./recordings)")
+    g.add_argument(
+        "--record-max-mb", type=float, help="start a new part file at this size, MB (default 512)"
+    )
+    g.add_argument(
+        "--record-max-s", type=float, help="start a new part file after this long, s (default 3600)"
+    )
+    g.add_argument(
+        "--record-budget-mb",
+        type=float,
+        help="disk budget of the recording directory, MB (default 10000)",
+    )
+    g.add_argument(
+        "--record-when-full",
+        choices=("delete-oldest", "stop"),
+        help="at the budget: delete the oldest recordings (default) or stop recording "
+        "(health turns degraded)",
+    )
     g.add_argument("--token-file", help="file holding the API bearer token (or set DCL_GCS_TOKEN)")
     g.add_argument(
         "--protect-reads", action="store_true", default=None, help="reads need the token too"
@@ -115,7 +132,8 @@ def config_from(args: argparse.Namespace, **overrides: Any) -> ServiceConfig:
         "links", "host", "port", "tick_hz", "iterations_per_tick", "method", "alpha", "beta", "radius_m",
         "edge_ttl_s", "record", "record_dir", "token_file", "protect_reads", "signing_key_file",
         "signing_key_env", "down_after_s", "downlink", "open_reads", "allowed_hosts",
-        "allowed_origins", "max_body_kb",
+        "allowed_origins", "max_body_kb", "record_max_mb", "record_max_s", "record_budget_mb",
+        "record_when_full",
     )  # fmt: skip
     flags = {k: getattr(args, k, None) for k in keys}
     flags.update(overrides)

@@ -138,7 +138,9 @@ def assemble(
         config=config,
         session=session,
         ticker=ticker,
-        recording=Recording(session, ticker, config.record_dir, config.public()),
+        recording=Recording(
+            session, ticker, config.record_dir, config.public(), config.recording_policy()
+        ),
         links=links,
         hub=Hub(config.ws_queue),
         token=token,

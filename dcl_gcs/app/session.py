@@ -302,10 +302,10 @@ class Session:
             vehicles=tuple(self.vehicles(now_ns)),
         )
 
-    def metadata(self) -> dict[str, dict[str, str]]:
+    def metadata(self) -> dict[str, dict[str, Any]]:
         return {
             "software": {"name": "dcl-gcs", "version": __version__},
-            "engine": {k: str(v) for k, v in self.control_config().items()},
+            "engine": self.control_config(),
         }
 
 

@@ -29,7 +29,7 @@ def run_synthetic(
 ) -> Session:
     """Run the session; returns it (its recorder, if any, is closed)."""
     recorder = (
-        Recorder(record_to, {"synthetic": {"robots": str(emulator.robots)}}) if record_to else None
+        Recorder(record_to, {"synthetic": {"robots": emulator.robots}}) if record_to else None
     )
     session = Session(
         Localizer(engine or EngineConfig(radius_m=emulator.radius_m)),
