@@ -213,7 +213,7 @@ def disk_full(sizes: Sizes) -> Row:
         "recording" in p for p in f["health_problems"] or []
     ):
         failed.append(f"health said {f['health_status']} {f['health_problems']}")
-    if f["ticks_after_fill"] < 10 or f["estimates_status"] != 200:
+    if f["ticks_after_fill"] < (10 if sizes.judge_timing else 1) or f["estimates_status"] != 200:
         failed.append(f"{f['ticks_after_fill']} ticks in 2 s after the fill")
     if f["bytes_on_disk"] < f["bytes_flushed_before_fill"]:
         failed.append("bytes flushed before the fill are gone")

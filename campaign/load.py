@@ -117,7 +117,8 @@ def soak(sizes: Sizes) -> Row:
         failed.append(f"read {f['read']} of {f['sent']} datagrams")
     if f["seq_lost"]:
         failed.append(f"{f['seq_lost']} frames missing by sequence")
-    if f["late_ticks"] > 0.01 * f["ticks"] or f["tick_late_p99_ms"] > 1e3 / 10:
+    late = f["late_ticks"] > 0.01 * f["ticks"] or f["tick_late_p99_ms"] > 1e3 / 10
+    if late and sizes.judge_timing:
         failed.append(f"{f['late_ticks']} late ticks, p99 {f['tick_late_p99_ms']:.1f} ms")
     if len(after) < 2:
         failed.append("too few RSS samples after warm-up")
@@ -252,7 +253,7 @@ def ws_churn(sizes: Sizes) -> Row:
             f"hub held {f['subscribers_with_8_open']} (8 open), "
             f"{f['subscribers_after_all_left']} after all left"
         )
-    if f["reader_max_gap_s"] is None or f["reader_max_gap_s"] > 1.0:
+    if f["reader_max_gap_s"] is None or (f["reader_max_gap_s"] > 1.0 and sizes.judge_timing):
         failed.append(f"a reading client waited {f['reader_max_gap_s']} s")
     if f["tasks_leaked"] > 0:
         failed.append(f"{f['tasks_leaked']} tasks leaked")

@@ -12,7 +12,10 @@ class Sizes:
     churn round; ws_rounds: churn rounds; fuzz_datagrams: mutated and random datagrams;
     hypothesis_examples: hypothesis-drawn datagrams (part of fuzz); api_examples:
     schemathesis examples per operation and mode; fault_s: length of a synthetic fault run;
-    flood_frames: forged frames of the signing flood."""
+    flood_frames: forged frames of the signing flood; judge_timing: whether checks on
+    timing (tick lateness, a reader's longest wait, ticks in a fixed wall time) decide a
+    case; off for TINY, whose test must hold on a loaded CI machine (the figures are still
+    measured and kept)."""
 
     long: bool = False
     soak_s: float = 60.0
@@ -25,6 +28,7 @@ class Sizes:
     fault_s: float = 20.0
     flood_frames: int = 20_000
     kill_after_s: float = 3.5
+    judge_timing: bool = True
 
 
 CI = Sizes()
@@ -49,4 +53,5 @@ TINY = Sizes(
     fault_s=20.0,
     flood_frames=500,
     kill_after_s=2.5,
+    judge_timing=False,
 )

@@ -59,5 +59,6 @@ def test_every_case_runs_tiny_and_holds() -> None:
     assert {r.case: r for r in rows}["bad_files"].figures["cases"] >= 20
     by = {r.case: r for r in rows}
     assert by["soak"].figures["read"] == by["soak"].figures["sent"] > 0
+    assert by["soak"].figures["tick_late_p99_ms"] >= 0  # timing measured, not judged at TINY
     assert by["fuzz"].figures["valid_ranges_lost"] == 0
     assert by["signing_flood"].figures["estimates_identical"]
