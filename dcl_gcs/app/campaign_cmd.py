@@ -53,19 +53,26 @@ def source_checkout() -> Path | None:
     return root if (root / "campaign" / "__init__.py").is_file() else None
 
 
+def _import_cli() -> ModuleType | None:
+    """`campaign.cli`, or None when there is no campaign; DevToolingMissing when the
+    campaign is there but something it imports is not."""
+    try:
+        return importlib.import_module("campaign.cli")
+    except ModuleNotFoundError as exc:
+        if exc.name in ("campaign", "campaign.cli"):
+            return None
+        raise DevToolingMissing(f"{NOT_HERE} (missing: {exc.name})") from None
+
+
 def campaign_cli() -> ModuleType:
     """`campaign.cli`, importable or from the source checkout; else DevToolingMissing."""
-    for attempt in range(2):
-        try:
-            return importlib.import_module("campaign.cli")
-        except ModuleNotFoundError as exc:
-            if exc.name not in ("campaign", "campaign.cli"):
-                raise DevToolingMissing(f"{NOT_HERE} (missing: {exc.name})") from None
-            root = source_checkout()
-            if attempt or root is None:
-                break
-            sys.path.append(str(root))
-    raise DevToolingMissing(NOT_HERE)
+    cli = _import_cli()
+    if cli is None and (root := source_checkout()) is not None:
+        sys.path.append(str(root))
+        cli = _import_cli()
+    if cli is None:
+        raise DevToolingMissing(NOT_HERE)
+    return cli
 
 
 def run(args: argparse.Namespace) -> int:
