@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 Kind = Literal["UGV", "UAV"]
 HealthStatus = Literal["ok", "degraded"]
@@ -225,7 +225,32 @@ class TickMessage:
         )
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self))
+        """What `asdict` gives, built by hand: this runs every tick for every robot and
+        edge, and `asdict`'s deep copy cost more than the rest of the publishing."""
+
+        def robot(r: RobotEstimate) -> dict[str, Any]:
+            return {"id": r.id, "x_m": r.x_m, "y_m": r.y_m, "kind": r.kind, "up": r.up,
+                    "status": r.status, "std_m": r.std_m}  # fmt: skip
+
+        def placed(rs: tuple[PlacedRobot, ...] | None) -> list[dict[str, Any]] | None:
+            return None if rs is None else [{"id": r.id, "x_m": r.x_m, "y_m": r.y_m} for r in rs]
+
+        return json.dumps(
+            {
+                "t_ns": self.t_ns,
+                "tick": self.tick,
+                "method": self.method,
+                "robots": [robot(r) for r in self.robots],
+                "edges": [list(e) for e in self.edges],
+                "aligned": placed(self.aligned),
+                "truth": placed(self.truth),
+                "ale": self.ale,
+                "rmse_m": self.rmse_m,
+                "iterations": self.iterations,
+                "residual_m": self.residual_m,
+                "type": self.type,
+            }
+        )
 
 
 @dataclass(frozen=True)

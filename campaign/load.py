@@ -7,12 +7,14 @@ import asyncio
 import contextlib
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bridges.emulator import EmulatorConfig, run_emulator
+from bridges.emulator import EmulatorConfig, EmulatorStats, run_emulator
 from campaign.errors import need
 from campaign.harness import free_udp_port, rss_bytes
 from campaign.registry import case
@@ -35,6 +37,11 @@ def _recorded_counts(path: Path) -> dict[str, int]:
         return {}
     counts = summary.statistics.channel_message_counts
     return {summary.channels[cid].topic: n for cid, n in counts.items()}
+
+
+def emulate(emu: EmulatorConfig, url: str, duration_s: float) -> EmulatorStats:
+    """The emulator for duration_s in this process (run in a child process)."""
+    return asyncio.run(run_emulator(emu, url, asyncio.Event(), duration_s=duration_s))
 
 
 async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
@@ -67,7 +74,10 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
             await asyncio.sleep(1.0)
 
     sampler = asyncio.create_task(sample())
-    stats = await run_emulator(emu, f"udpout:127.0.0.1:{udp}", stop, duration_s=sizes.soak_s)
+    # The swarm is other machines: it runs in its own process, not on the service's GIL.
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+        job = pool.submit(emulate, emu, f"udpout:127.0.0.1:{udp}", sizes.soak_s)
+        stats = await asyncio.wrap_future(job)
     await asyncio.sleep(0.5)  # let the last datagrams land
     rec = need(service.recording.recorder, "the service started without a recorder")
     path = rec.path

@@ -21,6 +21,7 @@ import os
 import platform
 import struct
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
@@ -39,6 +40,8 @@ from logs import schemas as s
 from logs.mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
+
+DRAIN_EVERY_S = 0.1
 
 CHUNK_SIZE_BYTES = 1 << 20
 MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
@@ -342,8 +345,16 @@ class Recorder:
         self._guard(do)
 
     def _flush_loop(self, interval_s: float) -> None:
-        while not self._stop.wait(interval_s):
-            self.flush()
+        """Encode the queue every DRAIN_EVERY_S (small bursts: this thread shares the GIL
+        with the engine's), end the chunk and flush every interval_s."""
+        step = min(DRAIN_EVERY_S, interval_s)
+        due = time.monotonic() + interval_s
+        while not self._stop.wait(step):
+            if time.monotonic() >= due:
+                self.flush()
+                due += interval_s
+            else:
+                self.drain()
 
     def close(self) -> None:
         """Finish the file (summary and footer); idempotent, never raises on I/O errors."""

@@ -32,8 +32,12 @@ T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 
-BATCH = 256  # datagrams handled between two looks at the clock
+BATCH = 32  # datagrams handled between two looks at the clock (a few ms of decoding)
 DURATIONS_KEPT = 1000
+# A tick that starts more than this share of its period after its time counts as late.
+# Less is jitter: the engine thread shares the GIL with the event loop and the recorder's
+# encoder, and waking from a wait and taking the GIL back alone can cost a few ms.
+LATE_FRACTION = 0.25
 
 
 Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
@@ -46,8 +50,8 @@ def new_inbox() -> Inbox:
 
 class LiveClock:
     """The live source: received datagrams from the inbox, and a Tick every period of the
-    wall clock. A tick whose time passed while the one before ran is late; periods that
-    passed entirely are skipped (both counted)."""
+    wall clock. A tick that starts over LATE_FRACTION of a period after its time is late;
+    periods that passed entirely are skipped (both counted)."""
 
     def __init__(self, inbox: Inbox, tick_hz: float, budget_fraction: float = 0.6) -> None:
         self.inbox = inbox
@@ -70,7 +74,7 @@ class LiveClock:
                 missed = int(behind // self.period_s)
                 self.skipped_ticks += missed
                 due += missed * self.period_s
-            if behind > 0.01 * self.period_s:
+            if behind > LATE_FRACTION * self.period_s:
                 self.late_ticks += 1
             due += self.period_s
             yield Tick(time.time_ns(), budget_s=self.budget_s)

@@ -54,10 +54,12 @@ class Publisher:
 
     def __call__(self, est: Estimate, score: Scored | None) -> None:
         view = self.session.view
-        msg = tick_message(est, score, up_by_id(view.vehicles), view.edges)
-        self.hub.publish_from_thread(self.loop, msg.to_json())
-        for fn in self.on_tick:
-            fn(msg)
+        if self.hub.subscribers or self.on_tick:  # nobody listening: nothing to build
+            msg = tick_message(est, score, up_by_id(view.vehicles), view.edges)
+            if self.hub.subscribers:
+                self.hub.publish_from_thread(self.loop, msg.to_json())
+            for fn in self.on_tick:
+                fn(msg)
         if self.downlink is not None and self.send is not None:
             frames = self.downlink.frames(positions_3d(self.session, est), est.t_ns)
             if frames:

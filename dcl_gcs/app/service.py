@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
+import sys
 import logging
 import time
 from dataclasses import dataclass, field
@@ -100,6 +102,7 @@ class Service:
             app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
+            settle_garbage_collector()
             self.ticker.start()
             log.info("serving on http://%s:%d", self.config.host, self.http.port)
             if started is not None:
@@ -126,6 +129,16 @@ class Service:
             waiter.cancel()
             task.result()  # raises the start-up error
         return task
+
+
+def settle_garbage_collector() -> None:
+    """Keep what start-up built out of every later collection, and collect the young
+    generation less often. Full collections over the service's many long-lived objects
+    took about 90 ms every second at 200 robots, each one a late tick."""
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 20, 100)
+    sys.setswitchinterval(0.001)
 
 
 def assemble(

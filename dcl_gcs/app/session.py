@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 MAX_ITERATIONS_PER_TICK = 1000
+REPORTS_EVERY_NS = 500_000_000
 DEFAULT_CHUNK_ITERATIONS = 10
 
 
@@ -158,6 +159,7 @@ class Session:
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
         self.subscribers: list[Callable[[Estimate, Scored | None], None]] = []
+        self._reports: tuple[int, dict[str, Any], tuple[dict[str, Any], ...]] | None = None
         self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
@@ -281,8 +283,14 @@ class Session:
         )
 
     def snapshot(self, now_ns: int) -> SessionView:
-        """The state the API shows, copied (taken on the thread that drives the session)."""
+        """The state the API shows, copied (taken on the thread that drives the session).
+        The link reports are refreshed at most every REPORTS_EVERY_NS of session time:
+        they change on a scale of seconds, and building them costs more than a tick."""
         eng = self.engine
+        r = self._reports
+        if r is None or not 0 <= now_ns - r[0] < REPORTS_EVERY_NS:
+            r = self._reports = (now_ns, self.stats(now_ns), tuple(self.vehicles(now_ns)))
+        _, stats, vehicles = r
         return SessionView(
             t_ns=now_ns,
             estimate=self.latest or eng.estimate(now_ns),
@@ -298,8 +306,8 @@ class Session:
             residual_m=eng.residual_m,
             divergences=eng.divergences,
             ale_history=tuple(self.ale_history),
-            stats=self.stats(now_ns),
-            vehicles=tuple(self.vehicles(now_ns)),
+            stats=stats,
+            vehicles=vehicles,
         )
 
     def metadata(self) -> dict[str, dict[str, Any]]:

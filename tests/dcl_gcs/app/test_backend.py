@@ -4,7 +4,7 @@ ServiceParts (recording, links and ticker faked; the session is real)."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import pytest
@@ -104,6 +104,7 @@ def test_tick_message_is_the_documented_model(parts: FakeParts) -> None:
     assert est is not None
     msg = tick_message(est, score, up_by_id(sess.vehicles(est.t_ns)), sess.engine.edges(est.t_ns))
     wire = json.loads(msg.to_json())
+    assert wire == json.loads(json.dumps(asdict(msg)))  # the hand-built JSON is the dataclass
     TickMessageModel.model_validate(wire)
     assert wire["type"] == "tick" and len(wire["robots"]) == 9 and wire["edges"]
     assert len(wire["aligned"]) == len(wire["truth"]) == 9
