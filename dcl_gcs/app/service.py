@@ -13,8 +13,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import gc
-import sys
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 
