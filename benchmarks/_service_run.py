@@ -6,12 +6,14 @@ from __future__ import annotations
 import asyncio
 import socket
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from multiprocessing import get_context
 from typing import Any
 
 from bridges.emulator import EmulatorConfig, EmulatorStats, run_emulator
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.service import Service
+from dcl_gcs.app.service import Service, live_service
 from dcl_gcs.events import Event, RangeReport
 
 
@@ -27,6 +29,10 @@ class Run:
     reads_at: list[tuple[float, int]] = field(default_factory=list)  # (s, datagrams read)
 
 
+def emulate(emu: EmulatorConfig, url: str, seconds: float) -> EmulatorStats:
+    return asyncio.run(run_emulator(emu, url, asyncio.Event(), duration_s=seconds))
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -36,7 +42,7 @@ def free_udp_port() -> int:
 async def _run(emu: EmulatorConfig, seconds: float, **service_kw: Any) -> Run:
     udp = free_udp_port()
     cfg = ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False, **service_kw)
-    service = Service(cfg)
+    service = live_service(cfg)
     run = Run(service=service)
     session = service.session
     on_event = session.on_event
@@ -48,13 +54,11 @@ async def _run(emu: EmulatorConfig, seconds: float, **service_kw: Any) -> Run:
 
     session.on_event = keep  # type: ignore[method-assign]
 
-    def published(msg: dict[str, Any]) -> None:
-        est = session.latest
-        assert est is not None
+    def published(est: Any, score: Any) -> None:  # on the engine thread, after each tick
         run.ticks.append((est.t_ns, est.newest_report_ns, time.time_ns()))
         run.tick_wall_s.append(time.monotonic())
 
-    service.on_tick.append(published)
+    session.subscribers.append(published)
     stop = asyncio.Event()
     task = await service.start(stop)
     t0 = time.monotonic()
@@ -65,10 +69,10 @@ async def _run(emu: EmulatorConfig, seconds: float, **service_kw: Any) -> Run:
             await asyncio.sleep(0.25)
 
     sampler = asyncio.create_task(sample())
-    swarm = asyncio.create_task(
-        run_emulator(emu, f"udpout:127.0.0.1:{udp}", stop, duration_s=seconds)
-    )
-    run.emulator = await swarm
+    # the swarm is other machines: its own process, not the service's GIL
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+        job = pool.submit(emulate, emu, f"udpout:127.0.0.1:{udp}", seconds)
+        run.emulator = await asyncio.wrap_future(job)
     await asyncio.sleep(0.3)  # let the last datagrams land
     stop.set()
     await task

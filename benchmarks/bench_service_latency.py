@@ -58,7 +58,7 @@ def main() -> None:
             "p99": float(np.percentile(compute_ms, 99)),
         },
         "p50_over_half_period": float(np.percentile(lat, 50) / (period_ms / 2)),
-        "late_ticks": run.service.late_ticks if run.service else None,
+        "late_ticks": run.service.ticker.late_ticks if run.service else None,
     }
     print(
         f"{a.robots} robots, {a.tick_hz:g} Hz ticks, {a.seconds:g} s: {out['reports']} reports, "

@@ -39,7 +39,7 @@ def main() -> None:
     late_ms = (np.diff(run.tick_wall_s) - period_s) * 1e3
     rates = np.diff([n for _, n in run.reads_at]) / np.diff([t for t, _ in run.reads_at])
     busy = rates[1 : max(2, int(len(rates) * a.seconds / (a.seconds + 0.3)) - 1)]
-    tick_ms = np.array(run.service.tick_durations_s) * 1e3
+    tick_ms = np.array(run.service.ticker.durations_s()) * 1e3
     out = {
         "robots": a.robots,
         "seconds": a.seconds,
@@ -58,7 +58,7 @@ def main() -> None:
             "p99": float(np.percentile(tick_ms, 99)),
         },
         "ticks": len(run.tick_wall_s),
-        "late_ticks": run.service.late_ticks,
+        "late_ticks": run.service.ticker.late_ticks,
         "edges": len(run.service.session.engine.edges(0)),
     }
     print(
