@@ -156,6 +156,9 @@ class Localizer:
         self.config = config
 
     # -- queries ------------------------------------------------------------------------
+    def knows(self, robot_id: int) -> bool:
+        return robot_id in self._index
+
     @property
     def robot_ids(self) -> tuple[int, ...]:
         return tuple(self._ids)

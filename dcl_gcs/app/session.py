@@ -118,17 +118,20 @@ class SessionView:
     stats: dict[str, Any]
     vehicles: tuple[dict[str, Any], ...]
 
-    def control_config(self) -> dict[str, Any]:
-        return control_config(self.config, self.iterations_per_tick, self.chunk_iterations)
-
 
 def control_config(
-    config: EngineConfig, iterations_per_tick: int, chunk_iterations: int | None
+    config: EngineConfig,
+    iterations_per_tick: int,
+    chunk_iterations: int | None,
+    robots_on_range: bool = False,
 ) -> dict[str, Any]:
-    """The engine config as recorded in a Control, with the session's tick settings."""
+    """The engine config as recorded in a Control, with the session's settings (those that
+    older recordings lack are written only when they differ from what those did)."""
     out = {**engine_dict(config), "iterations_per_tick": iterations_per_tick}
     if chunk_iterations is not None:
         out["chunk_iterations"] = chunk_iterations
+    if robots_on_range:
+        out["robots_on_range"] = True
     return out
 
 
@@ -137,6 +140,9 @@ class Session:
 
     chunk_iterations: a tick's iterations run in solves of this many, so that a tick over
     its budget can stop between them (None: one solve per tick, as older recordings).
+    robots_on_range: a vehicle becomes a robot of the engine when it first ranges, not on
+    its HEARTBEAT alone (False, as older recordings: a silent vehicle sat at its random start
+    as a confident-looking estimate).
     """
 
     def __init__(
@@ -153,6 +159,8 @@ class Session:
         self.recorder = recorder
         self.iterations_per_tick = check_iterations(iterations_per_tick)
         self.chunk_iterations = chunk_iterations
+        self.robots_on_range = True
+        self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
         self.truth: dict[int, tuple[float, float]] = {}
         self.latest: Estimate | None = None
@@ -188,10 +196,16 @@ class Session:
             if why is not None:
                 self.counters.rejected[why] += 1
                 return
+            if self.robots_on_range:
+                for rid in (ev.source_id, ev.target_id):
+                    if not self.engine.knows(rid):
+                        self.engine.add_robot(rid, is_uav=self.kinds.get(rid, False))
             self.engine.add_range(ev)
             self.counters.ranges += 1
         elif isinstance(ev, VehicleSeen):
-            self.engine.add_robot(ev.robot_id, is_uav=ev.is_uav)
+            self.kinds[ev.robot_id] = ev.is_uav
+            if not self.robots_on_range or self.engine.knows(ev.robot_id):
+                self.engine.add_robot(ev.robot_id, is_uav=ev.is_uav)
             self.counters.vehicles_seen += 1
         elif isinstance(ev, TruthSample):
             self.truth[ev.robot_id] = (ev.x_m, ev.y_m)
@@ -229,9 +243,10 @@ class Session:
         ipt = ev.config.get("iterations_per_tick")
         if ipt is not None:
             ipt = check_iterations(int(ipt))
-        if ev.action == "start":
+        if ev.action == "start":  # absent keys: as recordings made before they existed
             chunk = ev.config.get("chunk_iterations")
             self.chunk_iterations = None if chunk is None else int(chunk)
+            self.robots_on_range = bool(ev.config.get("robots_on_range", False))
         if ipt is not None:
             self.iterations_per_tick = ipt
         if self.recorder is not None:
@@ -244,11 +259,15 @@ class Session:
         if ev.action == "start":
             self.counters = Counters()
             self.truth.clear()
+            self.kinds.clear()
         self.view = self.snapshot(ev.t_ns)
 
     def control_config(self, config: EngineConfig | None = None) -> dict[str, Any]:
         return control_config(
-            config or self.engine.config, self.iterations_per_tick, self.chunk_iterations
+            config or self.engine.config,
+            self.iterations_per_tick,
+            self.chunk_iterations,
+            self.robots_on_range,
         )
 
     def start_control(self, t_ns: int) -> Control:

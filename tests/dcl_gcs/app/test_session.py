@@ -1,0 +1,25 @@
+"""Session: who becomes a robot of the engine, and what a recording's start says."""
+
+from __future__ import annotations
+
+from dcl_gcs.app.session import Session
+from dcl_gcs.engine import Localizer
+from dcl_gcs.events import Control, RangeReport, VehicleSeen
+
+
+def test_a_heartbeat_alone_makes_no_robot_until_the_vehicle_ranges() -> None:
+    s = Session(Localizer())
+    s.on_event(VehicleSeen(1, 7, is_uav=True))
+    s.on_event(VehicleSeen(2, 8, is_uav=False))
+    assert s.engine.robot_ids == ()  # seen, but nothing to localize them with
+    s.on_event(RangeReport(3, 7, 9, 0.3))
+    assert set(s.engine.robot_ids) == {7, 9} and s.engine.uav_ids == (7,)
+    assert s.control_config()["robots_on_range"] is True
+
+
+def test_a_recording_from_before_keeps_its_heartbeat_robots() -> None:
+    s = Session(Localizer())
+    legacy = {k: v for k, v in s.control_config().items() if k != "robots_on_range"}
+    s.control(Control(0, "start", legacy))
+    s.on_event(VehicleSeen(1, 7, is_uav=False))
+    assert s.engine.robot_ids == (7,)  # as that session ran, so it replays bit for bit
