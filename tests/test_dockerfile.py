@@ -44,3 +44,30 @@ def test_slim_base_non_root_user_and_healthcheck_on_the_health_route():
     assert f"127.0.0.1:{DEFAULT_HTTP_PORT}/api/v1/health" in health
     assert any("pip install" in r for r in ins["RUN"])
     assert shlex.split(ins["COPY"][0])[0] == "pyproject.toml"
+
+
+def _image_config(env: dict[str, str]):
+    from dcl_gcs.app.serve_cmd import config_from
+
+    cmd = instructions()["CMD"][-1]
+    argv = [a.strip('"') for a in re.findall(r'"[^"]*"', cmd)]
+    args = build_parser().parse_args(argv[1:])
+    import os
+    from unittest import mock
+
+    with mock.patch.dict(os.environ, env, clear=True):
+        return config_from(args)
+
+
+def test_the_image_guards_reads_it_serves_beyond_loopback():
+    import pytest
+
+    from dcl_gcs.errors import ConfigError
+
+    cfg = _image_config({})
+    assert cfg.reads_need_token
+    with pytest.raises(ConfigError, match="reads need an API token"):
+        cfg.check_exposure(None)
+    _image_config({"DCL_GCS_TOKEN": "t"}).check_exposure("t")  # starts with a token
+    opened = _image_config({"DCL_GCS_OPEN_READS": "1"})
+    assert not opened.reads_need_token  # or the operator says reads are open
