@@ -65,7 +65,12 @@ def measure(scenario: Scenario, with_emitter: bool) -> RangeGraph:
     z = |p_i - p_j| + N(0, sigma^2), clipped at 0, shared by both ends. Ground edges and
     the UAV's long edges draw from separate streams, so adding the UAV does not shift the
     noise of the ground edges: all four methods see the same ground measurements.
+    With an error model (`scenario.errors`), each pair draws its error from the model
+    instead (from streams of their own), and a pair whose range the model drops (NaN) is
+    not measured.
     """
+    if scenario.errors is not None:
+        return _measure_with_model(scenario, with_emitter)
     truth = scenario.truth_m
     gi, gj = unit_disk_pairs(truth, scenario.radius_m)
     ei, ej = [gi], [gj]
@@ -85,6 +90,36 @@ def measure(scenario: Scenario, with_emitter: bool) -> RangeGraph:
     true_d = np.linalg.norm(truth[i] - truth[j], axis=1)
     z = np.maximum(true_d + np.concatenate(noise)[order] * scenario.noise_std_m, 0.0)
     return RangeGraph(scenario.n_nodes, i, j, z, np.concatenate(via)[order])
+
+
+def _pairs(scenario: Scenario, with_emitter: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, via_emitter) of every pair the scenario measures, ground pairs first."""
+    gi, gj = unit_disk_pairs(scenario.truth_m, scenario.radius_m)
+    ei, ej = [gi], [gj]
+    via = [np.zeros(gi.size, dtype=bool)]
+    if with_emitter and scenario.emitter is not None:
+        e = scenario.emitter
+        near = np.concatenate([gj[gi == e], gi[gj == e]])
+        others = np.setdiff1d(np.arange(scenario.n_nodes), np.append(near, e))
+        ei.append(np.minimum(others, e))
+        ej.append(np.maximum(others, e))
+        via.append(np.ones(others.size, dtype=bool))
+    return np.concatenate(ei), np.concatenate(ej), np.concatenate(via)
+
+
+def _measure_with_model(scenario: Scenario, with_emitter: bool) -> RangeGraph:
+    model = scenario.errors
+    if model is None:
+        raise ValueError("no error model")
+    i, j, via = _pairs(scenario, with_emitter)
+    true_d = np.linalg.norm(scenario.truth_m[i] - scenario.truth_m[j], axis=1)
+    err = np.empty(i.size)
+    err[~via] = model.draw(true_d[~via], scenario.rng("err-ground"))
+    err[via] = model.draw(true_d[via], scenario.rng("err-uav"))
+    keep = np.isfinite(err)
+    i, j, via, z = i[keep], j[keep], via[keep], np.maximum(true_d[keep] + err[keep], 0.0)
+    order = np.lexsort((j, i))
+    return RangeGraph(scenario.n_nodes, i[order], j[order], z[order], via[order])
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dcl_gcs.error_models import ErrorModel
 from dcl_gcs.errors import ConfigError
 
 FORMATIONS = ("lattice", "random")
@@ -25,6 +26,7 @@ class Scenario:
 
     truth_m: (n, 2) true positions, emitter included when it is a node of the swarm.
     emitter: index of the UAV node in `truth_m`, or None.
+    errors: the range error model; None is Gaussian with noise_std_m (the paper's).
     """
 
     truth_m: np.ndarray
@@ -35,6 +37,7 @@ class Scenario:
     formation: str = "lattice"
     side_m: float = 1.0
     meta: dict[str, object] = field(default_factory=dict, compare=False)
+    errors: ErrorModel | None = field(default=None, compare=False)
 
     @property
     def n_nodes(self) -> int:
@@ -55,6 +58,7 @@ class Scenario:
             "noise_std_m": self.noise_std_m,
             "emitter": self.emitter,
             "ggr_threshold_m": ggr_threshold(self.n_nodes, self.side_m),
+            **({"errors": self.errors.name} if self.errors is not None else {}),
             **self.meta,
         }
 
@@ -142,6 +146,7 @@ def make_scenario(
     noise_std_m: float = 0.0,
     emitter: str | int | tuple[float, float] | None = "boundary",
     seed: int = 0,
+    errors: ErrorModel | None = None,
 ) -> Scenario:
     """Build a scenario.
 
@@ -191,6 +196,7 @@ def make_scenario(
         seed=int(seed),
         formation=formation if formation in FORMATIONS else str(formation),
         side_m=float(side_m),
+        errors=errors,
     )
 
 

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+import numpy as np
+
+from dcl_gcs.error_models import ErrorModel, make_error_model
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.methods import METHODS, parse_methods
 from dcl_gcs.scenario import Scenario, make_scenario, parse_emitter
@@ -58,6 +62,13 @@ def add_scenario_options(p: argparse.ArgumentParser, radius_m: float = 0.4) -> N
         "--noise", type=float, default=0.0, metavar="STD", help="range noise std, m (default 0)"
     )
     g.add_argument(
+        "--errors",
+        default="gaussian",
+        metavar="MODEL",
+        help="range errors: gaussian (std --noise) | uwb (heavy-tailed NLOS, per-link bias, "
+        "dropouts) | empirical:FILE.csv (columns true_m,err_m) (default gaussian)",
+    )
+    g.add_argument(
         "--uav",
         default="boundary",
         help="the UAV (emitter): none | boundary (paper) | centre | INDEX | X,Y for an extra node",
@@ -106,7 +117,42 @@ def scenario_from(args: argparse.Namespace, seed: int) -> Scenario:
         noise_std_m=args.noise,
         emitter=parse_emitter(args.uav),
         seed=seed,
+        errors=error_model_from(args),
     )
+
+
+def error_model_from(args: argparse.Namespace) -> ErrorModel | None:
+    """The --errors model; None for gaussian (the scenario's own noise_std_m path)."""
+    spec = str(getattr(args, "errors", "gaussian") or "gaussian")
+    if spec == "gaussian":
+        return None
+    if spec.startswith("empirical:"):
+        return make_error_model("empirical", calibration=load_calibration_csv(spec[10:]))
+    return make_error_model(spec)
+
+
+def load_calibration_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(true_m, err_m) arrays from a CSV with columns true_m,err_m (header row required)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"calibration file not found: {p}")
+    try:
+        lines = [ln for ln in p.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a text CSV") from None
+    if not lines:
+        raise ConfigError(f"{p}: empty calibration file")
+    head = [h.strip() for h in lines[0].split(",")]
+    if "true_m" not in head or "err_m" not in head:
+        raise ConfigError(f"{p}: the header must name columns true_m and err_m, got {lines[0]!r}")
+    it, ie = head.index("true_m"), head.index("err_m")
+    try:
+        rows = [ln.split(",") for ln in lines[1:]]
+        true_m = np.array([float(r[it]) for r in rows])
+        err_m = np.array([float(r[ie]) for r in rows])
+    except (ValueError, IndexError) as exc:
+        raise ConfigError(f"{p}: not a CSV of true_m,err_m numbers ({exc})") from None
+    return true_m, err_m
 
 
 def solver_from(args: argparse.Namespace) -> SolverConfig:

@@ -105,6 +105,11 @@ def table(results: list[TrialResult]) -> str:
     return "\n".join(rows)
 
 
+def _errors(summary: dict[str, Any]) -> str:
+    model = summary.get("errors")
+    return f"{model} range errors" if model else f"noise {summary['noise_std_m']} m"
+
+
 def run(args: argparse.Namespace) -> int:
     summary, results, scenarios = simulate(args)
     if args.json:
@@ -114,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         s = summary
         print(
             f"{s['formation']} of {s['robots']} robots, side {s['side_m']} m, R = {s['radius_m']} m "
-            f"(GGR threshold {s['ggr_threshold_m']:.3f}), noise {s['noise_std_m']} m, UAV node {s['emitter']}, "
+            f"(GGR threshold {s['ggr_threshold_m']:.3f}), {_errors(s)}, UAV node {s['emitter']}, "
             f"{len(s['seeds'])} seeds"
         )
         print(table(results))
