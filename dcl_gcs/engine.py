@@ -17,10 +17,13 @@ import numpy as np
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import Estimate, RangeReport
 from dcl_gcs.graph import RangeGraph
+from dcl_gcs.localizability import assess_problem
 from dcl_gcs.methods import build_problem, get_method
-from dcl_gcs.solver import SolverConfig
+from dcl_gcs.solver import Problem, SolverConfig
 
 log = logging.getLogger(__name__)
+
+STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
 
 
 @dataclass(frozen=True)
@@ -95,6 +98,8 @@ class Localizer:
         self.iterations = 0
         self.divergences = 0
         self.residual_m = 0.0
+        self._status: tuple[str, ...] = ()
+        self._status_key: tuple[object, ...] = ()
 
     # -- events -------------------------------------------------------------------------
     def add_robot(self, robot_id: int, is_uav: bool = False) -> None:
@@ -166,6 +171,7 @@ class Localizer:
             n_edges=len(self._edges),
             newest_report_ns=newest,
             uav_ids=self.uav_ids,
+            status=self._status if len(self._status) == len(self._ids) else (),
         )
 
     # -- the tick -----------------------------------------------------------------------
@@ -192,6 +198,18 @@ class Localizer:
             via[k] = (a in self._uav or b in self._uav) and e.range_m > self.config.radius_m
         return RangeGraph(len(self._ids), ei, ej, z, via)
 
+    def _assess_status(self, problem: Problem) -> None:
+        """Each robot's localizability status, recomputed only when the graph (edge set,
+        robots, UAVs) changed or every STATUS_EVERY ticks: about 0.1 s at 1,000 robots."""
+        key = (tuple(self._edges), tuple(self._ids), tuple(sorted(self._uav)), self.config.method)
+        if key == self._status_key and self.tick % STATUS_EVERY:
+            return
+        uav = next((self._index[u] for u in sorted(self._uav)), None)
+        stds = [e.std_m for e in self._edges.values() if e.std_m > 0]
+        sigma = float(np.median(stds)) if stds else None
+        self._status = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma).status
+        self._status_key = key
+
     def step(self, k: int, now_ns: int) -> Estimate:
         """Expire stale edges, run k iterations warm-started, and return the estimate."""
         self.expire(now_ns)
@@ -211,5 +229,6 @@ class Localizer:
                 self._pos = res.estimate_m
                 self.residual_m = res.residual_m
                 self.iterations += k
+                self._assess_status(problem)
         self.tick += 1
         return self.estimate(now_ns)

@@ -73,6 +73,8 @@ class Estimate:
 
     robot_ids: (n,) ids in the engine's node order; position_m: (n, 2) in the swarm's frame.
     newest_report_ns: receive time of the newest range the tick used (-1 if none).
+    status: (n,) each robot's `dcl_gcs.localizability` status (localized, ambiguous,
+    unlocalizable, split), empty if not assessed.
     """
 
     t_ns: int
@@ -85,6 +87,7 @@ class Estimate:
     n_edges: int
     newest_report_ns: int = -1
     uav_ids: tuple[int, ...] = field(default=())
+    status: tuple[str, ...] = field(default=())
 
     def as_dict(self) -> dict[int, tuple[float, float]]:
         return {

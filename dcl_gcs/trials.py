@@ -15,6 +15,7 @@ import numpy as np
 
 from dcl_gcs.errors import DivergenceError
 from dcl_gcs.graph import RangeGraph, measure
+from dcl_gcs.localizability import Localizability, assess_problem
 from dcl_gcs.methods import Method, build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario
@@ -193,3 +194,12 @@ def _safe_trial(scenario: Scenario, method_name: str, cfg: SolverConfig) -> Tria
     except DivergenceError:
         est = np.full((scenario.n_nodes, 2), np.nan)
         return _result(method_name, scenario, est, cfg.iterations, True)
+
+
+def trial_localizability(
+    scenario: Scenario, result: TrialResult, cfg: SolverConfig
+) -> Localizability:
+    """Each robot's status in a trial's estimate, on the edges its method used."""
+    problem = scenario_problem(scenario, get_method(result.method), cfg)
+    sigma = scenario.errors.reported_std_m if scenario.errors is not None else scenario.noise_std_m
+    return assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)

@@ -18,7 +18,8 @@ from dcl_gcs.app.options import (
     scenario_from,
     solver_from,
 )
-from dcl_gcs.trials import TrialResult, run_batch
+from dcl_gcs.localizability import LOCALIZED, STATUSES
+from dcl_gcs.trials import TrialResult, run_batch, trial_localizability
 
 EXAMPLES = """examples:
   dcl-gcs simulate                                   # the paper's default: 25-robot lattice, R=0.4
@@ -47,6 +48,38 @@ def add_parser(sub: Any, name: str) -> None:
     p.set_defaults(run=run)
 
 
+Status = dict[tuple[str, int], tuple[str, ...]]
+
+
+def statuses(results: list[TrialResult], scenarios: list[Any], cfg: Any) -> Status:
+    """(method, seed) -> each robot's localizability status (diverged runs left out)."""
+    by_seed = {s.seed: s for s in scenarios}
+    return {
+        (r.method, r.seed): trial_localizability(by_seed[r.seed], r, cfg).status
+        for r in results
+        if not r.diverged
+    }
+
+
+def warnings(status: Status) -> list[str]:
+    """One line per method whose runs have robots that are not localized."""
+    lines = []
+    for name in dict.fromkeys(m for m, _ in status):
+        runs = {seed: st for (m, seed), st in status.items() if m == name}
+        bad = {seed: st for seed, st in runs.items() if any(s != LOCALIZED for s in st)}
+        if not bad:
+            continue
+        counts = {k: sum(st.count(k) for st in bad.values()) for k in STATUSES if k != LOCALIZED}
+        what = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+        first = min(bad)
+        ids = [i for i, s in enumerate(bad[first]) if s != LOCALIZED][:8]
+        lines.append(
+            f"warning: {name}: {len(bad)} of {len(runs)} runs have robots not localized "
+            f"({what}); seed {first}: robots {', '.join(map(str, ids))}"
+        )
+    return lines
+
+
 def simulate(args: argparse.Namespace) -> tuple[dict[str, Any], list[TrialResult], list[Any]]:
     """Run every method on every seed; returns (scenario summary, results, scenarios)."""
     seeds = parse_seeds(args.seeds)
@@ -71,9 +104,13 @@ def simulate(args: argparse.Namespace) -> tuple[dict[str, Any], list[TrialResult
 
 
 def to_json(
-    summary: dict[str, Any], results: list[TrialResult], scenarios: list[Any]
+    summary: dict[str, Any],
+    results: list[TrialResult],
+    scenarios: list[Any],
+    status: Status | None = None,
 ) -> dict[str, Any]:
     truth = {s.seed: s.truth_m for s in scenarios}
+    status = status or {}
     return {
         "scenario": summary,
         "runs": [
@@ -86,6 +123,7 @@ def to_json(
                 "diverged": r.diverged,
                 "truth": truth[r.seed].tolist(),
                 "estimate": r.estimate_m.tolist(),
+                "status": list(status.get((r.method, r.seed), ())),
             }
             for r in results
         ],
@@ -112,8 +150,11 @@ def _errors(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     summary, results, scenarios = simulate(args)
+    status = statuses(results, scenarios, solver_from(args))
+    for line in warnings(status):
+        print(line, file=sys.stderr)
     if args.json:
-        json.dump(to_json(summary, results, scenarios), sys.stdout)
+        json.dump(to_json(summary, results, scenarios, status), sys.stdout)
         sys.stdout.write("\n")
     else:
         s = summary

@@ -55,3 +55,16 @@ def test_bad_input_is_one_clear_line(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("dcl-gcs simulate: error:")
+
+
+def test_status_per_robot_and_warning_on_a_split_graph(capsys):
+    argv = ["simulate", "--seeds", "0", "--iterations", "50", "--methods", "central"]
+    assert main([*argv, "--radius", "0.2", "--uav", "none", "--json"]) == 0
+    cap = capsys.readouterr()
+    run = json.loads(cap.out)["runs"][0]
+    assert len(run["status"]) == 25 and "localized" not in run["status"]
+    assert "warning: central: 1 of 1 runs have robots not localized" in cap.err
+    assert main([*argv, "--radius", "0.4", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["runs"][0]["status"] == ["localized"] * 25
+    assert "warning" not in cap.err

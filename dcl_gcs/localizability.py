@@ -1,0 +1,310 @@
+"""Which robots an estimate can be trusted for: components, rigidity and flip ambiguity.
+
+Per robot, one status:
+- `localized`: in the main component (the UAV's, else the largest), reached by
+  trilateration from a seed triangle (at least 3 ranges to robots already placed, so its
+  position is unique given theirs), and no mirror image of it has a nearly equal cost;
+- `ambiguous`: rigid with the main body, but a reflection (across the line of its
+  neighbours, or the best-fit line of its component) costs less than AMBIGUITY_CHI2 more
+  than the estimate (in units of the range sigma), or less: a flip the ranges do not rule out;
+- `unlocalizable`: in the main component but not rigid with it (fewer than 2 ranges to the
+  rigid body: it can turn), or in a component of fewer than 3 robots (isolated, a pair);
+- `split`: in another component of 3 robots or more: it has a shape of its own, but its
+  frame is not the swarm's.
+
+Rigidity is tested by growth (a Henneberg extension: a robot with 2 ranges to a rigid body
+is rigid with it), global uniqueness by trilateration growth (3 ranges), both from the
+best of a few seed triangles. Both are sufficient tests of generic (global) rigidity and
+cost O(edges), so the engine can run them at 1,000 robots; a rare rigid graph that needs
+more than one seed (two rigid bodies joined by 3 bars) is reported `unlocalizable`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcl_gcs.solver import Problem
+
+LOCALIZED = "localized"
+AMBIGUOUS = "ambiguous"
+UNLOCALIZABLE = "unlocalizable"
+SPLIT = "split"
+STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT)
+
+AMBIGUITY_CHI2 = 9.0  # a flip costing less than a 3-sigma range residual more is ambiguous
+MIN_FLIP_SIGMAS = 3.0  # a mirror image closer than this many sigmas is the same position
+MAX_SEEDS = 4  # seed triangles tried per main component
+MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
+
+
+@dataclass(frozen=True)
+class Localizability:
+    """status: (n,) one of STATUSES per node; component: (n,) component label;
+    main: the main component's label; rigid: (n,) rigid with the main body;
+    trilaterated: (n,) placed by 3 ranges; sigma_m: the residual scale used."""
+
+    status: tuple[str, ...]
+    component: np.ndarray
+    main: int
+    rigid: np.ndarray
+    trilaterated: np.ndarray
+    sigma_m: float
+
+    def counts(self) -> dict[str, int]:
+        """How many nodes have each status (every status, zeros included)."""
+        return {s: sum(1 for t in self.status if t == s) for s in STATUSES}
+
+    @property
+    def all_localized(self) -> bool:
+        return all(s == LOCALIZED for s in self.status)
+
+
+def components(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> np.ndarray:
+    """(n,) connected-component label of each node (labels in order of first node)."""
+    parent = np.arange(n)
+
+    def find(a: int) -> int:
+        root = a
+        while parent[root] != root:
+            root = int(parent[root])
+        while parent[a] != root:
+            parent[a], a = root, int(parent[a])
+        return root
+
+    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(a) for a in range(n)], dtype=np.int64)
+    _, label = np.unique(roots, return_inverse=True)
+    return label.astype(np.int64)
+
+
+def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> list[set[int]]:
+    nb: list[set[int]] = [set() for _ in range(n)]
+    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
+        if a != b:
+            nb[a].add(b)
+            nb[b].add(a)
+    return nb
+
+
+def _grow(nb: list[set[int]], seed: tuple[int, int, int], need: int) -> set[int]:
+    """Nodes reached from a seed triangle by adding any node with `need` placed neighbours."""
+    placed = set(seed)
+    count: dict[int, int] = {}
+    queue: list[int] = []
+    for s in seed:
+        for v in nb[s]:
+            if v not in placed:
+                count[v] = count.get(v, 0) + 1
+                if count[v] == need:
+                    queue.append(v)
+    while queue:
+        v = queue.pop()
+        if v in placed:
+            continue
+        placed.add(v)
+        for w in nb[v]:
+            if w not in placed:
+                count[w] = count.get(w, 0) + 1
+                if count[w] == need:
+                    queue.append(w)
+    return placed
+
+
+def _seed_triangles(nb: list[set[int]], members: list[int], first: int | None) -> list[tuple]:
+    """Up to MAX_SEEDS triangles of the component, around `first` (the UAV) if given, else
+    around its highest-degree nodes."""
+    order = sorted(members, key=lambda v: (-len(nb[v]), v))
+    if first is not None:
+        order = [first] + [v for v in order if v != first]
+    seeds: list[tuple] = []
+    for u in order:
+        for v in sorted(nb[u]):
+            common = sorted(nb[u] & nb[v])
+            if common:
+                seeds.append((u, v, common[0]))
+                break
+        if len(seeds) >= MAX_SEEDS:
+            break
+    return seeds
+
+
+def _robust_sigma(x: np.ndarray, ei: np.ndarray, ej: np.ndarray, z: np.ndarray) -> float:
+    if ei.size == 0:
+        return 0.0
+    r = np.linalg.norm(x[ej] - x[ei], axis=1) - z
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
+
+
+def _reflect(x: np.ndarray, base: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(n, 2) mirror images of x (n, 2) across the lines base + s * direction (n, 2)."""
+    u = direction / np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-300)
+    rel = x - base
+    return base + 2.0 * np.einsum("ij,ij->i", rel, u)[:, None] * u - rel
+
+
+def _principal_axes(
+    x: np.ndarray, ei: np.ndarray, ej: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per node: (n,) neighbour count, (n, 2) neighbour centroid, (n, 2) their best-fit axis."""
+    n = x.shape[0]
+    src = np.concatenate([ei, ej])
+    dst = np.concatenate([ej, ei])
+    deg = np.bincount(src, minlength=n).astype(float)
+    safe = np.maximum(deg, 1.0)
+    c = (
+        np.column_stack([np.bincount(src, x[dst, k], minlength=n) for k in range(2)])
+        / safe[:, None]
+    )
+    rel = x[dst] - c[src]
+    sxx = np.bincount(src, rel[:, 0] ** 2, minlength=n)
+    syy = np.bincount(src, rel[:, 1] ** 2, minlength=n)
+    sxy = np.bincount(src, rel[:, 0] * rel[:, 1], minlength=n)
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
+
+
+def _node_costs(
+    x: np.ndarray,
+    moved: np.ndarray,
+    ei: np.ndarray,
+    ej: np.ndarray,
+    z: np.ndarray,
+    radius_m: float,
+    sigma_m: float,
+) -> np.ndarray:
+    """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
+    residuals plus hinge residuals (R - d) to every non-neighbour closer than R."""
+    from scipy.spatial import cKDTree
+
+    n = x.shape[0]
+    ri = np.linalg.norm(x[ej] - moved[ei], axis=1) - z  # i moved
+    rj = np.linalg.norm(moved[ej] - x[ei], axis=1) - z  # j moved
+    out = np.zeros(n)
+    out += np.bincount(ei, ri * ri, minlength=n)
+    out += np.bincount(ej, rj * rj, minlength=n)
+    near = cKDTree(moved).sparse_distance_matrix(cKDTree(x), radius_m, output_type="ndarray")
+    a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
+    edge = set((ei * n + ej).tolist()) | set((ej * n + ei).tolist())
+    key = a * n + b
+    hinge = (a != b) & ~np.isin(key, np.fromiter(edge, dtype=np.int64, count=len(edge)))
+    h = radius_m - d[hinge]
+    out += np.bincount(a[hinge], h * h, minlength=n)
+    return out / (sigma_m * sigma_m)
+
+
+def assess(
+    n_nodes: int,
+    edge_i: np.ndarray,
+    edge_j: np.ndarray,
+    range_m: np.ndarray,
+    estimate_m: np.ndarray,
+    radius_m: float,
+    uav: int | None = None,
+    sigma_m: float | None = None,
+) -> Localizability:
+    """Each node's status for an estimate.
+
+    edge_*: (m,) the measured edges the method used (the UAV's long edges included);
+    range_m: (m,); estimate_m: (n, 2); uav: the emitter node, whose component is the main one;
+    sigma_m: the range noise scale (None or 0: a robust estimate from the residuals).
+    """
+    n = int(n_nodes)
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
+    z = np.asarray(range_m, dtype=float)
+    x = np.asarray(estimate_m, dtype=float)
+    if n == 0:
+        empty = np.zeros(0, dtype=bool)
+        return Localizability((), np.zeros(0, dtype=np.int64), 0, empty, empty, 0.0)
+    comp = components(n, ei, ej)
+    sizes = np.bincount(comp)
+    main = int(comp[uav]) if uav is not None else int(np.argmax(sizes))
+    nb = _neighbours(n, ei, ej)
+    members = np.flatnonzero(comp == main).tolist()
+    rigid = np.zeros(n, dtype=bool)
+    tri = np.zeros(n, dtype=bool)
+    best: tuple[int, int] = (-1, -1)
+    for seed in _seed_triangles(nb, members, uav):
+        r2, r3 = _grow(nb, seed, 2), _grow(nb, seed, 3)
+        if (len(r3), len(r2)) > best:
+            best = (len(r3), len(r2))
+            rigid[:] = False
+            tri[:] = False
+            rigid[list(r2)] = True
+            tri[list(r3)] = True
+    scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
+    scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
+    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid)
+    status: list[str] = []
+    for v in range(n):
+        if comp[v] != main:
+            status.append(SPLIT if sizes[comp[v]] >= 3 else UNLOCALIZABLE)
+        elif not rigid[v]:
+            status.append(UNLOCALIZABLE)
+        elif flip[v]:  # placed by 2 ranges only: localized if the hinges rule out the mirror
+            status.append(AMBIGUOUS)
+        else:
+            status.append(LOCALIZED)
+    if uav is not None and status[uav] == AMBIGUOUS:
+        status[uav] = LOCALIZED  # the UAV is the frame's origin: it cannot flip
+    return Localizability(tuple(status), comp, main, rigid, tri, scale)
+
+
+def _flip_ambiguous(
+    x: np.ndarray,
+    ei: np.ndarray,
+    ej: np.ndarray,
+    z: np.ndarray,
+    radius_m: float,
+    sigma_m: float,
+    comp: np.ndarray,
+    rigid: np.ndarray,
+) -> np.ndarray:
+    """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more."""
+    n = x.shape[0]
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m)
+    deg, centroid, axis = _principal_axes(x, ei, ej)
+    candidates = [_reflect(x, centroid, axis)]
+    # the best-fit line of each component (a near-collinear swarm folds across it)
+    base = np.zeros((n, 2))
+    cdir = np.zeros((n, 2))
+    for c in np.unique(comp[rigid]) if rigid.any() else []:
+        mine = comp == c
+        pts = x[mine]
+        mean = pts.mean(axis=0)
+        if pts.shape[0] >= 2:
+            _, _, vt = np.linalg.svd(pts - mean, full_matrices=False)
+            base[mine], cdir[mine] = mean, vt[0]
+    candidates.append(_reflect(x, base, cdir))
+    # a robot that ranges to every other robot of its component flips the whole component
+    # when it mirrors across its neighbours' line: a congruent shape, not an ambiguity
+    gauge = deg >= np.bincount(comp)[comp] - 1
+    out = np.zeros(n, dtype=bool)
+    for cand in candidates:
+        # a mirror within a few sigma of the estimate is the same position, not a flip
+        moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m)
+        out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
+    return out
+
+
+def assess_problem(
+    problem: Problem, estimate_m: np.ndarray, uav: int | None = None, sigma_m: float | None = None
+) -> Localizability:
+    """`assess` on the measured (ungated) edges of a method's Problem."""
+    keep = ~problem.gated
+    return assess(
+        problem.n_nodes,
+        problem.edge_i[keep],
+        problem.edge_j[keep],
+        problem.target_m[keep],
+        estimate_m,
+        problem.radius_m,
+        uav=uav,
+        sigma_m=sigma_m,
+    )

@@ -1,0 +1,76 @@
+import numpy as np
+
+from dcl_gcs.graph import measure
+from dcl_gcs.localizability import assess, components
+from dcl_gcs.scenario import make_scenario
+
+
+def _edges(truth: np.ndarray, pairs: list[tuple[int, int]]):
+    i = np.array([a for a, _ in pairs])
+    j = np.array([b for _, b in pairs])
+    return i, j, np.linalg.norm(truth[i] - truth[j], axis=1)
+
+
+def test_a_connected_rigid_lattice_is_localized():
+    sc = make_scenario("lattice", 25, radius_m=0.4, emitter="none")
+    g = measure(sc, with_emitter=False)
+    loc = assess(25, g.edge_i, g.edge_j, g.range_m, sc.truth_m, sc.radius_m)
+    assert loc.all_localized and loc.counts()["localized"] == 25
+
+
+def test_split_and_isolated_robots():
+    # two triangles 10 m apart and one robot alone
+    truth = np.array([[0, 0], [1, 0], [0, 1], [10, 10], [11, 10], [10, 11], [30, 30]], float)
+    i, j, z = _edges(truth, [(0, 1), (0, 2), (1, 2), (3, 4), (3, 5), (4, 5)])
+    assert components(7, i, j).tolist() == [0, 0, 0, 1, 1, 1, 2]
+    loc = assess(7, i, j, z, truth, radius_m=1.5)
+    assert loc.status == ("localized",) * 3 + ("split",) * 3 + ("unlocalizable",)
+    # with the UAV (node 4) the second triangle is the main one
+    loc = assess(7, i, j, z, truth, radius_m=1.5, uav=4)
+    assert loc.status[:3] == ("split",) * 3 and loc.status[3:6] == ("localized",) * 3
+
+
+def test_a_dangling_robot_is_unlocalizable():
+    truth = np.array([[0, 0], [1, 0], [0, 1], [-1, -1]], float)
+    i, j, z = _edges(truth, [(0, 1), (0, 2), (1, 2), (0, 3)])  # robot 3: one range only
+    loc = assess(4, i, j, z, truth, radius_m=1.5)
+    assert loc.status == ("localized",) * 3 + ("unlocalizable",)
+
+
+def _unit_disk(truth: np.ndarray, radius_m: float):
+    n = truth.shape[0]
+    pairs = [
+        (a, b)
+        for a in range(n)
+        for b in range(a + 1, n)
+        if np.linalg.norm(truth[a] - truth[b]) <= radius_m
+    ]
+    return _edges(truth, pairs)
+
+
+def test_the_unit_disk_hinge_rules_a_mirror_out():
+    # robot 4 ranges to 0 and 1 only; its mirror would sit within R of 2 and 3
+    truth = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.5, -1.3]], float)
+    i, j, z = _unit_disk(truth, 1.5)
+    loc = assess(5, i, j, z, truth, radius_m=1.5)
+    assert loc.status == ("localized",) * 5 and not loc.trilaterated[4] and loc.rigid[4]
+
+
+def test_a_hand_made_flip_is_ambiguous():
+    # a thin rigid strip along the x axis; robot 4 above it ranges to three strip robots
+    # that are nearly collinear, and its mirror below the strip is far from everyone
+    strip = [[0, 0], [1, 0], [2, 0], [0.5, 0.01], [1.5, 0.01]]
+    truth = np.array([*strip[:4], [0.5, 1.1], *strip[4:]], float)
+    i, j, z = _unit_disk(truth, 1.3)
+    assert sorted(set(i[j == 4].tolist()) | set(j[i == 4].tolist())) == [0, 1, 3]
+    loc = assess(6, i, j, z, truth, radius_m=1.3, sigma_m=0.02)
+    assert loc.status[4] == "ambiguous"
+    assert [loc.status[k] for k in (0, 1, 3)] == ["localized"] * 3
+    flipped = truth.copy()
+    flipped[4] = [0.5, -1.1]
+    assert assess(6, i, j, z, flipped, radius_m=1.3, sigma_m=0.02).status[4] == "ambiguous"
+    # far from collinear (robot 3 moved up), the mirror costs too much: localized
+    bent = truth.copy()
+    bent[3] = [0.5, 0.45]
+    i, j, z = _unit_disk(bent, 1.3)
+    assert assess(6, i, j, z, bent, radius_m=1.3, sigma_m=0.02).status[4] == "localized"
