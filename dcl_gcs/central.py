@@ -39,6 +39,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.metrics import align_rigid
+from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
@@ -51,6 +52,10 @@ EIGEN_BLOCK = 6  # subspace size of the MDS eigen solver (converges as (l_7 / l_
 EIGEN_MAX_ITER = 300
 EIGEN_TOL = 1e-10
 LM_TOL = 1e-12  # relative cost change, relative step, gradient: LM stops below any
+IRLS_ROUNDS = 8  # extra reweighting rounds of a robust solve run to convergence
+IRLS_TOL = 1e-4  # ... until no edge weight changes by more than this
+TICK_IRLS_ROUNDS = 3  # reweighting rounds per engine tick (each with the tick's LM budget)
+SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
 
 
@@ -165,8 +170,16 @@ def mds_map(p: Problem) -> np.ndarray:
 class _Residuals:
     """Range residuals of the measured edges plus hinge residuals of `hinge` pairs."""
 
-    def __init__(self, p: Problem, hinge_a: np.ndarray, hinge_b: np.ndarray, weight: float) -> None:
+    def __init__(
+        self,
+        p: Problem,
+        hinge_a: np.ndarray,
+        hinge_b: np.ndarray,
+        weight: float,
+        edge_weight: np.ndarray | None = None,
+    ) -> None:
         ei, ej, z = measured_edges(p)
+        self.sqrt_w = None if edge_weight is None else np.sqrt(edge_weight)
         self.n = p.n_nodes
         self.i = np.concatenate([ei, hinge_a]).astype(np.int64)
         self.j = np.concatenate([ej, hinge_b]).astype(np.int64)
@@ -189,9 +202,10 @@ class _Residuals:
     def fun(self, flat: np.ndarray) -> np.ndarray:
         _, _, dist = self._geometry(flat)
         k = self.m_edges
-        return np.concatenate(
-            [dist[:k] - self.z, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)]
-        )
+        ranges = dist[:k] - self.z
+        if self.sqrt_w is not None:
+            ranges = ranges * self.sqrt_w
+        return np.concatenate([ranges, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)])
 
     def jac(self, flat: np.ndarray) -> sp.csr_matrix:
         """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
@@ -199,6 +213,8 @@ class _Residuals:
         k = self.m_edges
         scale = 1.0 / np.maximum(dist, _EPS)
         scale[k:] *= np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
+        if self.sqrt_w is not None:
+            scale[:k] *= self.sqrt_w
         ux, uy = dx * scale, dy * scale
         vals = np.column_stack([-ux, -uy, ux, uy]).ravel()
         return sp.csr_matrix((vals, self._cols, self._indptr), shape=(dist.size, 2 * self.n))
@@ -316,11 +332,25 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
     return x.reshape(-1, 2)
 
 
+def edge_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m_measured,) IRLS weights of the measured edges at x_m (n, 2); None for plain."""
+    if loss == "plain":
+        return None
+    ei, ej, z = measured_edges(p)
+    r = np.sqrt(np.sum((x_m[ej] - x_m[ei]) ** 2, axis=1)) - z
+    return weights(r, loss, robust_sigma(r, SIGMA_FLOOR_FRACTION * p.radius_m))
+
+
 def _lm_round(
-    p: Problem, x_m: np.ndarray, a: np.ndarray, b: np.ndarray, max_nfev: int
+    p: Problem,
+    x_m: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    max_nfev: int,
+    edge_weight: np.ndarray | None = None,
 ) -> np.ndarray:
     ha, hb = _active_hinges(x_m, a, b, p.radius_m)
-    res = _Residuals(p, ha, hb, HINGE_WEIGHT)
+    res = _Residuals(p, ha, hb, HINGE_WEIGHT, edge_weight)
     if res.i.size == 0:
         return x_m
     return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
@@ -361,18 +391,43 @@ def solve(
     if p.n_nodes < 2 or not (~p.gated).any():
         return SolveResult(x, budget, residual_rms(x, p))
     a, b = non_neighbour_pairs(p)
+    prev_w: np.ndarray | None = None
     if iterations is not None:
-        x = _lm_round(p, x, a, b, iterations) if iterations > 0 else x
+        for _ in range(TICK_IRLS_ROUNDS if cfg.loss != "plain" and iterations > 0 else 1):
+            w = edge_weights(p, x, cfg.loss)
+            if iterations <= 0 or _same(w, prev_w):
+                break
+            x, prev_w = _lm_round(p, x, a, b, iterations, w), w
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
-        for _ in range(MAX_ROUNDS):
+        for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
             active = _active_hinges(x, a, b, p.radius_m)
-            if prev is not None and np.array_equal(
-                active[0] * p.n_nodes + active[1], prev[0] * p.n_nodes + prev[1]
+            w = edge_weights(p, x, cfg.loss)
+            if (
+                prev is not None
+                and (w is None or _same(w, prev_w))
+                and np.array_equal(active[0] * p.n_nodes + active[1], prev[0] * p.n_nodes + prev[1])
             ):
                 break
-            prev = active
-            x = _lm_round(p, x, a, b, max(cfg.iterations, 1))
+            prev, prev_w = active, w
+            x = _lm_round(p, x, a, b, max(cfg.iterations, 1), w)
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")
-    return SolveResult(x, budget, residual_rms(x, p))
+    return SolveResult(x, budget, residual_rms(x, p), _full_weights(p, x, cfg.loss))
+
+
+def _same(w: np.ndarray | None, prev_w: np.ndarray | None) -> bool:
+    """True if the IRLS weights w moved by at most IRLS_TOL from prev_w (both present)."""
+    if w is None or prev_w is None:
+        return False
+    return float(np.max(np.abs(w - prev_w), initial=0.0)) <= IRLS_TOL
+
+
+def _full_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
+    w = edge_weights(p, x_m, loss)
+    if w is None:
+        return None
+    out = np.ones(p.n_edges)
+    out[~p.gated] = w
+    return out

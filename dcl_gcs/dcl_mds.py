@@ -58,12 +58,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 FLIP_EVERY = 25
+RMS_SCALE_FRACTION = 0.5
+REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
+SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 SETTLED_RMS_FRACTION = 0.25  # a warm start this close to its ranges ...
 SETTLED_HINGE_FRACTION = 0.5  # ... with no 2-hop pair closer than R / 2 skips the DV start
 _EPS = 1e-12
@@ -246,9 +250,31 @@ def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
     return 0.5 * (top.incidence_abs @ (r * r))
 
 
-def step(top: Topology, xy: np.ndarray, alpha: float) -> np.ndarray:
-    """One synchronous majorization iteration. xy: (2, n), updated in place."""
+def term_weights(top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+    """(terms,) stress weights with the range terms reweighted by the robust loss at x
+    (n, 2) (IRLS; hinge terms keep HINGE_WEIGHT); None for the plain loss. Distributed:
+    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers."""
+    if loss == "plain":
+        return None
+    *_, w, k = top.terms
+    r = np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z
+    # a first-order method converges slowly: residuals not yet converged are not outliers,
+    # so the scale is at least RMS_SCALE_FRACTION of the RMS residual
+    rms = float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+    sigma = robust_sigma(r, max(SIGMA_FLOOR_FRACTION * top.radius_m, RMS_SCALE_FRACTION * rms))
+    out = w.copy()
+    out[:k] = weights(r, loss, sigma)
+    return out
+
+
+def step(
+    top: Topology, xy: np.ndarray, alpha: float, term_weight: np.ndarray | None = None
+) -> np.ndarray:
+    """One synchronous majorization iteration. xy: (2, n), updated in place.
+    term_weight: (terms,) IRLS weights in place of the plain ones (`term_weights`)."""
     i, j, t, w, k = top.terms
+    if term_weight is not None:
+        w = term_weight
     x, y = xy[0], xy[1]
     dx = x[j] - x[i]
     dy = y[j] - y[i]
@@ -387,10 +413,16 @@ def solve(
     if p.n_edges:
         scale = max(scale, float(p.target_m.max()))
     alpha = min(cfg.alpha, 1.0)
+    # Until the estimate is settled its residuals are convergence error, not outliers: the
+    # robust loss starts at a settled warm start, else after the first half of the budget.
+    robust_from = 0 if cfg.loss != "plain" and is_settled(top, x) else k // 2
+    tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
-            step(top, xy, alpha)
+            step(top, xy, alpha, tw)
             done = it + 1
+            if done >= robust_from and done % REWEIGHT_EVERY == 0:
+                tw = term_weights(top, xy.T, cfg.loss)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
             if done % CHECK_EVERY == 0 or done == k:
@@ -398,4 +430,14 @@ def solve(
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
                     raise DivergenceError(f"dcl-mds left the finite range by iteration {done}")
     est = xy.T.copy()
-    return SolveResult(est, k, residual_rms(est, p))
+    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+
+
+def _edge_weights(p: Problem, top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
+    tw = term_weights(top, x, loss)
+    if tw is None:
+        return None
+    out = np.ones(p.n_edges)
+    out[~p.gated] = tw[: top.range_i.size]
+    return out

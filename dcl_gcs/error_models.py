@@ -71,7 +71,11 @@ class UwbParams:
     log-linearly to nlos_far from nlos_far_m on; its excess is lognormal (median
     nlos_median_m, log-sigma nlos_log_sigma) and persists with the link.
     Gross: with probability gross_p a report is off by U[gross_lo_m, gross_hi_m] (multipath).
-    Dropout: a report is lost with probability dropout_p.
+    Dropout: a report is lost with probability dropout_p (`report_noise`, for a stream of
+    reports). A link the engine holds keeps its latest report, so a one-shot draw (`draw`,
+    what `simulate` measures) loses a link only with probability link_loss_p: a pair within
+    R that is never measured breaks the unit-disk assumption the hinges and S1 gates rest
+    on, so it is 0 by default and a knob for testing that.
     """
 
     core_mean_m: float = -0.0088
@@ -87,6 +91,7 @@ class UwbParams:
     gross_lo_m: float = 1.5
     gross_hi_m: float = 4.0
     dropout_p: float = 0.02
+    link_loss_p: float = 0.0
 
     def nlos_probability(self, true_m: np.ndarray) -> np.ndarray:
         """(m,) probability that a link of true length true_m (m,) is NLOS."""
@@ -123,8 +128,11 @@ class Uwb:
         return np.where(dropped, np.nan, jitter + np.where(gross, jump, 0.0))
 
     def draw(self, true_m: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """(m,) one report per link: persistent bias plus fresh noise."""
-        return self.link_bias(true_m, rng) + self.report_noise(true_m, rng)
+        """(m,) the report the engine holds per link: persistent bias plus fresh noise
+        (NaN: a link lost for good, probability link_loss_p)."""
+        e = self.link_bias(true_m, rng) + np.nan_to_num(self.report_noise(true_m, rng), nan=0.0)
+        lost = rng.uniform(size=np.shape(true_m)) < self.params.link_loss_p
+        return np.where(lost, np.nan, e)
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.robust import DEFAULT_LOSS, check_loss
 
 Order = Literal["synchronous", "sequential"]
 CHECK_EVERY = 100
@@ -37,12 +38,24 @@ _EPS = 1e-12
 
 @dataclass(frozen=True)
 class SolverConfig:
-    """Gains and schedule. alpha: direct-edge gain; beta: S1-edge gain (both in (0, 2))."""
+    """Gains and schedule. alpha: direct-edge gain; beta: S1-edge gain (both in (0, 2)).
+
+    loss: the range loss of the methods beyond the paper (`central`, `dcl-mds`; see
+    `dcl_gcs.robust`); the paper's four methods stay literal and ignore it. A new config
+    is robust (DEFAULT_LOSS); `from_dict` of a recorded config without the key is "plain",
+    what every recording made before the key existed ran.
+    """
 
     alpha: float = 0.5
     beta: float = 0.5
     iterations: int = 2000
     order: Order = "synchronous"
+    loss: str = DEFAULT_LOSS
+
+    @classmethod
+    def from_dict(cls, d: dict[str, object]) -> SolverConfig:
+        """A config from its recorded dict (`dataclasses.asdict`); a missing loss is plain."""
+        return cls(**{"loss": "plain", **d})  # type: ignore[arg-type]  # validated in __post_init__
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha < 2.0:
@@ -57,6 +70,7 @@ class SolverConfig:
             raise ConfigError(f"iterations must be >= 0, got {self.iterations}")
         if self.order not in ("synchronous", "sequential"):
             raise ConfigError(f"order must be synchronous or sequential, got {self.order!r}")
+        check_loss(self.loss)
 
 
 @dataclass(frozen=True)
@@ -130,11 +144,14 @@ class Problem:
 
 @dataclass(frozen=True)
 class SolveResult:
-    """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges."""
+    """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges;
+    edge_weight: (m,) the robust loss's final weight of each edge of the Problem, in (0, 1]
+    (1: trusted; gated edges 1), None for a plain-loss solve."""
 
     estimate_m: np.ndarray
     iterations: int
     residual_m: float
+    edge_weight: np.ndarray | None = None
 
 
 def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:

@@ -57,7 +57,7 @@ def engine_config_to_dict(cfg: EngineConfig) -> dict[str, Any]:
 
 
 def engine_config_from_dict(d: dict[str, Any]) -> EngineConfig:
-    solver = SolverConfig(**d.get("solver", {}))
+    solver = SolverConfig.from_dict(d.get("solver", {}))
     rest = {k: v for k, v in d.items() if k != "solver"}
     return EngineConfig(solver=solver, **rest)
 

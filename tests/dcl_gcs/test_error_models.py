@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from dcl_gcs.error_models import Empirical, Gaussian, Uwb, error_statistics, make_error_model
+from dcl_gcs.error_models import (
+    Empirical,
+    Gaussian,
+    Uwb,
+    UwbParams,
+    error_statistics,
+    make_error_model,
+)
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.graph import measure
 from dcl_gcs.scenario import make_scenario
@@ -16,7 +23,9 @@ def _uwb_sample(n: int = 200_000, seed: int = 7) -> tuple[np.ndarray, np.ndarray
 def test_uwb_matches_the_published_figures():
     d, e = _uwb_sample()
     dropped = np.isnan(e)
-    assert 0.015 < dropped.mean() < 0.025
+    assert not dropped.any()  # a held link keeps its latest report
+    reports = Uwb().report_noise(d, np.random.default_rng(1))
+    assert 0.015 < np.isnan(reports).mean() < 0.025  # a stream of reports loses some
     s = error_statistics(e)
     assert s["median_m"] == pytest.approx(0.01, abs=0.01)
     assert s["robust_sigma_m"] == pytest.approx(0.15, abs=0.015)
@@ -68,10 +77,16 @@ def test_measure_with_a_model_drops_and_biases_ranges():
     base = make_scenario("random", 25, side_m=20.0, radius_m=8.0, seed=2, emitter="none")
     plain = measure(base, with_emitter=False)
     sc = make_scenario(
-        "random", 25, side_m=20.0, radius_m=8.0, seed=2, emitter="none", errors=Uwb()
+        "random",
+        25,
+        side_m=20.0,
+        radius_m=8.0,
+        seed=2,
+        emitter="none",
+        errors=Uwb(UwbParams(link_loss_p=0.1)),
     )
     g = measure(sc, with_emitter=False)
-    assert g.n_edges <= plain.n_edges and sc.describe()["errors"] == "uwb"
+    assert g.n_edges < plain.n_edges and sc.describe()["errors"] == "uwb"
     true_d = np.linalg.norm(sc.truth_m[g.edge_i] - sc.truth_m[g.edge_j], axis=1)
     assert np.median(g.range_m - true_d) > -0.05
     again = measure(sc, with_emitter=False)
