@@ -35,6 +35,8 @@ STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT)
 
 AMBIGUITY_CHI2 = 9.0  # a flip costing less than a 3-sigma range residual more is ambiguous
 MIN_FLIP_SIGMAS = 3.0  # a mirror image closer than this many sigmas is the same position
+GROUP_FLIP_MAX_NODES = 200  # group flips (2-cuts) are tested up to this many nodes
+GROUP_FLIP_MAX_SIZE = 12  # ... for groups of at most this many robots
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
 
@@ -240,6 +242,8 @@ def assess(
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
     scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
     flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid)
+    if n <= GROUP_FLIP_MAX_NODES:
+        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp)
     status: list[str] = []
     for v in range(n):
         if comp[v] != main:
@@ -253,6 +257,98 @@ def assess(
     if uav is not None and status[uav] == AMBIGUOUS:
         status[uav] = LOCALIZED  # the UAV is the frame's origin: it cannot flip
     return Localizability(tuple(status), comp, main, rigid, tri, scale)
+
+
+def _group_cost(
+    x: np.ndarray,
+    moved: np.ndarray,
+    group: np.ndarray,
+    ei: np.ndarray,
+    ej: np.ndarray,
+    z: np.ndarray,
+    edge_set: set[int],
+    radius_m: float,
+) -> float:
+    """Squared range residuals of the edges touching `group` (n,) bool plus the hinge
+    residuals between the group and the others, with the group at `moved` (n, 2)."""
+    touch = group[ei] | group[ej]
+    r = np.linalg.norm(moved[ej[touch]] - moved[ei[touch]], axis=1) - z[touch]
+    inside = np.flatnonzero(group)
+    outside = np.flatnonzero(~group)
+    d = np.linalg.norm(moved[inside][:, None, :] - moved[outside][None, :, :], axis=2)
+    n = x.shape[0]
+    a = np.minimum(inside[:, None], outside[None, :])
+    b = np.maximum(inside[:, None], outside[None, :])
+    close = d < radius_m
+    not_edge = ~np.isin(a * n + b, np.fromiter(edge_set, dtype=np.int64, count=len(edge_set)))
+    h = np.where(close & not_edge, radius_m - d, 0.0)
+    return float(np.sum(r * r) + np.sum(h * h))
+
+
+def _group_flip_ambiguous(
+    x: np.ndarray,
+    ei: np.ndarray,
+    ej: np.ndarray,
+    z: np.ndarray,
+    radius_m: float,
+    sigma_m: float,
+    uav: int | None,
+    comp: np.ndarray,
+) -> np.ndarray:
+    """(n,) True for robots of a group that hangs on two robots (a 2-cut of the ground
+    graph, or one robot and the UAV) and whose mirror image across their line costs at
+    most AMBIGUITY_CHI2 more: the partial reflections that fold sparse swarms."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = x.shape[0]
+    out = np.zeros(n, dtype=bool)
+    lo, hi = np.minimum(ei, ej), np.maximum(ei, ej)
+    edge_set = set((lo * n + hi).tolist())
+    ground = np.ones(ei.size, dtype=bool) if uav is None else (ei != uav) & (ej != uav)
+    gi, gj = ei[ground], ej[ground]
+    lines = sorted(set(zip(gi.tolist(), gj.tolist(), strict=True)))
+    if uav is not None:
+        lines += [(uav, r) for r in range(n) if r != uav]
+    limit = AMBIGUITY_CHI2 * sigma_m * sigma_m
+    for a, b in lines:
+        keep = (gi != a) & (gi != b) & (gj != a) & (gj != b)
+        adj = csr_matrix((np.ones(int(keep.sum())), (gi[keep], gj[keep])), shape=(n, n))
+        _, label = connected_components(adj, directed=False)
+        label[[a, b]] = -1
+        if uav is not None:
+            label[uav] = -1
+        sizes = np.bincount(label[label >= 0])
+        if sizes.size < 2:
+            continue
+        biggest = int(np.argmax(sizes))
+        u = x[b] - x[a]
+        norm = float(np.linalg.norm(u))
+        if norm <= 0:
+            continue
+        u = u / norm
+        rel = x - x[a]
+        mirror = x[a] + 2.0 * (rel @ u)[:, None] * u - rel
+        for c in np.flatnonzero((sizes > 0) & (sizes <= GROUP_FLIP_MAX_SIZE)):
+            if c == biggest:
+                continue
+            group = label == c
+            rest = comp == comp[group][0]
+            rest[[a, b]] = False
+            rest &= ~group
+            if not rest.any():  # the group and its line are the whole component: a gauge
+                continue
+            if out[group].all() or np.abs(mirror[group] - x[group]).max() <= (
+                MIN_FLIP_SIGMAS * sigma_m
+            ):
+                continue
+            moved = x.copy()
+            moved[group] = mirror[group]
+            now = _group_cost(x, x, group, ei, ej, z, edge_set, radius_m)
+            flipped = _group_cost(x, moved, group, ei, ej, z, edge_set, radius_m)
+            if flipped - now < limit:
+                out[group] = True
+    return out
 
 
 def _flip_ambiguous(

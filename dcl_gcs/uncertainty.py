@@ -1,0 +1,115 @@
+"""Per-robot uncertainty: covariance from the gauge-fixed Fisher information at an estimate.
+
+Range-only measurements fix a formation up to a rigid motion (3 gauge freedoms in the
+plane). At an estimate x the information of the ranges is
+
+    J = sum_e (w_e / sigma^2) a_e a_e^T,   a_e = u_ij at i, -u_ij at j  (2n,)
+
+with w_e the robust loss's IRLS weights (1 for the plain loss). Its pseudo-inverse is the
+covariance in the gauge that moves the formation least, which is the gauge of the errors
+after a best rigid alignment (what `aligned_errors` measures); its 2 x 2 diagonal blocks are
+each robot's covariance. sigma is the reported range std, else a robust sigma of the
+residuals, corrected for the 2n - 3 degrees of freedom the fit absorbed.
+
+Only the rigid body of the main component gets a covariance; other robots get infinity
+(their error is not bounded by the ranges). Dense: O(n^3), about 0.3 s at 500 robots.
+
+`ELLIPSE_CHI2` makes the "2-sigma ellipse" hold 95.45% of a Gaussian error, as +-2 sigma does
+in one dimension (chi-square with 2 degrees of freedom); `coverage` measures it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dcl_gcs.robust import robust_sigma
+
+ELLIPSE_CHI2 = -2.0 * math.log(1.0 - 0.9545)  # 6.18: the 2D 95.45% ellipse
+
+
+def range_sigma(
+    x_m: np.ndarray, edge_i: np.ndarray, edge_j: np.ndarray, range_m: np.ndarray, n_free: int
+) -> float:
+    """A robust sigma of the range residuals at x_m (n, 2), inflated by sqrt(m / (m - n_free))
+    for the degrees of freedom the fit absorbed (n_free = 2n - 3 of the rigid body)."""
+    r = np.linalg.norm(x_m[edge_j] - x_m[edge_i], axis=1) - range_m
+    m = r.size
+    if m == 0:
+        return 0.0
+    dof = max(m - n_free, 1)
+    return robust_sigma(r) * math.sqrt(m / dof)
+
+
+def covariances(
+    x_m: np.ndarray,
+    edge_i: np.ndarray,
+    edge_j: np.ndarray,
+    sigma_m: float | np.ndarray,
+    edge_weight: np.ndarray | None = None,
+    members: np.ndarray | None = None,
+) -> np.ndarray:
+    """(n, 2, 2) covariance of each robot at estimate x_m (n, 2).
+
+    edge_*: (m,) measured edges; sigma_m: range std, scalar or (m,); edge_weight: (m,) IRLS
+    weights or None; members: (n,) bool, the rigid body to fix the gauge on (default all).
+    Robots outside `members` get an infinite covariance.
+    """
+    x = np.asarray(x_m, dtype=float)
+    n = x.shape[0]
+    out = np.full((n, 2, 2), np.inf)
+    inside = np.ones(n, dtype=bool) if members is None else np.asarray(members, dtype=bool)
+    keep = inside[edge_i] & inside[edge_j]
+    idx = np.flatnonzero(inside)
+    if idx.size < 2 or not keep.any():
+        return out
+    local = np.full(n, -1, dtype=np.int64)
+    local[idx] = np.arange(idx.size)
+    ei, ej = local[edge_i[keep]], local[edge_j[keep]]
+    sig = np.broadcast_to(np.asarray(sigma_m, dtype=float), edge_i.shape)[keep]
+    w = np.ones(ei.size) if edge_weight is None else np.asarray(edge_weight, dtype=float)[keep]
+    info = w / np.maximum(sig, 1e-12) ** 2
+    d = x[idx][ei] - x[idx][ej]
+    u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    k = idx.size
+    fim = np.zeros((2 * k, 2 * k))
+    blocks = info[:, None, None] * (u[:, :, None] * u[:, None, :])  # (m, 2, 2)
+    for a, b, sign in ((ei, ei, 1.0), (ej, ej, 1.0), (ei, ej, -1.0), (ej, ei, -1.0)):
+        for r in range(2):
+            for c in range(2):
+                np.add.at(fim, (2 * a + r, 2 * b + c), sign * blocks[:, r, c])
+    cov = np.linalg.pinv(fim, hermitian=True)
+    for t in range(k):
+        out[idx[t]] = cov[2 * t : 2 * t + 2, 2 * t : 2 * t + 2]
+    return out
+
+
+def std_from_cov(cov: np.ndarray) -> np.ndarray:
+    """(n,) a robot's position std: sqrt of the trace of its (2, 2) covariance (n, 2, 2)."""
+    return np.sqrt(np.trace(cov, axis1=1, axis2=2))
+
+
+def coverage(
+    truth_m: np.ndarray, estimate_m: np.ndarray, cov: np.ndarray, chi2: float = ELLIPSE_CHI2
+) -> np.ndarray:
+    """(n,) True where the robot's error, after the best rigid alignment of the estimate to
+    the truth, lies inside its ellipse e^T C^-1 e <= chi2 (C rotated with the estimate).
+    Robots with an infinite covariance count as inside."""
+    t = np.asarray(truth_m, dtype=float)
+    e = np.asarray(estimate_m, dtype=float)
+    mt, me = t.mean(axis=0), e.mean(axis=0)
+    u, _, vt = np.linalg.svd((e - me).T @ (t - mt))
+    rot = u @ vt  # row vectors: aligned = (e - me) @ rot + mt
+    err = (e - me) @ rot + mt - t
+    inside = np.ones(t.shape[0], dtype=bool)
+    for k in range(t.shape[0]):
+        if not np.isfinite(cov[k]).all():
+            continue
+        c = rot.T @ cov[k] @ rot
+        try:
+            m2 = float(err[k] @ np.linalg.solve(c, err[k]))
+        except np.linalg.LinAlgError:
+            continue
+        inside[k] = m2 <= chi2
+    return inside
