@@ -20,10 +20,12 @@ from dcl_gcs.graph import RangeGraph
 from dcl_gcs.localizability import assess_problem
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig
+from dcl_gcs.uncertainty import robot_std
 
 log = logging.getLogger(__name__)
 
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
+MAX_STD_ROBOTS = 400  # per-robot std (dense Fisher information) up to this many robots
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,9 @@ class Localizer:
         self.divergences = 0
         self.residual_m = 0.0
         self._status: tuple[str, ...] = ()
+        self._std_m: np.ndarray | None = None
+        self._edge_weight: dict[tuple[int, int], float] = {}
+        self._measured_weight: np.ndarray | None = None
         self._status_key: tuple[object, ...] = ()
 
     # -- events -------------------------------------------------------------------------
@@ -172,6 +177,9 @@ class Localizer:
             newest_report_ns=newest,
             uav_ids=self.uav_ids,
             status=self._status if len(self._status) == len(self._ids) else (),
+            std_m=self._std_m
+            if self._std_m is not None and self._std_m.size == len(self._ids)
+            else None,
         )
 
     # -- the tick -----------------------------------------------------------------------
@@ -207,8 +215,28 @@ class Localizer:
         uav = next((self._index[u] for u in sorted(self._uav)), None)
         stds = [e.std_m for e in self._edges.values() if e.std_m > 0]
         sigma = float(np.median(stds)) if stds else None
-        self._status = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma).status
+        loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma)
+        self._status = loc.status
         self._status_key = key
+        self._std_m = None
+        if len(self._ids) <= MAX_STD_ROBOTS:
+            self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
+
+    def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
+        """Keep the robust loss's weight of each measured edge, by robot ids."""
+        self._edge_weight = {}
+        self._measured_weight = None if weight is None else weight[~problem.gated]
+        if weight is None:
+            return
+        keep = np.flatnonzero(~problem.gated)
+        for e in keep.tolist():
+            a, b = self._ids[int(problem.edge_i[e])], self._ids[int(problem.edge_j[e])]
+            self._edge_weight[(min(a, b), max(a, b))] = float(weight[e])
+
+    def edge_weights(self) -> dict[tuple[int, int], float]:
+        """The last solve's robust weight in (0, 1] of each measured edge (ids a < b); an
+        edge below OUTLIER_WEIGHT is an outlier. Empty for a plain-loss method."""
+        return dict(self._edge_weight)
 
     def step(self, k: int, now_ns: int) -> Estimate:
         """Expire stale edges, run k iterations warm-started, and return the estimate."""
@@ -229,6 +257,7 @@ class Localizer:
                 self._pos = res.estimate_m
                 self.residual_m = res.residual_m
                 self.iterations += k
+                self._keep_edge_weights(problem, res.edge_weight)
                 self._assess_status(problem)
         self.tick += 1
         return self.estimate(now_ns)

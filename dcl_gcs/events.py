@@ -75,6 +75,9 @@ class Estimate:
     newest_report_ns: receive time of the newest range the tick used (-1 if none).
     status: (n,) each robot's `dcl_gcs.localizability` status (localized, ambiguous,
     unlocalizable, split), empty if not assessed.
+    std_m: (n,) each robot's position std (m, sqrt of its covariance's trace, from the
+    gauge-fixed Fisher information; inf where the ranges do not bound it), None if not
+    assessed.
     """
 
     t_ns: int
@@ -88,6 +91,7 @@ class Estimate:
     newest_report_ns: int = -1
     uav_ids: tuple[int, ...] = field(default=())
     status: tuple[str, ...] = field(default=())
+    std_m: np.ndarray | None = None
 
     def as_dict(self) -> dict[int, tuple[float, float]]:
         return {

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from dcl_gcs.robust import robust_sigma
+from dcl_gcs.solver import Problem
 
 ELLIPSE_CHI2 = -2.0 * math.log(1.0 - 0.9545)  # 6.18: the 2D 95.45% ellipse
 
@@ -113,3 +114,22 @@ def coverage(
             continue
         inside[k] = m2 <= chi2
     return inside
+
+
+def robot_std(
+    problem: Problem,
+    x_m: np.ndarray,
+    members: np.ndarray,
+    sigma_m: float | None = None,
+    edge_weight: np.ndarray | None = None,
+) -> np.ndarray:
+    """(n,) position std of each robot on a Problem's measured edges at x_m (n, 2).
+
+    members: (n,) the rigid body (`Localizability.rigid`); sigma_m: the reported range std
+    (None: `range_sigma`); edge_weight: (m_measured,) IRLS weights or None.
+    """
+    keep = ~problem.gated
+    ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
+    if sigma_m is None:
+        sigma_m = range_sigma(x_m, ei, ej, z, max(2 * int(np.sum(members)) - 3, 0))
+    return std_from_cov(covariances(x_m, ei, ej, sigma_m, edge_weight, members))

@@ -28,3 +28,21 @@ def test_the_engine_publishes_each_robots_status():
         8: "unlocalizable",
         9: "unlocalizable",
     }
+
+
+def test_the_engine_publishes_std_and_edge_weights():
+    rng = np.random.default_rng(2)
+    truth = {k + 1: tuple(rng.uniform(0.0, 2.0, 2)) for k in range(12)}
+    loc = Localizer(EngineConfig(method="central", radius_m=1.2, init_span_m=2.0))
+    for a in truth:
+        for b in truth:
+            d = float(np.hypot(*np.subtract(truth[a], truth[b])))
+            if a < b and d <= 1.2:
+                loc.add_range(RangeReport(0, a, b, d + rng.normal(0.0, 0.01), 0.01))
+    for t in range(5):
+        est = loc.step(50, t + 1)
+    assert est.std_m is not None and est.std_m.shape == (12,)
+    done = [s == "localized" for s in est.status]
+    assert np.all(np.isfinite(est.std_m[done])) and np.all(est.std_m[done] < 0.1)
+    w = loc.edge_weights()
+    assert set(w) == {(e.a, e.b) for e in loc.edges(0)} and all(0 < v <= 1 for v in w.values())
