@@ -10,8 +10,8 @@
    apart the pairs estimated closer. The hinge set is an active set (pairs within R of each
    other at the current estimate), refreshed between LM rounds, so the Jacobian stays sparse.
 
-Warm start (the incremental engine): a warm start that is already settled (`is_settled`:
-range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
+Warm start (the incremental engine): a warm start that is already settled
+(`dcl_gcs.settle`: range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
 computed at all; otherwise the MDS-MAP estimate is aligned (rigid Procrustes) to `x0_m` and
 whichever of the two has the lower cost starts LM. So a converged estimate keeps its frame
 tick after tick, a tick costs only the LM evaluations, and a random start is replaced by
@@ -37,6 +37,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import shortest_path
 
+from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.metrics import align_rigid
 from dcl_gcs.robust import robust_sigma, weights
@@ -46,8 +47,6 @@ log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 MAX_ROUNDS = 6
-SETTLED_RMS_FRACTION = 0.25  # a warm start with range RMS residual <= 0.25 R ...
-SETTLED_HINGE_FRACTION = 0.5  # ... and no non-neighbour closer than R / 2 skips MDS-MAP
 EIGEN_BLOCK = 6  # subspace size of the MDS eigen solver (converges as (l_7 / l_2)^k)
 EIGEN_MAX_ITER = 300
 EIGEN_TOL = 1e-10
@@ -231,28 +230,12 @@ def cost(p: Problem, x_m: np.ndarray, weight: float = HINGE_WEIGHT) -> float:
 
 
 def is_settled(p: Problem, x_m: np.ndarray) -> bool:
-    """True if x_m (n, 2) needs no MDS-MAP restart: the RMS range residual is at most
-    SETTLED_RMS_FRACTION * R and no non-neighbour pair sits closer than
-    (1 - SETTLED_HINGE_FRACTION) * R. A function of the inputs alone.
-
-    A converged estimate passes (its residual is the range noise); a random start (residual
-    about R) and a fold (non-neighbours on top of each other) fail. MDS-MAP alone, before LM,
-    has a larger cost than a converged estimate in every measured cell (docs/METHODS.md)."""
-    x = np.asarray(x_m, dtype=float)
-    if not np.isfinite(x).all():
-        return False
+    """True if x_m (n, 2) needs no MDS-MAP restart (`dcl_gcs.settle`, over every
+    non-neighbour pair). MDS-MAP alone, before LM, has a larger cost than a converged
+    estimate in every measured cell (docs/METHODS.md)."""
     ei, ej, z = measured_edges(p)
-    if ei.size == 0:
-        return False
-    d = np.sqrt(np.sum((x[ej] - x[ei]) ** 2, axis=1))
-    rms = float(np.sqrt(np.sum((d - z) ** 2) / ei.size))
-    if rms > SETTLED_RMS_FRACTION * p.radius_m:
-        return False
     a, b = non_neighbour_pairs(p)
-    if a.size == 0:
-        return True
-    dn = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
-    return bool(float(dn.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * p.radius_m)
+    return settle.is_settled(x_m, ei, ej, z, a, b, p.radius_m)
 
 
 def _active_hinges(
@@ -369,12 +352,13 @@ def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """(n, 2): x0_m if it is settled; else the MDS-MAP estimate aligned to x0_m, or x0_m
     itself if it costs less."""
     x0 = check_start(p, x0_m)
-    if not np.isfinite(x0).all():
-        return mds_map(p)
-    if is_settled(p, x0):
-        return x0.copy()
-    mds = align_rigid(x0, mds_map(p))
-    return x0.copy() if cost(p, x0) <= cost(p, mds) else mds
+    return settle.choose_start(
+        x0,
+        lambda x: is_settled(p, x),
+        lambda: mds_map(p),
+        lambda x: cost(p, x),
+        align=align_rigid,
+    )
 
 
 def solve(

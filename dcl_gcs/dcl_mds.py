@@ -57,6 +57,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
@@ -68,8 +69,6 @@ FLIP_EVERY = 25
 RMS_SCALE_FRACTION = 0.5
 REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
-SETTLED_RMS_FRACTION = 0.25  # a warm start this close to its ranges ...
-SETTLED_HINGE_FRACTION = 0.5  # ... with no 2-hop pair closer than R / 2 skips the DV start
 _EPS = 1e-12
 
 
@@ -362,23 +361,15 @@ def _moved_costs(top: Topology, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
 
 # -- the solve -----------------------------------------------------------------------------
 def is_settled(top: Topology, x_m: np.ndarray) -> bool:
-    """True if x_m (n, 2) needs no DV restart: RMS range residual at most
-    SETTLED_RMS_FRACTION * R and no hinge pair closer than (1 - SETTLED_HINGE_FRACTION) * R.
+    """True if x_m (n, 2) needs no DV restart (`dcl_gcs.settle`, over the 2-hop hinge
+    pairs; the same rule as `central`).
 
     Distributed: each robot sends the UAV its summed squared range residual and its
     closest hinge distance (2 floats, in place of its local cost); the UAV decides and
-    broadcasts one bit. A function of the inputs alone (the same rule as `central`)."""
-    x = np.asarray(x_m, dtype=float)
-    if not np.isfinite(x).all() or top.range_i.size == 0:
-        return False
-    d = np.sqrt(np.sum((x[top.range_j] - x[top.range_i]) ** 2, axis=1))
-    rms = float(np.sqrt(np.sum((d - top.range_z) ** 2) / top.range_i.size))
-    if rms > SETTLED_RMS_FRACTION * top.radius_m:
-        return False
-    if top.hinge_i.size == 0:
-        return True
-    dh = np.sqrt(np.sum((x[top.hinge_j] - x[top.hinge_i]) ** 2, axis=1))
-    return bool(float(dh.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * top.radius_m)
+    broadcasts one bit."""
+    return settle.is_settled(
+        x_m, top.range_i, top.range_j, top.range_z, top.hinge_i, top.hinge_j, top.radius_m
+    )
 
 
 def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
@@ -387,12 +378,12 @@ def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
     x0 = np.asarray(x0_m, dtype=float)
     if x0.shape != (top.n_nodes, 2):
         raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
-    if is_settled(top, x0):
-        return x0.copy()
-    dv = dv_start(top)
-    if not np.isfinite(x0).all():
-        return dv
-    return x0.copy() if _sum(local_costs(top, x0)) <= _sum(local_costs(top, dv)) else dv
+    return settle.choose_start(
+        x0,
+        lambda x: is_settled(top, x),
+        lambda: dv_start(top),
+        lambda x: _sum(local_costs(top, x)),
+    )
 
 
 def _sum(v: np.ndarray) -> float:
