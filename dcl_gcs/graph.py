@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dcl_gcs.scenario import Scenario
 
@@ -49,6 +48,8 @@ def unit_disk_pairs(truth_m: np.ndarray, radius_m: float) -> tuple[np.ndarray, n
 
     truth_m: (n, 2). A k-d tree keeps this O(n log n) for large swarms.
     """
+    from scipy.spatial import cKDTree  # here, so that importing the registry stays cheap
+
     pairs = cKDTree(truth_m).query_pairs(radius_m, output_type="ndarray").astype(np.int64)
     if pairs.size == 0:
         empty = np.empty(0, dtype=np.int64)

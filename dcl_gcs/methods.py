@@ -12,15 +12,15 @@ Without the UAV's long edges the UAV node is an ordinary robot of the swarm.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from dcl_gcs import central, dcl_mds
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.graph import RangeGraph, S1Edges, s1_edges
-from dcl_gcs.solver import Problem, SolverConfig, SolveResult, iterate
+from dcl_gcs.solver import Problem, SolverConfig, SolveResult
 
 SolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None], SolveResult]
 
@@ -29,6 +29,8 @@ SolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None], SolveResult]
 class Method:
     """A named method: which edges it uses and the solver that runs it.
 
+    solver: "module:function" of its SolveFn, imported on the first solve, so that
+    importing the registry (the CLI's `--help`) does not import scipy.
     batchable: its solver is the synchronous kernel, so many trials can run as one
     disjoint-union problem (see `dcl_gcs.trials`).
     """
@@ -37,8 +39,14 @@ class Method:
     uses_emitter: bool
     uses_s1: bool
     summary: str
-    solve: SolveFn = iterate
+    solver: str = "dcl_gcs.solver:iterate"
     batchable: bool = True
+
+    @property
+    def solve(self) -> SolveFn:
+        module, _, func = self.solver.partition(":")
+        fn: SolveFn = getattr(importlib.import_module(module), func)
+        return fn
 
 
 METHODS: dict[str, Method] = {
@@ -64,7 +72,7 @@ register(
         True,
         False,
         "centralized reference: MDS-MAP then Levenberg-Marquardt with non-neighbour hinges",
-        solve=central.solve,
+        solver="dcl_gcs.central:solve",
         batchable=False,
     )
 )
@@ -74,7 +82,7 @@ register(
         True,
         True,
         "distributed stress majorization: DV start, 2-hop hinges, flip repair (beyond the paper)",
-        solve=dcl_mds.solve,
+        solver="dcl_gcs.dcl_mds:solve",
         batchable=False,
     )
 )

@@ -23,10 +23,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:  # scipy is imported where a Problem first needs a sparse matrix
+    import scipy.sparse as sp
 
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.robust import DEFAULT_LOSS, check_loss
@@ -104,6 +106,8 @@ class Problem:
     @cached_property
     def incidence(self) -> sp.csr_matrix:
         """(n, m) sparse: +1 at (edge_i, e), -1 at (edge_j, e)."""
+        import scipy.sparse as sp
+
         m = self.n_edges
         cols = np.arange(m)
         data = np.concatenate([np.ones(m), -np.ones(m)])

@@ -33,3 +33,14 @@ def test_domain_modules_import_no_io_library():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_method_registry_and_the_engine_import_without_scipy():
+    """`dcl-gcs --help` builds every parser: the registry must not pull in scipy."""
+    code = (
+        "import sys\n"
+        "import dcl_gcs.methods, dcl_gcs.engine, dcl_gcs.app.options\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
