@@ -339,6 +339,18 @@ def _lm_round(
     return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
 
 
+def refine(
+    p: Problem,
+    x_m: np.ndarray,
+    max_nfev: int,
+    pairs: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """(n, 2): one plain-loss LM round from x_m (n, 2) as it is (no start logic), with the
+    hinges active there; pairs: the non-neighbour pairs if already computed."""
+    a, b = non_neighbour_pairs(p) if pairs is None else pairs
+    return _lm_round(p, np.asarray(x_m, dtype=float), a, b, max_nfev)
+
+
 # -- the solve --------------------------------------------------------------------------------
 def check_start(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """x0_m as a float (n, 2) array; a wrong shape is a ConfigError."""

@@ -21,6 +21,7 @@ more than one seed (two rigid bodies joined by 3 bars) is reported `unlocalizabl
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,11 @@ AMBIGUITY_CHI2 = 9.0  # a flip costing less than a 3-sigma range residual more i
 MIN_FLIP_SIGMAS = 3.0  # a mirror image closer than this many sigmas is the same position
 GROUP_FLIP_MAX_NODES = 200  # group flips (2-cuts) are tested up to this many nodes
 GROUP_FLIP_MAX_SIZE = 12  # ... for groups of at most this many robots
+RELAX_MAX_NODES = 100  # near-miss flips are refined by a solver up to this many nodes
+RELAX_PRUNE_CHI2 = 400.0  # ... those whose unrefined cost is at most this much higher
+RELAX_MAX_CANDIDATES = 200
+RELAX_NFEV = 30  # LM evaluations per refinement
+PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of neighbours
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
 
@@ -208,12 +214,17 @@ def assess(
     radius_m: float,
     uav: int | None = None,
     sigma_m: float | None = None,
+    refine: Callable[[np.ndarray], np.ndarray] | None = None,
+    cost: Callable[[np.ndarray], float] | None = None,
 ) -> Localizability:
     """Each node's status for an estimate.
 
     edge_*: (m,) the measured edges the method used (the UAV's long edges included);
     range_m: (m,); estimate_m: (n, 2); uav: the emitter node, whose component is the main one;
     sigma_m: the range noise scale (None or 0: a robust estimate from the residuals).
+    refine, cost: a local solver (configuration (n, 2) -> refined configuration) and its
+    cost (half the squared range and hinge residuals, m^2); with them, near-miss flips are
+    refined and compared too (up to RELAX_MAX_NODES nodes).
     """
     n = int(n_nodes)
     ei = np.asarray(edge_i, dtype=np.int64)
@@ -241,9 +252,14 @@ def assess(
             tri[list(r3)] = True
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
     scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
-    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid)
+    near: list[np.ndarray] | None = (
+        [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
+    )
+    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near)
     if n <= GROUP_FLIP_MAX_NODES:
-        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp)
+        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
+    if near and refine is not None and cost is not None:
+        flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
     status: list[str] = []
     for v in range(n):
         if comp[v] != main:
@@ -294,6 +310,7 @@ def _group_flip_ambiguous(
     sigma_m: float,
     uav: int | None,
     comp: np.ndarray,
+    near: list[np.ndarray] | None = None,
 ) -> np.ndarray:
     """(n,) True for robots of a group that hangs on two robots (a 2-cut of the ground
     graph, or one robot and the UAV) and whose mirror image across their line costs at
@@ -348,6 +365,38 @@ def _group_flip_ambiguous(
             flipped = _group_cost(x, moved, group, ei, ej, z, edge_set, radius_m)
             if flipped - now < limit:
                 out[group] = True
+            elif near is not None and flipped - now < RELAX_PRUNE_CHI2 * sigma_m * sigma_m:
+                near.append(moved)
+    return out
+
+
+def _pair_reflections(x: np.ndarray, ei: np.ndarray, ej: np.ndarray) -> list[np.ndarray]:
+    """Mirror images of each robot of degree <= PAIR_FLIP_MAX_DEG across the line through
+    each pair of its neighbours (two ground neighbours and the UAV make the classic flip);
+    (n, 2) arrays, one per pair rank, a robot without that many pairs left in place."""
+    n = x.shape[0]
+    nb: list[list[int]] = [[] for _ in range(n)]
+    for a, b in zip(ei.tolist(), ej.tolist(), strict=True):
+        nb[a].append(b)
+        nb[b].append(a)
+    pairs = [
+        [(p, q) for k, p in enumerate(sorted(v)) for q in sorted(v)[k + 1 :]]
+        if 2 <= len(v) <= PAIR_FLIP_MAX_DEG
+        else []
+        for v in nb
+    ]
+    out = []
+    for rank in range(max((len(p) for p in pairs), default=0)):
+        base = x.copy()
+        direction = np.zeros((n, 2))
+        for i, mine in enumerate(pairs):
+            if rank < len(mine):
+                p, q = mine[rank]
+                base[i], direction[i] = x[p], x[q] - x[p]
+        cand = _reflect(x, base, direction)
+        still = ~np.any(direction != 0.0, axis=1)
+        cand[still] = x[still]
+        out.append(cand)
     return out
 
 
@@ -360,6 +409,7 @@ def _flip_ambiguous(
     sigma_m: float,
     comp: np.ndarray,
     rigid: np.ndarray,
+    near: list[np.ndarray] | None = None,
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more."""
     n = x.shape[0]
@@ -377,6 +427,7 @@ def _flip_ambiguous(
             _, _, vt = np.linalg.svd(pts - mean, full_matrices=False)
             base[mine], cdir[mine] = mean, vt[0]
     candidates.append(_reflect(x, base, cdir))
+    candidates.extend(_pair_reflections(x, ei, ej))
     # a robot that ranges to every other robot of its component flips the whole component
     # when it mirrors across its neighbours' line: a congruent shape, not an ambiguity
     gauge = deg >= np.bincount(comp)[comp] - 1
@@ -386,14 +437,57 @@ def _flip_ambiguous(
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
         cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
+        if near is not None:
+            for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
+                y = x.copy()
+                y[i] = cand[i]
+                near.append(y)
     return out
 
 
+def _relaxed_ambiguous(
+    x: np.ndarray,
+    near: list[np.ndarray],
+    refine: Callable[[np.ndarray], np.ndarray],
+    cost: Callable[[np.ndarray], float],
+    sigma_m: float,
+) -> np.ndarray:
+    """(n,) True for robots that a flip, once the others have followed it (`refine` from
+    each near-miss flip), moves by more than MIN_FLIP_SIGMAS sigma at a cost at most
+    AMBIGUITY_CHI2 above the estimate's: multi-robot flips no single reflection shows."""
+    out = np.zeros(x.shape[0], dtype=bool)
+    base = cost(x)
+    for y0 in near[:RELAX_MAX_CANDIDATES]:
+        y = refine(y0)
+        if not np.isfinite(y).all():
+            continue
+        if 2.0 * (cost(y) - base) / (sigma_m * sigma_m) >= AMBIGUITY_CHI2:
+            continue
+        moved = np.linalg.norm(_align_onto(x, y) - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m
+        out |= moved
+    return out
+
+
+def _align_onto(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """y (n, 2) moved by the best rigid motion (reflection allowed) onto x (n, 2)."""
+    mx, my = x.mean(axis=0), y.mean(axis=0)
+    u, _, vt = np.linalg.svd((y - my).T @ (x - mx))
+    return np.asarray((y - my) @ (u @ vt) + mx)
+
+
 def assess_problem(
-    problem: Problem, estimate_m: np.ndarray, uav: int | None = None, sigma_m: float | None = None
+    problem: Problem,
+    estimate_m: np.ndarray,
+    uav: int | None = None,
+    sigma_m: float | None = None,
+    refine: bool = True,
 ) -> Localizability:
-    """`assess` on the measured (ungated) edges of a method's Problem."""
+    """`assess` on the measured (ungated) edges of a method's Problem; refine: refine
+    near-miss flips with `central`'s Levenberg-Marquardt (plain loss)."""
+    from dcl_gcs import central
+
     keep = ~problem.gated
+    hinge = central.non_neighbour_pairs(problem) if refine else None
     return assess(
         problem.n_nodes,
         problem.edge_i[keep],
@@ -403,4 +497,6 @@ def assess_problem(
         problem.radius_m,
         uav=uav,
         sigma_m=sigma_m,
+        refine=(lambda y: central.refine(problem, y, RELAX_NFEV, hinge)) if refine else None,
+        cost=(lambda y: central.cost(problem, y)) if refine else None,
     )

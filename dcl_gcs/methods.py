@@ -20,7 +20,7 @@ import numpy as np
 
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.graph import RangeGraph, S1Edges, s1_edges
-from dcl_gcs.solver import Problem, SolverConfig, SolveResult
+from dcl_gcs.solver import Problem, SolverConfig, SolveResult, curvature_floor
 
 SolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None], SolveResult]
 
@@ -139,4 +139,5 @@ def build_problem(
         gated=np.concatenate(gated),
         radius_m=float(radius_m),
         emitter_edge=np.concatenate(emitter_edge),
+        curvature_floor_m2=curvature_floor(cfg, radius_m),
     )

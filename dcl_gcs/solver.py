@@ -46,6 +46,8 @@ class SolverConfig:
     `dcl_gcs.robust`); the paper's four methods stay literal and ignore it. A new config
     is robust (DEFAULT_LOSS); `from_dict` of a recorded config without the key is "plain",
     what every recording made before the key existed ran.
+    unit_invariant: the kernel's curvature floor scales with R^2 (see `Problem`); False is
+    the legacy fixed floor, which recordings made before the key existed ran with.
     """
 
     alpha: float = 0.5
@@ -53,11 +55,13 @@ class SolverConfig:
     iterations: int = 2000
     order: Order = "synchronous"
     loss: str = DEFAULT_LOSS
+    unit_invariant: bool = True
 
     @classmethod
     def from_dict(cls, d: dict[str, object]) -> SolverConfig:
-        """A config from its recorded dict (`dataclasses.asdict`); a missing loss is plain."""
-        return cls(**{"loss": "plain", **d})  # type: ignore[arg-type]  # validated in __post_init__
+        """A config from its recorded dict (`dataclasses.asdict`); a key the recording
+        predates takes the value it ran with: loss plain, unit_invariant False."""
+        return cls(**{"loss": "plain", "unit_invariant": False, **d})  # type: ignore[arg-type]  # validated in __post_init__
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha < 2.0:
@@ -84,6 +88,10 @@ class Problem:
     the estimates put their ends closer than radius_m.
     emitter_edge: optional (m,) bool, True for the UAV's long (range-to-everyone) edges; set
     by `build_problem`, used by methods beyond the paper (None: unknown).
+    curvature_floor_m2: added to each node's curvature bound so an isolated node divides by
+    no zero; `curvature_floor` makes it scale with R^2 (unit-invariant), the legacy value is
+    a fixed 1e-12 m^2 (which made s1 and dcl-sparse drift by up to 1.2% when every length
+    was scaled by 8: a gate that flips at a different iteration).
     """
 
     n_nodes: int
@@ -94,6 +102,7 @@ class Problem:
     gated: np.ndarray
     radius_m: float
     emitter_edge: np.ndarray | None = None
+    curvature_floor_m2: float = _EPS
 
     @property
     def n_edges(self) -> int:
@@ -146,6 +155,11 @@ class Problem:
         return _Workspace(*(np.empty(m) for _ in range(6)))
 
 
+def curvature_floor(cfg: SolverConfig, radius_m: float) -> float:
+    """The kernel's curvature floor (m^2) for a config: 1e-12 R^2, or the legacy 1e-12."""
+    return _EPS * radius_m * radius_m if cfg.unit_invariant else _EPS
+
+
 @dataclass(frozen=True)
 class SolveResult:
     """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges;
@@ -183,7 +197,7 @@ def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
         lam[off] = 0.0
         curv[off] = 0.0
     lam *= p.gain
-    inv_c = 1.0 / (p.incidence_abs @ curv + _EPS)
+    inv_c = 1.0 / (p.incidence_abs @ curv + p.curvature_floor_m2)
     dx *= lam
     dy *= lam
     x += (p.incidence @ dx) * inv_c
@@ -239,7 +253,7 @@ def step_sequential(xy: np.ndarray, p: Problem, adj: _NodeEdges) -> np.ndarray:
         zsq = p.target_sq[e]
         active = ~p.gated[e] | (sq < r2)
         lam = np.where(active, sq - zsq, 0.0)
-        c = float(np.sum(np.where(active, 3.0 * sq + zsq, 0.0))) + _EPS
+        c = float(np.sum(np.where(active, 3.0 * sq + zsq, 0.0))) + p.curvature_floor_m2
         w = p.gain[e] * lam
         xy[0, node] += float(np.dot(w, dx)) / c
         xy[1, node] += float(np.dot(w, dy)) / c

@@ -82,6 +82,9 @@ def union(problems: Sequence[Problem]) -> tuple[Problem, np.ndarray]:
     radii = {p.radius_m for p in problems}
     if len(radii) != 1:
         raise ValueError("a batch shares one sensing radius; group trials by radius")
+    floors = {p.curvature_floor_m2 for p in problems}
+    if len(floors) != 1:
+        raise ValueError("a batch shares one curvature floor; group trials by config")
 
     def cat(get: Callable[[Problem, int], np.ndarray]) -> np.ndarray:
         parts = [get(p, int(o))[~p.gated] for p, o in zip(problems, offsets, strict=False)]
@@ -96,6 +99,7 @@ def union(problems: Sequence[Problem]) -> tuple[Problem, np.ndarray]:
         gain=cat(lambda p, o: p.gain),
         gated=cat(lambda p, o: p.gated),
         radius_m=radii.pop(),
+        curvature_floor_m2=floors.pop(),
     )
     return big, offsets
 

@@ -42,7 +42,7 @@ def engine_config_dict(cfg: EngineConfig) -> dict[str, Any]:
 
 
 def engine_config_from(d: dict[str, Any]) -> EngineConfig:
-    return EngineConfig(**{**d, "solver": SolverConfig(**d["solver"])})
+    return EngineConfig(**{**d, "solver": SolverConfig.from_dict(d["solver"])})
 
 
 def build_session(path: Path, ticks: int = TICKS) -> Path:
