@@ -40,7 +40,7 @@ GROUP_FLIP_MAX_NODES = 200  # group flips (2-cuts) are tested up to this many no
 GROUP_FLIP_MAX_SIZE = 12  # ... for groups of at most this many robots
 RELAX_MAX_NODES = 100  # near-miss flips are refined by a solver up to this many nodes
 RELAX_PRUNE_CHI2 = 400.0  # ... those whose unrefined cost is at most this much higher
-RELAX_MAX_CANDIDATES = 200
+RELAX_MAX_CANDIDATES = 40  # ... the cheapest ones first
 RELAX_NFEV = 30  # LM evaluations per refinement
 PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of neighbours
 MAX_SEEDS = 4  # seed triangles tried per main component
@@ -252,7 +252,7 @@ def assess(
             tri[list(r3)] = True
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
     scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
-    near: list[np.ndarray] | None = (
+    near: list[tuple[float, np.ndarray]] | None = (
         [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
     )
     flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near)
@@ -310,7 +310,7 @@ def _group_flip_ambiguous(
     sigma_m: float,
     uav: int | None,
     comp: np.ndarray,
-    near: list[np.ndarray] | None = None,
+    near: list[tuple[float, np.ndarray]] | None = None,
 ) -> np.ndarray:
     """(n,) True for robots of a group that hangs on two robots (a 2-cut of the ground
     graph, or one robot and the UAV) and whose mirror image across their line costs at
@@ -366,7 +366,7 @@ def _group_flip_ambiguous(
             if flipped - now < limit:
                 out[group] = True
             elif near is not None and flipped - now < RELAX_PRUNE_CHI2 * sigma_m * sigma_m:
-                near.append(moved)
+                near.append(((flipped - now) / (sigma_m * sigma_m), moved))
     return out
 
 
@@ -409,7 +409,7 @@ def _flip_ambiguous(
     sigma_m: float,
     comp: np.ndarray,
     rigid: np.ndarray,
-    near: list[np.ndarray] | None = None,
+    near: list[tuple[float, np.ndarray]] | None = None,
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more."""
     n = x.shape[0]
@@ -441,13 +441,13 @@ def _flip_ambiguous(
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
                 y = x.copy()
                 y[i] = cand[i]
-                near.append(y)
+                near.append((float(cost[i] - now[i]), y))
     return out
 
 
 def _relaxed_ambiguous(
     x: np.ndarray,
-    near: list[np.ndarray],
+    near: list[tuple[float, np.ndarray]],
     refine: Callable[[np.ndarray], np.ndarray],
     cost: Callable[[np.ndarray], float],
     sigma_m: float,
@@ -457,7 +457,7 @@ def _relaxed_ambiguous(
     AMBIGUITY_CHI2 above the estimate's: multi-robot flips no single reflection shows."""
     out = np.zeros(x.shape[0], dtype=bool)
     base = cost(x)
-    for y0 in near[:RELAX_MAX_CANDIDATES]:
+    for _, y0 in sorted(near, key=lambda c: c[0])[:RELAX_MAX_CANDIDATES]:
         y = refine(y0)
         if not np.isfinite(y).all():
             continue
@@ -483,10 +483,12 @@ def assess_problem(
     refine: bool = True,
 ) -> Localizability:
     """`assess` on the measured (ungated) edges of a method's Problem; refine: refine
-    near-miss flips with `central`'s Levenberg-Marquardt (plain loss)."""
+    near-miss flips with `central`'s Levenberg-Marquardt (plain loss), if the estimate is
+    settled (an estimate still far from its ranges has no alternatives worth comparing)."""
     from dcl_gcs import central
 
     keep = ~problem.gated
+    refine = refine and central.is_settled(problem, estimate_m)  # a converged estimate only
     hinge = central.non_neighbour_pairs(problem) if refine else None
     return assess(
         problem.n_nodes,

@@ -20,6 +20,7 @@ from dcl_gcs.methods import Method, build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, divergence_limit, step_sync
+from dcl_gcs.uncertainty import robot_std
 
 
 @dataclass(frozen=True)
@@ -204,6 +205,16 @@ def trial_localizability(
     scenario: Scenario, result: TrialResult, cfg: SolverConfig
 ) -> Localizability:
     """Each robot's status in a trial's estimate, on the edges its method used."""
+    return trial_quality(scenario, result, cfg)[0]
+
+
+def trial_quality(
+    scenario: Scenario, result: TrialResult, cfg: SolverConfig
+) -> tuple[Localizability, np.ndarray]:
+    """Each robot's status and position std (n,) (inf where unbounded) in a trial's
+    estimate, on the edges its method used; the range sigma is the scenario's reported one."""
     problem = scenario_problem(scenario, get_method(result.method), cfg)
     sigma = scenario.errors.reported_std_m if scenario.errors is not None else scenario.noise_std_m
-    return assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
+    loc = assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
+    std = robot_std(problem, result.estimate_m, loc.rigid, sigma or None)
+    return loc, std

@@ -19,7 +19,7 @@ from dcl_gcs.app.options import (
     solver_from,
 )
 from dcl_gcs.localizability import LOCALIZED, STATUSES
-from dcl_gcs.trials import TrialResult, run_batch, trial_localizability
+from dcl_gcs.trials import TrialResult, run_batch, trial_quality
 
 EXAMPLES = """examples:
   dcl-gcs simulate                                   # the paper's default: 25-robot lattice, R=0.4
@@ -49,16 +49,22 @@ def add_parser(sub: Any, name: str) -> None:
 
 
 Status = dict[tuple[str, int], tuple[str, ...]]
+Std = dict[tuple[str, int], list[float | None]]
 
 
-def statuses(results: list[TrialResult], scenarios: list[Any], cfg: Any) -> Status:
-    """(method, seed) -> each robot's localizability status (diverged runs left out)."""
+def statuses(results: list[TrialResult], scenarios: list[Any], cfg: Any) -> tuple[Status, Std]:
+    """(method, seed) -> each robot's localizability status, and its position std (m,
+    None where the ranges do not bound it); diverged runs left out."""
     by_seed = {s.seed: s for s in scenarios}
-    return {
-        (r.method, r.seed): trial_localizability(by_seed[r.seed], r, cfg).status
-        for r in results
-        if not r.diverged
-    }
+    status: Status = {}
+    std: Std = {}
+    for r in results:
+        if r.diverged:
+            continue
+        loc, sd = trial_quality(by_seed[r.seed], r, cfg)
+        status[(r.method, r.seed)] = loc.status
+        std[(r.method, r.seed)] = [float(v) if np.isfinite(v) else None for v in sd]
+    return status, std
 
 
 def warnings(status: Status) -> list[str]:
@@ -108,9 +114,11 @@ def to_json(
     results: list[TrialResult],
     scenarios: list[Any],
     status: Status | None = None,
+    std: Std | None = None,
 ) -> dict[str, Any]:
     truth = {s.seed: s.truth_m for s in scenarios}
     status = status or {}
+    std = std or {}
     return {
         "scenario": summary,
         "runs": [
@@ -124,6 +132,7 @@ def to_json(
                 "truth": truth[r.seed].tolist(),
                 "estimate": r.estimate_m.tolist(),
                 "status": list(status.get((r.method, r.seed), ())),
+                "std_m": std.get((r.method, r.seed), []),
             }
             for r in results
         ],
@@ -150,11 +159,11 @@ def _errors(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     summary, results, scenarios = simulate(args)
-    status = statuses(results, scenarios, solver_from(args))
+    status, std = statuses(results, scenarios, solver_from(args))
     for line in warnings(status):
         print(line, file=sys.stderr)
     if args.json:
-        json.dump(to_json(summary, results, scenarios, status), sys.stdout)
+        json.dump(to_json(summary, results, scenarios, status, std), sys.stdout)
         sys.stdout.write("\n")
     else:
         s = summary

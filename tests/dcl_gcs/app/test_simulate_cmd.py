@@ -66,5 +66,6 @@ def test_status_per_robot_and_warning_on_a_split_graph(capsys):
     assert "warning: central: 1 of 1 runs have robots not localized" in cap.err
     assert main([*argv, "--radius", "0.4", "--json"]) == 0
     cap = capsys.readouterr()
-    assert json.loads(cap.out)["runs"][0]["status"] == ["localized"] * 25
-    assert "warning" not in cap.err
+    run = json.loads(cap.out)["runs"][0]
+    assert run["status"] == ["localized"] * 25 and "warning" not in cap.err
+    assert len(run["std_m"]) == 25 and all(s is not None and s >= 0 for s in run["std_m"])
