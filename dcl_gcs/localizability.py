@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dcl_gcs.solver import Problem
+from dcl_gcs.settle import SETTLED_RMS_FRACTION
+from dcl_gcs.solver import Problem, residual_rms
 
 LOCALIZED = "localized"
 AMBIGUOUS = "ambiguous"
@@ -40,8 +41,8 @@ GROUP_FLIP_MAX_NODES = 200  # group flips (2-cuts) are tested up to this many no
 GROUP_FLIP_MAX_SIZE = 12  # ... for groups of at most this many robots
 RELAX_MAX_NODES = 100  # near-miss flips are refined by a solver up to this many nodes
 RELAX_PRUNE_CHI2 = 400.0  # ... those whose unrefined cost is at most this much higher
-RELAX_MAX_CANDIDATES = 40  # ... the cheapest ones first
-RELAX_NFEV = 30  # LM evaluations per refinement
+RELAX_MAX_CANDIDATES = 16  # ... the cheapest ones first
+RELAX_NFEV = 12  # LM evaluations per refinement
 PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of neighbours
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
@@ -484,11 +485,13 @@ def assess_problem(
 ) -> Localizability:
     """`assess` on the measured (ungated) edges of a method's Problem; refine: refine
     near-miss flips with `central`'s Levenberg-Marquardt (plain loss), if the estimate is
-    settled (an estimate still far from its ranges has no alternatives worth comparing)."""
+    near its ranges (RMS residual at most R/4: an estimate still far from them has no
+    alternatives worth comparing)."""
     from dcl_gcs import central
 
     keep = ~problem.gated
-    refine = refine and central.is_settled(problem, estimate_m)  # a converged estimate only
+    # a converged estimate only: range residuals small against R (folds are welcome)
+    refine = refine and residual_rms(estimate_m, problem) <= SETTLED_RMS_FRACTION * problem.radius_m
     hinge = central.non_neighbour_pairs(problem) if refine else None
     return assess(
         problem.n_nodes,
