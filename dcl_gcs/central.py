@@ -55,6 +55,10 @@ IRLS_ROUNDS = 8  # extra reweighting rounds of a robust solve run to convergence
 IRLS_TOL = 1e-4  # ... until no edge weight changes by more than this
 TICK_IRLS_ROUNDS = 3  # reweighting rounds per engine tick (each with the tick's LM budget)
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
+REPAIR_MAX_NODES = 100  # fold repair after a full solve, up to this many robots
+REPAIR_ROUNDS = 3
+REPAIR_NFEV = 30  # LM evaluations refining each flip
+REPAIR_MIN_GAIN = 1e-9  # relative cost a repair must gain
 _EPS = 1e-12
 
 
@@ -374,13 +378,18 @@ def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
 
 
 def solve(
-    p: Problem, x0_m: np.ndarray, cfg: SolverConfig, iterations: int | None = None
+    p: Problem,
+    x0_m: np.ndarray,
+    cfg: SolverConfig,
+    iterations: int | None = None,
+    repair: bool = True,
 ) -> SolveResult:
     """MDS-MAP (or the warm start) refined by LM with hinges. x0_m: (n, 2).
 
     iterations: the LM evaluation budget of this call (one active-set round); None runs up
     to MAX_ROUNDS rounds of at most cfg.iterations evaluations each. The result reports the
-    budget (like the iterative methods), not the evaluations LM used.
+    budget (like the iterative methods), not the evaluations LM used. repair: a solve run
+    to convergence ends with `repair_folds`.
     """
     x = start_point(p, x0_m)
     budget = cfg.iterations if iterations is None else iterations
@@ -407,9 +416,44 @@ def solve(
                 break
             prev, prev_w = active, w
             x = _lm_round(p, x, a, b, max(cfg.iterations, 1), w)
+        x = repair_folds(p, x, cfg) if repair else x
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")
     return SolveResult(x, budget, residual_rms(x, p), _full_weights(p, x, cfg.loss))
+
+
+def repair_folds(p: Problem, x_m: np.ndarray, cfg: SolverConfig) -> np.ndarray:
+    """(n, 2): x_m, or a lower-cost minimum found by flipping one robot or one hanging
+    group (`localizability.flip_candidates`), refining each flip by REPAIR_NFEV LM
+    evaluations and solving again from the cheapest; up to REPAIR_ROUNDS times. Only in
+    a solve run to convergence (trials, simulate; not a service tick) and up to
+    REPAIR_MAX_NODES robots: about 0.5 s for 25 robots. Halved the p90 aligned RMSE on
+    UWB ranges (docs/METHODS.md)."""
+    if p.n_nodes > REPAIR_MAX_NODES or p.n_nodes < 4:
+        return x_m
+    from dcl_gcs.localizability import flip_candidates
+
+    ei, ej, z = measured_edges(p)
+    pairs = non_neighbour_pairs(p)
+    uav = None
+    if p.emitter_edge is not None and p.emitter_edge.any():
+        ends = np.concatenate([p.edge_i[p.emitter_edge], p.edge_j[p.emitter_edge]])
+        uav = int(np.argmax(np.bincount(ends, minlength=p.n_nodes)))
+    x = x_m
+    for _ in range(REPAIR_ROUNDS):
+        r = np.sqrt(np.sum((x[ej] - x[ei]) ** 2, axis=1)) - z
+        sigma = robust_sigma(r, 1e-3 * p.radius_m)
+        base = cost(p, x)
+        best, best_cost = None, base * (1.0 - REPAIR_MIN_GAIN)
+        for y0 in flip_candidates(x, ei, ej, z, p.radius_m, sigma, uav):
+            y = refine(p, y0, REPAIR_NFEV, pairs)
+            c = cost(p, y) if np.isfinite(y).all() else np.inf
+            if c < best_cost:
+                best, best_cost = y, c
+        if best is None:
+            break
+        x = solve(p, best, cfg, None, repair=False).estimate_m
+    return x
 
 
 def _same(w: np.ndarray | None, prev_w: np.ndarray | None) -> bool:

@@ -476,6 +476,27 @@ def _align_onto(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.asarray((y - my) @ (u @ vt) + mx)
 
 
+def flip_candidates(
+    x_m: np.ndarray,
+    edge_i: np.ndarray,
+    edge_j: np.ndarray,
+    range_m: np.ndarray,
+    radius_m: float,
+    sigma_m: float,
+    uav: int | None = None,
+) -> list[np.ndarray]:
+    """Configurations (n, 2) that flip one robot or one hanging group of x_m (n, 2), the
+    cheapest first (at most RELAX_MAX_CANDIDATES): the starts a fold repair refines."""
+    n = x_m.shape[0]
+    comp = components(n, edge_i, edge_j)
+    near: list[tuple[float, np.ndarray]] = []
+    rigid = np.ones(n, dtype=bool)
+    _flip_ambiguous(x_m, edge_i, edge_j, range_m, radius_m, sigma_m, comp, rigid, near)
+    if n <= GROUP_FLIP_MAX_NODES:
+        _group_flip_ambiguous(x_m, edge_i, edge_j, range_m, radius_m, sigma_m, uav, comp, near)
+    return [y for _, y in sorted(near, key=lambda c: c[0])[:RELAX_MAX_CANDIDATES]]
+
+
 def assess_problem(
     problem: Problem,
     estimate_m: np.ndarray,
