@@ -25,7 +25,7 @@ from dcl_gcs.uncertainty import robot_std
 log = logging.getLogger(__name__)
 
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
-MAX_STD_ROBOTS = 400  # per-robot std (dense Fisher information) up to this many robots
+MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 
 
 @dataclass(frozen=True)
@@ -207,15 +207,16 @@ class Localizer:
         return RangeGraph(len(self._ids), ei, ej, z, via)
 
     def _assess_status(self, problem: Problem) -> None:
-        """Each robot's localizability status, recomputed only when the graph (edge set,
-        robots, UAVs) changed or every STATUS_EVERY ticks: about 0.1 s at 1,000 robots."""
+        """Each robot's localizability status and std, recomputed only when the graph (edge
+        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests)."""
         key = (tuple(self._edges), tuple(self._ids), tuple(sorted(self._uav)), self.config.method)
         if key == self._status_key and self.tick % STATUS_EVERY:
             return
         uav = next((self._index[u] for u in sorted(self._uav)), None)
         stds = [e.std_m for e in self._edges.values() if e.std_m > 0]
         sigma = float(np.median(stds)) if stds else None
-        loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma)
+        # the tick's cheap tests only: no pair or group flips, no refined flips (tens of ms)
+        loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma, refine=False, groups=False)
         self._status = loc.status
         self._status_key = key
         self._std_m = None

@@ -217,6 +217,7 @@ def assess(
     sigma_m: float | None = None,
     refine: Callable[[np.ndarray], np.ndarray] | None = None,
     cost: Callable[[np.ndarray], float] | None = None,
+    groups: bool = True,
 ) -> Localizability:
     """Each node's status for an estimate.
 
@@ -225,7 +226,9 @@ def assess(
     sigma_m: the range noise scale (None or 0: a robust estimate from the residuals).
     refine, cost: a local solver (configuration (n, 2) -> refined configuration) and its
     cost (half the squared range and hinge residuals, m^2); with them, near-miss flips are
-    refined and compared too (up to RELAX_MAX_NODES nodes).
+    refined and compared too (up to RELAX_MAX_NODES nodes). groups: also test group flips
+    (2-cuts, up to GROUP_FLIP_MAX_NODES nodes) and reflections across the line of every pair
+    of neighbours (about 50 ms at 25 robots; without them about 3 ms).
     """
     n = int(n_nodes)
     ei = np.asarray(edge_i, dtype=np.int64)
@@ -256,8 +259,8 @@ def assess(
     near: list[tuple[float, np.ndarray]] | None = (
         [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
     )
-    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near)
-    if n <= GROUP_FLIP_MAX_NODES:
+    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near, pairs=groups)
+    if groups and n <= GROUP_FLIP_MAX_NODES:
         flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
     if near and refine is not None and cost is not None:
         flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
@@ -411,6 +414,7 @@ def _flip_ambiguous(
     comp: np.ndarray,
     rigid: np.ndarray,
     near: list[tuple[float, np.ndarray]] | None = None,
+    pairs: bool = True,
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more."""
     n = x.shape[0]
@@ -428,7 +432,8 @@ def _flip_ambiguous(
             _, _, vt = np.linalg.svd(pts - mean, full_matrices=False)
             base[mine], cdir[mine] = mean, vt[0]
     candidates.append(_reflect(x, base, cdir))
-    candidates.extend(_pair_reflections(x, ei, ej))
+    if pairs:
+        candidates.extend(_pair_reflections(x, ei, ej))
     # a robot that ranges to every other robot of its component flips the whole component
     # when it mirrors across its neighbours' line: a congruent shape, not an ambiguity
     gauge = deg >= np.bincount(comp)[comp] - 1
@@ -503,8 +508,10 @@ def assess_problem(
     uav: int | None = None,
     sigma_m: float | None = None,
     refine: bool = True,
+    groups: bool = True,
 ) -> Localizability:
-    """`assess` on the measured (ungated) edges of a method's Problem; refine: refine
+    """`assess` on the measured (ungated) edges of a method's Problem (groups: see
+    `assess`); refine: refine
     near-miss flips with `central`'s Levenberg-Marquardt (plain loss), if the estimate is
     near its ranges (RMS residual at most R/4: an estimate still far from them has no
     alternatives worth comparing)."""
@@ -525,4 +532,5 @@ def assess_problem(
         sigma_m=sigma_m,
         refine=(lambda y: central.refine(problem, y, RELAX_NFEV, hinge)) if refine else None,
         cost=(lambda y: central.cost(problem, y)) if refine else None,
+        groups=groups,
     )
