@@ -17,7 +17,7 @@ import numpy as np
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import Estimate, RangeReport
 from dcl_gcs.graph import RangeGraph
-from dcl_gcs.localizability import assess_problem
+from dcl_gcs.localizability import assess_problem, warm_up
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig
 from dcl_gcs.uncertainty import robot_std
@@ -63,6 +63,13 @@ class EngineConfig:
         return replace(self, solver=solver, **keep)
 
 
+def _warm_up(method: str) -> None:
+    """Import the method's solver and the status tests' libraries now (the registry and
+    the engine import without scipy, so `--help` is fast): the first tick stays on time."""
+    get_method(method).solve  # noqa: B018  # resolving the solver imports its module
+    warm_up()
+
+
 @dataclass
 class _Edge:
     range_m: float
@@ -87,6 +94,7 @@ class Localizer:
     def __init__(self, config: EngineConfig | None = None) -> None:
         self.config = config or EngineConfig()
         self.reset()
+        _warm_up(self.config.method)
 
     def reset(self) -> None:
         """Forget every robot, edge and estimate; restart the random stream."""
@@ -146,6 +154,7 @@ class Localizer:
     def reconfigure(self, config: EngineConfig) -> None:
         """Change method or gains, keeping robots, edges and estimates (a warm restart)."""
         self.config = config
+        _warm_up(config.method)
 
     # -- queries ------------------------------------------------------------------------
     @property

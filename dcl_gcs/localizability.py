@@ -70,6 +70,13 @@ class Localizability:
         return all(s == LOCALIZED for s in self.status)
 
 
+def warm_up() -> None:
+    """Import what an assessment needs (scipy.spatial, scipy.sparse.csgraph) now, so that
+    the first assessment in a service tick does not pay for the imports."""
+    import scipy.sparse.csgraph
+    import scipy.spatial  # noqa: F401
+
+
 def components(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> np.ndarray:
     """(n,) connected-component label of each node (labels in order of first node)."""
     parent = np.arange(n)
@@ -515,11 +522,11 @@ def assess_problem(
     near-miss flips with `central`'s Levenberg-Marquardt (plain loss), if the estimate is
     near its ranges (RMS residual at most R/4: an estimate still far from them has no
     alternatives worth comparing)."""
-    from dcl_gcs import central
-
     keep = ~problem.gated
     # a converged estimate only: range residuals small against R (folds are welcome)
     refine = refine and residual_rms(estimate_m, problem) <= SETTLED_RMS_FRACTION * problem.radius_m
+    if refine:
+        from dcl_gcs import central
     hinge = central.non_neighbour_pairs(problem) if refine else None
     return assess(
         problem.n_nodes,
