@@ -91,3 +91,23 @@ def test_targets_on_a_few_seeds():
         bound.append(crlb_rmse(dense.truth_m, measured_graph(dense), 0.05))
     assert np.median(ale_c) < 0.5 * np.median(ale_d)
     assert np.median(rmse) <= 1.2 * np.median(bound)
+
+
+@pytest.mark.slow
+def test_fold_repair_finds_the_cheaper_minimum():
+    """A robot flipped across the line of its two neighbours is flipped back."""
+    from dcl_gcs.error_models import Uwb
+    from dcl_gcs.methods import get_method
+    from dcl_gcs.metrics import aligned_rmse as rmse
+    from dcl_gcs.trials import initial_estimates, scenario_problem
+
+    worse = 0
+    for seed in range(12):
+        sc = make_scenario("random", 25, 20.0, 8.0, 0.0, "boundary", seed=seed, errors=Uwb())
+        p = scenario_problem(sc, get_method("central"), CFG)
+        x0 = initial_estimates(sc)
+        plain = central.solve(p, x0, CFG, None, repair=False).estimate_m
+        fixed = central.solve(p, x0, CFG, None).estimate_m
+        assert central.cost(p, fixed) <= central.cost(p, plain) * (1 + 1e-3)  # robust refit
+        worse += rmse(sc.truth_m, fixed) > rmse(sc.truth_m, plain) + 1e-3
+    assert worse <= 1

@@ -69,3 +69,20 @@ def test_status_per_robot_and_warning_on_a_split_graph(capsys):
     run = json.loads(cap.out)["runs"][0]
     assert run["status"] == ["localized"] * 25 and "warning" not in cap.err
     assert len(run["std_m"]) == 25 and all(s is not None and s >= 0 for s in run["std_m"])
+
+
+def test_error_models_from_the_command_line(capsys, tmp_path):
+    argv = ["simulate", "--seeds", "0", "--methods", "central", "--formation", "random"]
+    argv += ["--side", "20", "--radius", "8", "--json"]
+    assert main([*argv, "--errors", "uwb"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"]["errors"] == "uwb"
+    cal = tmp_path / "cal.csv"
+    rows = [f"{1 + k * 0.01:.2f},{0.05 * ((k % 7) - 3):.3f}" for k in range(600)]
+    cal.write_text("true_m,err_m\n" + "\n".join(rows) + "\n")
+    assert main([*argv, "--errors", f"empirical:{cal}"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"]["errors"] == "empirical"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    assert main([*argv, "--errors", f"empirical:{bad}"]) == 2
+    assert "true_m and err_m" in capsys.readouterr().err
+    assert main([*argv, "--errors", "laser"]) == 2
