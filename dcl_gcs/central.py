@@ -10,6 +10,11 @@
    apart the pairs estimated closer. The hinge set is an active set (pairs within R of each
    other at the current estimate), refreshed between LM rounds, so the Jacobian stays sparse.
 
+Robust loss (`cfg.loss`, default soft-L1; `dcl_gcs.robust`): the range residuals are
+reweighted by IRLS between LM rounds (the hinges are not); the final weights come back as
+`SolveResult.edge_weight`. A solve run to convergence then tries the flips
+`localizability.flip_candidates` proposes and keeps a cheaper minimum (`repair_folds`).
+
 Warm start (the incremental engine): a warm start that is already settled
 (`dcl_gcs.settle`: range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
 computed at all; otherwise the MDS-MAP estimate is aligned (rigid Procrustes) to `x0_m` and

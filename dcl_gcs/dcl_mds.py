@@ -27,6 +27,9 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    and a step never leaves the neighbours' hull by more than the longest range: it cannot
    blow up. The fixed point is the least-squares (Gaussian ML) estimate on the ranges, the
    objective `central` minimises; only the hinge differs (2-hop pairs here, all pairs there).
+   Robust loss (`cfg.loss`, default soft-L1): the range weights w are reweighted by IRLS
+   every REWEIGHT_EVERY iterations (`term_weights`), from a settled start or after half
+   the budget.
 4. Flip repair, every FLIP_EVERY iterations: each robot tries two mirror images of itself
    (across the line UAV-centroid of its neighbours, which keeps its UAV range, and across
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
