@@ -10,8 +10,13 @@
    apart the pairs estimated closer. The hinge set is an active set (pairs within R of each
    other at the current estimate), refreshed between LM rounds, so the Jacobian stays sparse.
 
-Warm start (the incremental engine): a warm start that is already settled (`is_settled`:
-range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
+Robust loss (`cfg.loss`, default soft-L1; `dcl_gcs.robust`): the range residuals are
+reweighted by IRLS between LM rounds (the hinges are not); the final weights come back as
+`SolveResult.edge_weight`. A solve run to convergence then tries the flips
+`localizability.flip_candidates` proposes and keeps a cheaper minimum (`repair_folds`).
+
+Warm start (the incremental engine): a warm start that is already settled
+(`dcl_gcs.settle`: range residuals and hinge violations small against R) is kept as it is and MDS-MAP is not
 computed at all; otherwise the MDS-MAP estimate is aligned (rigid Procrustes) to `x0_m` and
 whichever of the two has the lower cost starts LM. So a converged estimate keeps its frame
 tick after tick, a tick costs only the LM evaluations, and a random start is replaced by
@@ -37,20 +42,28 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import shortest_path
 
+from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.metrics import align_rigid
+from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 MAX_ROUNDS = 6
-SETTLED_RMS_FRACTION = 0.25  # a warm start with range RMS residual <= 0.25 R ...
-SETTLED_HINGE_FRACTION = 0.5  # ... and no non-neighbour closer than R / 2 skips MDS-MAP
 EIGEN_BLOCK = 6  # subspace size of the MDS eigen solver (converges as (l_7 / l_2)^k)
 EIGEN_MAX_ITER = 300
 EIGEN_TOL = 1e-10
 LM_TOL = 1e-12  # relative cost change, relative step, gradient: LM stops below any
+IRLS_ROUNDS = 8  # extra reweighting rounds of a robust solve run to convergence
+IRLS_TOL = 1e-4  # ... until no edge weight changes by more than this
+TICK_IRLS_ROUNDS = 3  # reweighting rounds per engine tick (each with the tick's LM budget)
+SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
+REPAIR_MAX_NODES = 100  # fold repair after a full solve, up to this many robots
+REPAIR_ROUNDS = 3
+REPAIR_NFEV = 30  # LM evaluations refining each flip
+REPAIR_MIN_GAIN = 1e-9  # relative cost a repair must gain
 _EPS = 1e-12
 
 
@@ -165,8 +178,16 @@ def mds_map(p: Problem) -> np.ndarray:
 class _Residuals:
     """Range residuals of the measured edges plus hinge residuals of `hinge` pairs."""
 
-    def __init__(self, p: Problem, hinge_a: np.ndarray, hinge_b: np.ndarray, weight: float) -> None:
+    def __init__(
+        self,
+        p: Problem,
+        hinge_a: np.ndarray,
+        hinge_b: np.ndarray,
+        weight: float,
+        edge_weight: np.ndarray | None = None,
+    ) -> None:
         ei, ej, z = measured_edges(p)
+        self.sqrt_w = None if edge_weight is None else np.sqrt(edge_weight)
         self.n = p.n_nodes
         self.i = np.concatenate([ei, hinge_a]).astype(np.int64)
         self.j = np.concatenate([ej, hinge_b]).astype(np.int64)
@@ -189,9 +210,10 @@ class _Residuals:
     def fun(self, flat: np.ndarray) -> np.ndarray:
         _, _, dist = self._geometry(flat)
         k = self.m_edges
-        return np.concatenate(
-            [dist[:k] - self.z, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)]
-        )
+        ranges = dist[:k] - self.z
+        if self.sqrt_w is not None:
+            ranges = ranges * self.sqrt_w
+        return np.concatenate([ranges, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)])
 
     def jac(self, flat: np.ndarray) -> sp.csr_matrix:
         """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
@@ -199,6 +221,8 @@ class _Residuals:
         k = self.m_edges
         scale = 1.0 / np.maximum(dist, _EPS)
         scale[k:] *= np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
+        if self.sqrt_w is not None:
+            scale[:k] *= self.sqrt_w
         ux, uy = dx * scale, dy * scale
         vals = np.column_stack([-ux, -uy, ux, uy]).ravel()
         return sp.csr_matrix((vals, self._cols, self._indptr), shape=(dist.size, 2 * self.n))
@@ -215,28 +239,12 @@ def cost(p: Problem, x_m: np.ndarray, weight: float = HINGE_WEIGHT) -> float:
 
 
 def is_settled(p: Problem, x_m: np.ndarray) -> bool:
-    """True if x_m (n, 2) needs no MDS-MAP restart: the RMS range residual is at most
-    SETTLED_RMS_FRACTION * R and no non-neighbour pair sits closer than
-    (1 - SETTLED_HINGE_FRACTION) * R. A function of the inputs alone.
-
-    A converged estimate passes (its residual is the range noise); a random start (residual
-    about R) and a fold (non-neighbours on top of each other) fail. MDS-MAP alone, before LM,
-    has a larger cost than a converged estimate in every measured cell (docs/METHODS.md)."""
-    x = np.asarray(x_m, dtype=float)
-    if not np.isfinite(x).all():
-        return False
+    """True if x_m (n, 2) needs no MDS-MAP restart (`dcl_gcs.settle`, over every
+    non-neighbour pair). MDS-MAP alone, before LM, has a larger cost than a converged
+    estimate in every measured cell (docs/METHODS.md)."""
     ei, ej, z = measured_edges(p)
-    if ei.size == 0:
-        return False
-    d = np.sqrt(np.sum((x[ej] - x[ei]) ** 2, axis=1))
-    rms = float(np.sqrt(np.sum((d - z) ** 2) / ei.size))
-    if rms > SETTLED_RMS_FRACTION * p.radius_m:
-        return False
     a, b = non_neighbour_pairs(p)
-    if a.size == 0:
-        return True
-    dn = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
-    return bool(float(dn.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * p.radius_m)
+    return settle.is_settled(x_m, ei, ej, z, a, b, p.radius_m)
 
 
 def _active_hinges(
@@ -316,14 +324,40 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
     return x.reshape(-1, 2)
 
 
+def edge_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m_measured,) IRLS weights of the measured edges at x_m (n, 2); None for plain."""
+    if loss == "plain":
+        return None
+    ei, ej, z = measured_edges(p)
+    r = np.sqrt(np.sum((x_m[ej] - x_m[ei]) ** 2, axis=1)) - z
+    return weights(r, loss, robust_sigma(r, SIGMA_FLOOR_FRACTION * p.radius_m))
+
+
 def _lm_round(
-    p: Problem, x_m: np.ndarray, a: np.ndarray, b: np.ndarray, max_nfev: int
+    p: Problem,
+    x_m: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    max_nfev: int,
+    edge_weight: np.ndarray | None = None,
 ) -> np.ndarray:
     ha, hb = _active_hinges(x_m, a, b, p.radius_m)
-    res = _Residuals(p, ha, hb, HINGE_WEIGHT)
+    res = _Residuals(p, ha, hb, HINGE_WEIGHT, edge_weight)
     if res.i.size == 0:
         return x_m
     return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
+
+
+def refine(
+    p: Problem,
+    x_m: np.ndarray,
+    max_nfev: int,
+    pairs: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """(n, 2): one plain-loss LM round from x_m (n, 2) as it is (no start logic), with the
+    hinges active there; pairs: the non-neighbour pairs if already computed."""
+    a, b = non_neighbour_pairs(p) if pairs is None else pairs
+    return _lm_round(p, np.asarray(x_m, dtype=float), a, b, max_nfev)
 
 
 # -- the solve --------------------------------------------------------------------------------
@@ -339,40 +373,106 @@ def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """(n, 2): x0_m if it is settled; else the MDS-MAP estimate aligned to x0_m, or x0_m
     itself if it costs less."""
     x0 = check_start(p, x0_m)
-    if not np.isfinite(x0).all():
-        return mds_map(p)
-    if is_settled(p, x0):
-        return x0.copy()
-    mds = align_rigid(x0, mds_map(p))
-    return x0.copy() if cost(p, x0) <= cost(p, mds) else mds
+    return settle.choose_start(
+        x0,
+        lambda x: is_settled(p, x),
+        lambda: mds_map(p),
+        lambda x: cost(p, x),
+        align=align_rigid,
+    )
 
 
 def solve(
-    p: Problem, x0_m: np.ndarray, cfg: SolverConfig, iterations: int | None = None
+    p: Problem,
+    x0_m: np.ndarray,
+    cfg: SolverConfig,
+    iterations: int | None = None,
+    repair: bool = True,
 ) -> SolveResult:
     """MDS-MAP (or the warm start) refined by LM with hinges. x0_m: (n, 2).
 
     iterations: the LM evaluation budget of this call (one active-set round); None runs up
     to MAX_ROUNDS rounds of at most cfg.iterations evaluations each. The result reports the
-    budget (like the iterative methods), not the evaluations LM used.
+    budget (like the iterative methods), not the evaluations LM used. repair: a solve run
+    to convergence ends with `repair_folds`.
     """
     x = start_point(p, x0_m)
     budget = cfg.iterations if iterations is None else iterations
     if p.n_nodes < 2 or not (~p.gated).any():
         return SolveResult(x, budget, residual_rms(x, p))
     a, b = non_neighbour_pairs(p)
+    prev_w: np.ndarray | None = None
     if iterations is not None:
-        x = _lm_round(p, x, a, b, iterations) if iterations > 0 else x
+        for _ in range(TICK_IRLS_ROUNDS if cfg.loss != "plain" and iterations > 0 else 1):
+            w = edge_weights(p, x, cfg.loss)
+            if iterations <= 0 or _same(w, prev_w):
+                break
+            x, prev_w = _lm_round(p, x, a, b, iterations, w), w
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
-        for _ in range(MAX_ROUNDS):
+        for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
             active = _active_hinges(x, a, b, p.radius_m)
-            if prev is not None and np.array_equal(
-                active[0] * p.n_nodes + active[1], prev[0] * p.n_nodes + prev[1]
+            w = edge_weights(p, x, cfg.loss)
+            if (
+                prev is not None
+                and (w is None or _same(w, prev_w))
+                and np.array_equal(active[0] * p.n_nodes + active[1], prev[0] * p.n_nodes + prev[1])
             ):
                 break
-            prev = active
-            x = _lm_round(p, x, a, b, max(cfg.iterations, 1))
+            prev, prev_w = active, w
+            x = _lm_round(p, x, a, b, max(cfg.iterations, 1), w)
+        x = repair_folds(p, x, cfg) if repair else x
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")
-    return SolveResult(x, budget, residual_rms(x, p))
+    return SolveResult(x, budget, residual_rms(x, p), _full_weights(p, x, cfg.loss))
+
+
+def repair_folds(p: Problem, x_m: np.ndarray, cfg: SolverConfig) -> np.ndarray:
+    """(n, 2): x_m, or a lower-cost minimum found by flipping one robot or one hanging
+    group (`localizability.flip_candidates`), refining each flip by REPAIR_NFEV LM
+    evaluations and solving again from the cheapest; up to REPAIR_ROUNDS times. Only in
+    a solve run to convergence (trials, simulate; not a service tick) and up to
+    REPAIR_MAX_NODES robots: about 0.5 s for 25 robots. Halved the p90 aligned RMSE on
+    UWB ranges (docs/METHODS.md)."""
+    if p.n_nodes > REPAIR_MAX_NODES or p.n_nodes < 4:
+        return x_m
+    from dcl_gcs.localizability import flip_candidates
+
+    ei, ej, z = measured_edges(p)
+    pairs = non_neighbour_pairs(p)
+    uav = None
+    if p.emitter_edge is not None and p.emitter_edge.any():
+        ends = np.concatenate([p.edge_i[p.emitter_edge], p.edge_j[p.emitter_edge]])
+        uav = int(np.argmax(np.bincount(ends, minlength=p.n_nodes)))
+    x = x_m
+    for _ in range(REPAIR_ROUNDS):
+        r = np.sqrt(np.sum((x[ej] - x[ei]) ** 2, axis=1)) - z
+        sigma = robust_sigma(r, 1e-3 * p.radius_m)
+        base = cost(p, x)
+        best, best_cost = None, base * (1.0 - REPAIR_MIN_GAIN)
+        for y0 in flip_candidates(x, ei, ej, z, p.radius_m, sigma, uav):
+            y = refine(p, y0, REPAIR_NFEV, pairs)
+            c = cost(p, y) if np.isfinite(y).all() else np.inf
+            if c < best_cost:
+                best, best_cost = y, c
+        if best is None:
+            break
+        x = solve(p, best, cfg, None, repair=False).estimate_m
+    return x
+
+
+def _same(w: np.ndarray | None, prev_w: np.ndarray | None) -> bool:
+    """True if the IRLS weights w moved by at most IRLS_TOL from prev_w (both present)."""
+    if w is None or prev_w is None:
+        return False
+    return float(np.max(np.abs(w - prev_w), initial=0.0)) <= IRLS_TOL
+
+
+def _full_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
+    w = edge_weights(p, x_m, loss)
+    if w is None:
+        return None
+    out = np.ones(p.n_edges)
+    out[~p.gated] = w
+    return out

@@ -27,6 +27,9 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    and a step never leaves the neighbours' hull by more than the longest range: it cannot
    blow up. The fixed point is the least-squares (Gaussian ML) estimate on the ranges, the
    objective `central` minimises; only the hinge differs (2-hop pairs here, all pairs there).
+   Robust loss (`cfg.loss`, default soft-L1): the range weights w are reweighted by IRLS
+   every REWEIGHT_EVERY iterations (`term_weights`), from a settled start or after half
+   the budget.
 4. Flip repair, every FLIP_EVERY iterations: each robot tries two mirror images of itself
    (across the line UAV-centroid of its neighbours, which keeps its UAV range, and across
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
@@ -57,15 +60,18 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 FLIP_EVERY = 25
-SETTLED_RMS_FRACTION = 0.25  # a warm start this close to its ranges ...
-SETTLED_HINGE_FRACTION = 0.5  # ... with no 2-hop pair closer than R / 2 skips the DV start
+RMS_SCALE_FRACTION = 0.5
+REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
+SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
 
 
@@ -246,9 +252,31 @@ def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
     return 0.5 * (top.incidence_abs @ (r * r))
 
 
-def step(top: Topology, xy: np.ndarray, alpha: float) -> np.ndarray:
-    """One synchronous majorization iteration. xy: (2, n), updated in place."""
+def term_weights(top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+    """(terms,) stress weights with the range terms reweighted by the robust loss at x
+    (n, 2) (IRLS; hinge terms keep HINGE_WEIGHT); None for the plain loss. Distributed:
+    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers."""
+    if loss == "plain":
+        return None
+    *_, w, k = top.terms
+    r = np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z
+    # a first-order method converges slowly: residuals not yet converged are not outliers,
+    # so the scale is at least RMS_SCALE_FRACTION of the RMS residual
+    rms = float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+    sigma = robust_sigma(r, max(SIGMA_FLOOR_FRACTION * top.radius_m, RMS_SCALE_FRACTION * rms))
+    out = w.copy()
+    out[:k] = weights(r, loss, sigma)
+    return out
+
+
+def step(
+    top: Topology, xy: np.ndarray, alpha: float, term_weight: np.ndarray | None = None
+) -> np.ndarray:
+    """One synchronous majorization iteration. xy: (2, n), updated in place.
+    term_weight: (terms,) IRLS weights in place of the plain ones (`term_weights`)."""
     i, j, t, w, k = top.terms
+    if term_weight is not None:
+        w = term_weight
     x, y = xy[0], xy[1]
     dx = x[j] - x[i]
     dy = y[j] - y[i]
@@ -336,23 +364,15 @@ def _moved_costs(top: Topology, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
 
 # -- the solve -----------------------------------------------------------------------------
 def is_settled(top: Topology, x_m: np.ndarray) -> bool:
-    """True if x_m (n, 2) needs no DV restart: RMS range residual at most
-    SETTLED_RMS_FRACTION * R and no hinge pair closer than (1 - SETTLED_HINGE_FRACTION) * R.
+    """True if x_m (n, 2) needs no DV restart (`dcl_gcs.settle`, over the 2-hop hinge
+    pairs; the same rule as `central`).
 
     Distributed: each robot sends the UAV its summed squared range residual and its
     closest hinge distance (2 floats, in place of its local cost); the UAV decides and
-    broadcasts one bit. A function of the inputs alone (the same rule as `central`)."""
-    x = np.asarray(x_m, dtype=float)
-    if not np.isfinite(x).all() or top.range_i.size == 0:
-        return False
-    d = np.sqrt(np.sum((x[top.range_j] - x[top.range_i]) ** 2, axis=1))
-    rms = float(np.sqrt(np.sum((d - top.range_z) ** 2) / top.range_i.size))
-    if rms > SETTLED_RMS_FRACTION * top.radius_m:
-        return False
-    if top.hinge_i.size == 0:
-        return True
-    dh = np.sqrt(np.sum((x[top.hinge_j] - x[top.hinge_i]) ** 2, axis=1))
-    return bool(float(dh.min()) >= (1.0 - SETTLED_HINGE_FRACTION) * top.radius_m)
+    broadcasts one bit."""
+    return settle.is_settled(
+        x_m, top.range_i, top.range_j, top.range_z, top.hinge_i, top.hinge_j, top.radius_m
+    )
 
 
 def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
@@ -361,12 +381,12 @@ def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
     x0 = np.asarray(x0_m, dtype=float)
     if x0.shape != (top.n_nodes, 2):
         raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
-    if is_settled(top, x0):
-        return x0.copy()
-    dv = dv_start(top)
-    if not np.isfinite(x0).all():
-        return dv
-    return x0.copy() if _sum(local_costs(top, x0)) <= _sum(local_costs(top, dv)) else dv
+    return settle.choose_start(
+        x0,
+        lambda x: is_settled(top, x),
+        lambda: dv_start(top),
+        lambda x: _sum(local_costs(top, x)),
+    )
 
 
 def _sum(v: np.ndarray) -> float:
@@ -387,10 +407,16 @@ def solve(
     if p.n_edges:
         scale = max(scale, float(p.target_m.max()))
     alpha = min(cfg.alpha, 1.0)
+    # Until the estimate is settled its residuals are convergence error, not outliers: the
+    # robust loss starts at a settled warm start, else after the first half of the budget.
+    robust_from = 0 if cfg.loss != "plain" and is_settled(top, x) else k // 2
+    tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
-            step(top, xy, alpha)
+            step(top, xy, alpha, tw)
             done = it + 1
+            if done >= robust_from and done % REWEIGHT_EVERY == 0:
+                tw = term_weights(top, xy.T, cfg.loss)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
             if done % CHECK_EVERY == 0 or done == k:
@@ -398,4 +424,14 @@ def solve(
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
                     raise DivergenceError(f"dcl-mds left the finite range by iteration {done}")
     est = xy.T.copy()
-    return SolveResult(est, k, residual_rms(est, p))
+    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+
+
+def _edge_weights(p: Problem, top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+    """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
+    tw = term_weights(top, x, loss)
+    if tw is None:
+        return None
+    out = np.ones(p.n_edges)
+    out[~p.gated] = tw[: top.range_i.size]
+    return out

@@ -18,12 +18,16 @@ import numpy as np
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import Estimate, RangeReport
 from dcl_gcs.graph import RangeGraph
+from dcl_gcs.localizability import assess_problem, warm_up
 from dcl_gcs.methods import build_problem, get_method
-from dcl_gcs.solver import SolverConfig
+from dcl_gcs.solver import Problem, SolverConfig
+from dcl_gcs.uncertainty import robot_std
 
 log = logging.getLogger(__name__)
 
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
+STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
+MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 
 
 @dataclass(frozen=True)
@@ -72,8 +76,15 @@ def engine_config_from_dict(d: Mapping[str, Any]) -> EngineConfig:
     """The config a mapping describes; keys that are not engine fields (the session's
     `iterations_per_tick`, `chunk_iterations`) are ignored, missing ones take defaults."""
     names = {f for f in EngineConfig.__dataclass_fields__ if f != "solver"}
-    solver = SolverConfig(**dict(d.get("solver") or {}))
+    solver = SolverConfig.from_dict(dict(d.get("solver") or {}))
     return EngineConfig(solver=solver, **{k: v for k, v in d.items() if k in names})
+
+
+def _warm_up(method: str) -> None:
+    """Import the method's solver and the status tests' libraries now (the registry and
+    the engine import without scipy, so `--help` is fast): the first tick stays on time."""
+    get_method(method).solve  # noqa: B018  # resolving the solver imports its module
+    warm_up()
 
 
 @dataclass
@@ -100,6 +111,7 @@ class Localizer:
     def __init__(self, config: EngineConfig | None = None) -> None:
         self.config = config or EngineConfig()
         self.reset()
+        _warm_up(self.config.method)
 
     def reset(self) -> None:
         """Forget every robot, edge and estimate; restart the random stream."""
@@ -113,6 +125,11 @@ class Localizer:
         self.iterations = 0
         self.divergences = 0
         self.residual_m = 0.0
+        self._status: tuple[str, ...] = ()
+        self._std_m: np.ndarray | None = None
+        self._edge_weight: dict[tuple[int, int], float] = {}
+        self._measured_weight: np.ndarray | None = None
+        self._status_key: tuple[object, ...] = ()
 
     # -- events -------------------------------------------------------------------------
     def add_robot(self, robot_id: int, is_uav: bool = False) -> None:
@@ -154,6 +171,7 @@ class Localizer:
     def reconfigure(self, config: EngineConfig) -> None:
         """Change method or gains, keeping robots, edges and estimates (a warm restart)."""
         self.config = config
+        _warm_up(config.method)
 
     # -- queries ------------------------------------------------------------------------
     def knows(self, robot_id: int) -> bool:
@@ -187,6 +205,10 @@ class Localizer:
             n_edges=len(self._edges),
             newest_report_ns=newest,
             uav_ids=self.uav_ids,
+            status=self._status if len(self._status) == len(self._ids) else (),
+            std_m=self._std_m
+            if self._std_m is not None and self._std_m.size == len(self._ids)
+            else None,
         )
 
     # -- the tick -----------------------------------------------------------------------
@@ -212,6 +234,39 @@ class Localizer:
             z[k] = e.range_m
             via[k] = (a in self._uav or b in self._uav) and e.range_m > self.config.radius_m
         return RangeGraph(len(self._ids), ei, ej, z, via)
+
+    def _assess_status(self, problem: Problem) -> None:
+        """Each robot's localizability status and std, recomputed only when the graph (edge
+        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests)."""
+        key = (tuple(self._edges), tuple(self._ids), tuple(sorted(self._uav)), self.config.method)
+        if key == self._status_key and self.tick % STATUS_EVERY:
+            return
+        uav = next((self._index[u] for u in sorted(self._uav)), None)
+        stds = [e.std_m for e in self._edges.values() if e.std_m > 0]
+        sigma = float(np.median(stds)) if stds else None
+        # the tick's cheap tests only: no pair or group flips, no refined flips (tens of ms)
+        loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma, refine=False, groups=False)
+        self._status = loc.status
+        self._status_key = key
+        self._std_m = None
+        if len(self._ids) <= MAX_STD_ROBOTS:
+            self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
+
+    def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
+        """Keep the robust loss's weight of each measured edge, by robot ids."""
+        self._edge_weight = {}
+        self._measured_weight = None if weight is None else weight[~problem.gated]
+        if weight is None:
+            return
+        keep = np.flatnonzero(~problem.gated)
+        for e in keep.tolist():
+            a, b = self._ids[int(problem.edge_i[e])], self._ids[int(problem.edge_j[e])]
+            self._edge_weight[(min(a, b), max(a, b))] = float(weight[e])
+
+    def edge_weights(self) -> dict[tuple[int, int], float]:
+        """The last solve's robust weight in (0, 1] of each measured edge (ids a < b); an
+        edge below OUTLIER_WEIGHT is an outlier. Empty for a plain-loss method."""
+        return dict(self._edge_weight)
 
     def step(self, k: int, now_ns: int) -> Estimate:
         """Expire stale edges, run k iterations warm-started, and return the estimate."""
@@ -249,7 +304,9 @@ class Localizer:
                 self._pos = res.estimate_m
                 self.residual_m = res.residual_m
                 self.iterations += n
+                self._keep_edge_weights(problem, res.edge_weight)
                 if budget_s is not None and time.perf_counter() - t0 >= budget_s:
                     break
+            self._assess_status(problem)
         self.tick += 1
         return self.estimate(now_ns), done

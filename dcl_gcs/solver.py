@@ -23,12 +23,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:  # scipy is imported where a Problem first needs a sparse matrix
+    import scipy.sparse as sp
 
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.robust import DEFAULT_LOSS, check_loss
 
 Order = Literal["synchronous", "sequential"]
 CHECK_EVERY = 100
@@ -37,12 +40,28 @@ _EPS = 1e-12
 
 @dataclass(frozen=True)
 class SolverConfig:
-    """Gains and schedule. alpha: direct-edge gain; beta: S1-edge gain (both in (0, 2))."""
+    """Gains and schedule. alpha: direct-edge gain; beta: S1-edge gain (both in (0, 2)).
+
+    loss: the range loss of the methods beyond the paper (`central`, `dcl-mds`; see
+    `dcl_gcs.robust`); the paper's four methods stay literal and ignore it. A new config
+    is robust (DEFAULT_LOSS); `from_dict` of a recorded config without the key is "plain",
+    what every recording made before the key existed ran.
+    unit_invariant: the kernel's curvature floor scales with R^2 (see `Problem`); False is
+    the legacy fixed floor, which recordings made before the key existed ran with.
+    """
 
     alpha: float = 0.5
     beta: float = 0.5
     iterations: int = 2000
     order: Order = "synchronous"
+    loss: str = DEFAULT_LOSS
+    unit_invariant: bool = True
+
+    @classmethod
+    def from_dict(cls, d: dict[str, object]) -> SolverConfig:
+        """A config from its recorded dict (`dataclasses.asdict`); a key the recording
+        predates takes the value it ran with: loss plain, unit_invariant False."""
+        return cls(**{"loss": "plain", "unit_invariant": False, **d})  # type: ignore[arg-type]  # validated in __post_init__
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha < 2.0:
@@ -57,6 +76,7 @@ class SolverConfig:
             raise ConfigError(f"iterations must be >= 0, got {self.iterations}")
         if self.order not in ("synchronous", "sequential"):
             raise ConfigError(f"order must be synchronous or sequential, got {self.order!r}")
+        check_loss(self.loss)
 
 
 @dataclass(frozen=True)
@@ -68,6 +88,10 @@ class Problem:
     the estimates put their ends closer than radius_m.
     emitter_edge: optional (m,) bool, True for the UAV's long (range-to-everyone) edges; set
     by `build_problem`, used by methods beyond the paper (None: unknown).
+    curvature_floor_m2: added to each node's curvature bound so an isolated node divides by
+    no zero; `curvature_floor` makes it scale with R^2 (unit-invariant), the legacy value is
+    a fixed 1e-12 m^2 (which made s1 and dcl-sparse drift by up to 1.2% when every length
+    was scaled by 8: a gate that flips at a different iteration).
     """
 
     n_nodes: int
@@ -78,6 +102,7 @@ class Problem:
     gated: np.ndarray
     radius_m: float
     emitter_edge: np.ndarray | None = None
+    curvature_floor_m2: float = _EPS
 
     @property
     def n_edges(self) -> int:
@@ -90,6 +115,8 @@ class Problem:
     @cached_property
     def incidence(self) -> sp.csr_matrix:
         """(n, m) sparse: +1 at (edge_i, e), -1 at (edge_j, e)."""
+        import scipy.sparse as sp
+
         m = self.n_edges
         cols = np.arange(m)
         data = np.concatenate([np.ones(m), -np.ones(m)])
@@ -128,13 +155,21 @@ class Problem:
         return _Workspace(*(np.empty(m) for _ in range(6)))
 
 
+def curvature_floor(cfg: SolverConfig, radius_m: float) -> float:
+    """The kernel's curvature floor (m^2) for a config: 1e-12 R^2, or the legacy 1e-12."""
+    return _EPS * radius_m * radius_m if cfg.unit_invariant else _EPS
+
+
 @dataclass(frozen=True)
 class SolveResult:
-    """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges."""
+    """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges;
+    edge_weight: (m,) the robust loss's final weight of each edge of the Problem, in (0, 1]
+    (1: trusted; gated edges 1), None for a plain-loss solve."""
 
     estimate_m: np.ndarray
     iterations: int
     residual_m: float
+    edge_weight: np.ndarray | None = None
 
 
 def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
@@ -162,7 +197,7 @@ def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
         lam[off] = 0.0
         curv[off] = 0.0
     lam *= p.gain
-    inv_c = 1.0 / (p.incidence_abs @ curv + _EPS)
+    inv_c = 1.0 / (p.incidence_abs @ curv + p.curvature_floor_m2)
     dx *= lam
     dy *= lam
     x += (p.incidence @ dx) * inv_c
@@ -218,7 +253,7 @@ def step_sequential(xy: np.ndarray, p: Problem, adj: _NodeEdges) -> np.ndarray:
         zsq = p.target_sq[e]
         active = ~p.gated[e] | (sq < r2)
         lam = np.where(active, sq - zsq, 0.0)
-        c = float(np.sum(np.where(active, 3.0 * sq + zsq, 0.0))) + _EPS
+        c = float(np.sum(np.where(active, 3.0 * sq + zsq, 0.0))) + p.curvature_floor_m2
         w = p.gain[e] * lam
         xy[0, node] += float(np.dot(w, dx)) / c
         xy[1, node] += float(np.dot(w, dy)) / c

@@ -15,10 +15,12 @@ import numpy as np
 
 from dcl_gcs.errors import DivergenceError
 from dcl_gcs.graph import RangeGraph, measure
+from dcl_gcs.localizability import Localizability, assess_problem
 from dcl_gcs.methods import Method, build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, divergence_limit, step_sync
+from dcl_gcs.uncertainty import robot_std
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,9 @@ def union(problems: Sequence[Problem]) -> tuple[Problem, np.ndarray]:
     radii = {p.radius_m for p in problems}
     if len(radii) != 1:
         raise ValueError("a batch shares one sensing radius; group trials by radius")
+    floors = {p.curvature_floor_m2 for p in problems}
+    if len(floors) != 1:
+        raise ValueError("a batch shares one curvature floor; group trials by config")
 
     def cat(get: Callable[[Problem, int], np.ndarray]) -> np.ndarray:
         parts = [get(p, int(o))[~p.gated] for p, o in zip(problems, offsets, strict=False)]
@@ -95,6 +100,7 @@ def union(problems: Sequence[Problem]) -> tuple[Problem, np.ndarray]:
         gain=cat(lambda p, o: p.gain),
         gated=cat(lambda p, o: p.gated),
         radius_m=radii.pop(),
+        curvature_floor_m2=floors.pop(),
     )
     return big, offsets
 
@@ -193,3 +199,22 @@ def _safe_trial(scenario: Scenario, method_name: str, cfg: SolverConfig) -> Tria
     except DivergenceError:
         est = np.full((scenario.n_nodes, 2), np.nan)
         return _result(method_name, scenario, est, cfg.iterations, True)
+
+
+def trial_localizability(
+    scenario: Scenario, result: TrialResult, cfg: SolverConfig
+) -> Localizability:
+    """Each robot's status in a trial's estimate, on the edges its method used."""
+    return trial_quality(scenario, result, cfg)[0]
+
+
+def trial_quality(
+    scenario: Scenario, result: TrialResult, cfg: SolverConfig
+) -> tuple[Localizability, np.ndarray]:
+    """Each robot's status and position std (n,) (inf where unbounded) in a trial's
+    estimate, on the edges its method used; the range sigma is the scenario's reported one."""
+    problem = scenario_problem(scenario, get_method(result.method), cfg)
+    sigma = scenario.errors.reported_std_m if scenario.errors is not None else scenario.noise_std_m
+    loc = assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
+    std = robot_std(problem, result.estimate_m, loc.rigid, sigma or None)
+    return loc, std

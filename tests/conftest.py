@@ -29,10 +29,13 @@ def feed_swarm(session: Session, robots: int = 9, duration_s: float = 1.0) -> No
 
 @pytest.fixture
 def fed_service(tmp_path: Path) -> Iterator[Any]:
-    """A Service with a token, recordings under tmp_path, 9 robots' worth of data in it."""
+    """A Service with a token, recordings under tmp_path, 9 robots' worth of data in it,
+    localized by dcl-mds (converged within the second of data: every robot localized)."""
     from dcl_gcs.app.service import live_service
 
-    cfg = ServiceConfig(links=(LINK,), port=0, record=False, record_dir=str(tmp_path), token=TOKEN)
+    cfg = ServiceConfig(
+        links=(LINK,), port=0, record=False, record_dir=str(tmp_path), token=TOKEN, method="dcl-mds"
+    )
     service = live_service(cfg)
     feed_swarm(service.session)
     yield service

@@ -111,9 +111,10 @@ STATUSES: frozenset[str] = frozenset(get_args(RobotStatus))
 
 
 def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float]]:
-    """Per-robot status and position std (m), in `est.robot_ids` order; empty when the
-    engine does not report them (today). The one place to read them from the estimate."""
-    return (), ()
+    """Per-robot status and position std (m), in `est.robot_ids` order; empty where the
+    engine did not assess them (std beyond its robot limit). The one place to read them."""
+    std = () if est.std_m is None else [float(v) for v in np.asarray(est.std_m).ravel()]
+    return est.status, std
 
 
 def _robot_status(value: str | None) -> RobotStatus | None:

@@ -40,7 +40,9 @@ def test_reads_show_the_swarm(fed_service: Any) -> None:
     assert m["ale"] is not None and m["counters"]["ranges"] > 100
     text = c.get("/metrics").text
     assert "dcl_gcs_ticks_total" in text and "dcl_gcs_ale_meters" in text
-    assert c.get("/api/v1/health").json()["status"] == "ok"
+    health = c.get("/api/v1/health").json()  # a folded start leaves robots not localized
+    unsure = [r["id"] for r in est["robots"] if r["status"] != "localized"]
+    assert health["status"] == ("degraded" if unsure else "ok")
     assert c.get("/").status_code == 200 and "app.js" in c.get("/").text
 
 

@@ -101,3 +101,14 @@ def test_no_installed_package_imports_the_dev_tooling():
                 if name.split(".")[0] in DEV_TOOLING:
                     bad.append(f"{path.relative_to(root)}:{line} imports {name}")
     assert bad == []
+
+
+def test_the_method_registry_and_the_engine_import_without_scipy():
+    """`dcl-gcs --help` builds every parser: the registry must not pull in scipy."""
+    code = (
+        "import sys\n"
+        "import dcl_gcs.methods, dcl_gcs.engine, dcl_gcs.app.options\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

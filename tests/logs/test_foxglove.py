@@ -65,7 +65,8 @@ def test_every_recorded_scene_and_transform_is_valid(official, live):
 def test_the_live_scene_shows_robots_graph_and_truth(live):
     _, last = recorded(live, s.SCENE)[-1]
     entities = {e["id"]: e for e in last["entities"]}
-    assert set(entities) == {"robots", "graph", "truth"}
+    # the engine reports each robot's std: its 2-sigma ellipse is drawn too
+    assert set(entities) == {"robots", "graph", "truth", "uncertainty"}
     robots = entities["robots"]
     assert len(robots["cubes"]) == 1 and len(robots["spheres"]) == 8  # one UAV, 8 UGVs
     labels = sorted(t["text"] for t in robots["texts"])

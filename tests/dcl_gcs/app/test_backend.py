@@ -83,7 +83,10 @@ def test_views(parts: FakeParts) -> None:
     assert all(r.up and r.link is not None and r.link.packets > 0 for r in robots)
     assert sum(r.kind == "UAV" for r in robots) == 1
     h = b.health()
-    assert h.status == "ok" and h.ticks == parts.session.counters.ticks and h.problems == ()
+    unsure = [r.id for r in robots if r.status != "localized"]
+    assert all(r.status is not None for r in robots)  # the engine judged every robot
+    assert h.ticks == parts.session.counters.ticks
+    assert (h.status == "degraded") == bool(unsure) and len(h.problems) == bool(unsure)
     assert b.ready().reason == "links not open"
     parts.links.open_count = 1
     assert b.ready().ready
@@ -95,7 +98,7 @@ def test_views(parts: FakeParts) -> None:
     est = b.estimates()
     assert est.tick == m.ticks and est.aligned_to_truth is not None
     assert len(est.aligned_to_truth) == 9 and est.ale == m.ale
-    assert b.session().engine.method == "dcl-sparse"
+    assert b.session().engine.method == "dcl-mds"
 
 
 def test_tick_message_is_the_documented_model(parts: FakeParts) -> None:
