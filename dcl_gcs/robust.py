@@ -29,7 +29,7 @@ from dcl_gcs.errors import ConfigError
 Loss = Literal["plain", "huber", "soft_l1", "cauchy"]
 LOSSES: tuple[Loss, ...] = ("plain", "huber", "soft_l1", "cauchy")
 DEFAULT_LOSS: Loss = "soft_l1"  # new configurations; a recording without the key is "plain"
-TUNING = {"plain": 1.0, "huber": 1.5, "soft_l1": 2.0, "cauchy": 2.4}
+TUNING = {"plain": 1.0, "huber": 1.5, "soft_l1": 3.0, "cauchy": 2.4}
 MAD_TO_SIGMA = 1.4826
 OUTLIER_WEIGHT = 0.5  # an edge weighted below this is an outlier (soft_l1: |r| > 3.5 sigma)
 

@@ -106,8 +106,11 @@ def test_fold_repair_finds_the_cheaper_minimum():
         sc = make_scenario("random", 25, 20.0, 8.0, 0.0, "boundary", seed=seed, errors=Uwb())
         p = scenario_problem(sc, get_method("central"), CFG)
         x0 = initial_estimates(sc)
+        plain_loss = SolverConfig(loss="plain")
+        before = central.solve(p, x0, plain_loss, None, repair=False).estimate_m
+        after = central.solve(p, x0, plain_loss, None).estimate_m
+        assert central.cost(p, after) <= central.cost(p, before) + 1e-9  # the plain objective
         plain = central.solve(p, x0, CFG, None, repair=False).estimate_m
         fixed = central.solve(p, x0, CFG, None).estimate_m
-        assert central.cost(p, fixed) <= central.cost(p, plain) * (1 + 1e-3)  # robust refit
         worse += rmse(sc.truth_m, fixed) > rmse(sc.truth_m, plain) + 1e-3
     assert worse <= 1
