@@ -8,8 +8,15 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
+
+# The engine's linear algebra is small (tens to hundreds of unknowns): a second BLAS thread
+# only fights the event loop and the other core for it. A 50 x 50 eigh took 16 ms with two
+# OpenBLAS threads on a busy 2-core machine and 0.2 ms with one. Set before numpy loads;
+# the user's own setting wins, and Dask workers inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from dcl_gcs import __version__
 from dcl_gcs.errors import DclError

@@ -18,6 +18,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+from threadpoolctl import threadpool_limits
+
 from api.app import create_app
 from api.auth import load_token
 from api.hub import Hub
@@ -102,7 +104,7 @@ class Service:
             app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
-            settle_garbage_collector()
+            settle_process()
             self.ticker.start()
             log.info("serving on http://%s:%d", self.config.host, self.http.port)
             if started is not None:
@@ -131,10 +133,14 @@ class Service:
         return task
 
 
-def settle_garbage_collector() -> None:
-    """Keep what start-up built out of every later collection, and collect the young
-    generation less often. Full collections over the service's many long-lived objects
-    took about 90 ms every second at 200 robots, each one a late tick."""
+def settle_process() -> None:
+    """Tune the process for steady ticks:
+    - keep what start-up built out of every later collection, and collect the young
+      generation less often (full collections over the service's long-lived objects took
+      about 90 ms every second at 200 robots, each one a late tick);
+    - one BLAS thread (see dcl_gcs.app.main; for services started in-process);
+    - hand the GIL over every 1 ms, so the event loop is not kept waiting behind the engine."""
+    threadpool_limits(1, user_api="blas")
     gc.collect()
     gc.freeze()
     gc.set_threshold(50_000, 20, 100)

@@ -43,7 +43,7 @@ log = logging.getLogger(__name__)
 
 MAX_ITERATIONS_PER_TICK = 1000
 REPORTS_EVERY_NS = 500_000_000
-DEFAULT_CHUNK_ITERATIONS = 10
+DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve unless more are asked
 
 
 class IngestLike(Protocol):
