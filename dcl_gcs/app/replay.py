@@ -95,12 +95,15 @@ def recorded_events(log_: SessionLog, overrides: dict[str, Any]) -> tuple[Contro
 
 
 def replay_session(
-    log_: SessionLog, options: ReplayOptions, recorder: Recorder | None = None
+    log_: SessionLog, options: ReplayOptions, recorder: Recorder | None = None, views: bool = False
 ) -> tuple[Session, Iterator[Any]]:
-    """A session started as the recording's was, and the events that follow its start."""
+    """A session started as the recording's was, and the events that follow its start
+    (views: keep the session's view fresh, for an API that serves it)."""
     start, rest = recorded_events(log_, options.overrides)
     ingest = Ingest(IngestConfig(signing_key=options.signing_key))
-    session = session_for(start.config, ingest=ingest, recorder=recorder, chunk_iterations=None)
+    session = session_for(
+        start.config, ingest=ingest, recorder=recorder, chunk_iterations=None, views=views
+    )
     session.control(Control(start.t_ns, "start", start.config))
     return session, rest
 

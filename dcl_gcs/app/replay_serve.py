@@ -29,7 +29,7 @@ async def _replay(
 ) -> ReplayResult:
     recorder = Recorder(options.out, {"replay": {"source": str(src)}}) if options.out else None
     log_ = open_session(src)
-    session, events = replay_session(log_, options, recorder)
+    session, events = replay_session(log_, options, recorder, views=True)
     result = ReplayResult(out=options.out, truncated=log_.truncated)
     verifier = Verifier(session, result) if options.verify else ignore
     pace = RealTime(options.speed or 1.0)

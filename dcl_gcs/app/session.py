@@ -140,6 +140,8 @@ class Session:
 
     chunk_iterations: a tick's iterations run in solves of this many, so that a tick over
     its budget can stop between them (None: one solve per tick, as older recordings).
+    views: refresh `view` after every tick and control (off for a run nobody watches: a
+    replay or a synthetic session; their `view` is the one at construction).
     robots_on_range: a vehicle becomes a robot of the engine when it first ranges, not on
     its HEARTBEAT alone (False, as older recordings: a silent vehicle sat at its random start
     as a confident-looking estimate).
@@ -153,12 +155,14 @@ class Session:
         iterations_per_tick: int = 20,
         history: int = 600,
         chunk_iterations: int | None = DEFAULT_CHUNK_ITERATIONS,
+        views: bool = True,
     ) -> None:
         self.engine = engine
         self.ingest = ingest
         self.recorder = recorder
         self.iterations_per_tick = check_iterations(iterations_per_tick)
         self.chunk_iterations = chunk_iterations
+        self.views = views
         self.robots_on_range = True
         self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
@@ -229,7 +233,8 @@ class Session:
             self.ale_history.append((t_ns, score.ale))
         if self.recorder is not None:
             self.recorder.estimate(est, est.std_m)
-        self.view = self.snapshot(t_ns)
+        if self.views:
+            self.view = self.snapshot(t_ns)
         for fn in list(self.subscribers):
             fn(est, score)
         return est
@@ -260,7 +265,8 @@ class Session:
             self.counters = Counters()
             self.truth.clear()
             self.kinds.clear()
-        self.view = self.snapshot(ev.t_ns)
+        if self.views:
+            self.view = self.snapshot(ev.t_ns)
 
     def control_config(self, config: EngineConfig | None = None) -> dict[str, Any]:
         return control_config(

@@ -36,6 +36,7 @@ def run_synthetic(
         Ingest(IngestConfig(signing_key=signing_key)),
         recorder,
         iterations_per_tick,
+        views=False,
     )
     events = synthetic_events(Swarm(emulator, signing_t0_unix_ns=T0_NS), duration_s, T0_NS, tick_hz)
     try:
