@@ -10,6 +10,7 @@ import pytest
 from dcl_gcs.app.csv_source import replay_csv
 from dcl_gcs.app.main import main
 from dcl_gcs.engine import EngineConfig
+from dcl_gcs.errors import ConfigError
 from dcl_gcs.metrics import aligned_rmse
 from logs.replay_source import read_estimates
 
