@@ -73,24 +73,19 @@ def measure(scenario: Scenario, with_emitter: bool) -> RangeGraph:
     if scenario.errors is not None:
         return _measure_with_model(scenario, with_emitter)
     truth = scenario.truth_m
-    gi, gj = unit_disk_pairs(truth, scenario.radius_m)
-    ei, ej = [gi], [gj]
-    noise = [scenario.rng("noise").normal(0.0, 1.0, size=gi.size)]
-    via = [np.zeros(gi.size, dtype=bool)]
-    if with_emitter and scenario.emitter is not None:
-        e = scenario.emitter
-        near = np.concatenate([gj[gi == e], gi[gj == e]])
-        others = np.setdiff1d(np.arange(scenario.n_nodes), np.append(near, e))
-        ei.append(np.minimum(others, e))
-        ej.append(np.maximum(others, e))
-        noise.append(scenario.rng("noise-uav").normal(0.0, 1.0, size=others.size))
-        via.append(np.ones(others.size, dtype=bool))
-    i, j = np.concatenate(ei), np.concatenate(ej)
+    i, j, via = _pairs(scenario, with_emitter)
+    n_uav = int(via.sum())  # the UAV's pairs come after the ground pairs
+    noise = np.concatenate(
+        [
+            scenario.rng("noise").normal(0.0, 1.0, size=i.size - n_uav),
+            scenario.rng("noise-uav").normal(0.0, 1.0, size=n_uav) if n_uav else np.empty(0),
+        ]
+    )
     order = np.lexsort((j, i))
     i, j = i[order], j[order]
     true_d = np.linalg.norm(truth[i] - truth[j], axis=1)
-    z = np.maximum(true_d + np.concatenate(noise)[order] * scenario.noise_std_m, 0.0)
-    return RangeGraph(scenario.n_nodes, i, j, z, np.concatenate(via)[order])
+    z = np.maximum(true_d + noise[order] * scenario.noise_std_m, 0.0)
+    return RangeGraph(scenario.n_nodes, i, j, z, via[order])
 
 
 def _pairs(scenario: Scenario, with_emitter: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
