@@ -444,11 +444,11 @@ def signing_flood(sizes: Sizes) -> Row:
     feed(signed, clean, end)
     feed(mixed, flooded, end)
     wall = time.perf_counter() - t_start
-    rej = flooded.stats(end)["rejected"]
+    rej = dict(need(flooded.report(end), "the session has no MAVLink ingest").rejected)
     clean_est = need(clean.latest, "the signed traffic alone gave no estimate")
     flooded_est = need(flooded.latest, "the flooded session gave no estimate")
     same = bool(np.array_equal(clean_est.position_m, flooded_est.position_m))
-    f = {
+    f: dict[str, Any] = {
         "sent": dict(sent),
         "rejected": rej,
         "signed_ranges_clean": clean.counters.ranges,

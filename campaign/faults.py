@@ -389,13 +389,13 @@ def link_loss(sizes: Sizes) -> Row:
     swarm = Swarm(cfg, signing_t0_unix_ns=T0_NS)
     s = new_session(None)
     feed(((dg.t_ns, dg.data) for dg in swarm.datagrams(d, t0_ns=T0_NS)), s, T0_NS + int(d * NS))
-    st = s.stats(T0_NS + int(d * NS))
+    st = need(s.report(T0_NS + int(d * NS)), "the session has no MAVLink ingest")
     need(s.latest_score, "the session scored no estimate against the truth")
     f = {
         "seconds": d,
         "frames_sent": swarm.stats.frames,
         "dropped": swarm.stats.dropped,
-        "lost_counted": st["lost"],
+        "lost_counted": st.lost,
         "ranges_in": s.counters.ranges,
         "ale": _late_ale(s),
         "clean_ale": _clean_ale(d),

@@ -86,7 +86,7 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
     await sampler
     health = rec.health
     sess = service.session
-    ingest = sess.stats(time.time_ns())
+    ingest = need(sess.report(time.time_ns()), "the service has no MAVLink ingest")
     period_s = 1.0 / cfg.tick_hz
     late_ms = (np.diff(tick_wall) - period_s) * 1e3 if len(tick_wall) > 1 else np.zeros(1)
     return {
@@ -94,8 +94,8 @@ async def _soak(sizes: Sizes, record_dir: Path) -> dict[str, Any]:
         "ranges_sent": stats.ranges,
         "read": sess.counters.frames,
         "ranges_in": sess.counters.ranges,
-        "seq_lost": int(ingest.get("lost", 0)),
-        "rejected": ingest.get("rejected", {}),
+        "seq_lost": ingest.lost,
+        "rejected": dict(ingest.rejected),
         "ticks": sess.counters.ticks,
         "late_ticks": service.ticker.late_ticks,
         "tick_late_p99_ms": float(np.percentile(late_ms, 99)),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict
-from typing import TYPE_CHECKING, Any, Protocol, cast, get_args, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, cast, get_args, runtime_checkable
 
 import numpy as np
 
@@ -44,6 +44,7 @@ from dcl_gcs.app.session import check_iterations
 
 if TYPE_CHECKING:
     from api.hub import Hub
+    from bridges.stats import VehicleReport
     from dcl_gcs.app.config import ServiceConfig
     from dcl_gcs.app.session import Scored, Session, SessionView
     from dcl_gcs.engine import EdgeView as EngineEdge
@@ -164,31 +165,27 @@ def tick_message(
     return TickMessage.of(estimate_view(est, score, up), pairs)
 
 
-def up_by_id(vehicles: Iterable[Mapping[str, Any]]) -> dict[int, bool]:
+def up_by_id(vehicles: Iterable[VehicleReport]) -> dict[int, bool]:
     """Link state by system id, from the ingest's vehicle reports."""
-    return {int(v["system_id"]): bool(v["up"]) for v in vehicles}
+    return {v.system_id: v.up for v in vehicles}
 
 
-def _vehicle_link(v: Mapping[str, Any]) -> VehicleLink:
-    links = v.get("links", {})
+def _vehicle_link(v: VehicleReport) -> VehicleLink:
     return VehicleLink(
-        mav_type=v.get("mav_type"),
-        packets=int(v.get("packets", 0)),
-        lost=int(v.get("lost", 0)),
-        loss_pct=float(v.get("loss_pct", 0.0)),
-        out_of_order=int(v.get("out_of_order", 0)),
-        rate_hz=float(v.get("rate_hz", 0.0)),
-        ranges=int(v.get("ranges", 0)),
-        altitude_m=v.get("altitude_m"),
-        crc_errors=int(v.get("crc_errors", 0)),
-        unknown_messages=int(v.get("unknown_messages", 0)),
-        signing_accepted=int(v.get("signing_accepted", 0)),
-        signing_rejected=int(v.get("signing_rejected", 0)),
-        rejected={str(k): int(n) for k, n in v.get("rejected", {}).items()},
-        links={
-            str(name): LinkShare(int(s["packets"]), int(s["lost"]), float(s["loss_pct"]))
-            for name, s in links.items()
-        },
+        mav_type=v.mav_type,
+        packets=v.packets,
+        lost=v.lost,
+        loss_pct=v.loss_pct,
+        out_of_order=v.out_of_order,
+        rate_hz=v.rate_hz,
+        ranges=v.ranges,
+        altitude_m=v.altitude_m,
+        crc_errors=v.crc_errors,
+        unknown_messages=v.unknown_messages,
+        signing_accepted=v.signing_accepted,
+        signing_rejected=v.signing_rejected,
+        rejected=dict(v.rejected),
+        links={n: LinkShare(s.packets, s.lost, s.loss_pct) for n, s in v.links.items()},
     )
 
 
@@ -285,7 +282,7 @@ class ServiceBackend:
 
     @staticmethod
     def _robots(view: SessionView) -> list[RobotView]:
-        seen = {int(v["system_id"]): v for v in view.vehicles}
+        seen = {v.system_id: v for v in view.vehicles}
         uav = set(view.uav_ids)
         judged = {r.id: r for r in estimate_view(view.estimate, None, {}).robots}
         out = []
@@ -295,9 +292,9 @@ class ServiceBackend:
             out.append(
                 RobotView(
                     id=rid,
-                    kind="UAV" if rid in uav or (v is not None and v.get("is_uav")) else "UGV",
-                    up=bool(v is not None and v.get("up", False)),
-                    last_seen_s=None if v is None else v.get("last_seen_s"),
+                    kind="UAV" if rid in uav or (v is not None and v.is_uav) else "UGV",
+                    up=v is not None and v.up,
+                    last_seen_s=None if v is None else v.last_seen_s,
                     link=None if v is None else _vehicle_link(v),
                     status=None if j is None else j.status,
                     std_m=None if j is None else j.std_m,
@@ -324,8 +321,8 @@ class ServiceBackend:
     def metrics(self) -> MetricsView:
         view = self._view
         c = view.counters
-        stats = view.stats
-        rejected = {str(k): int(v) for k, v in stats.get("rejected", {}).items()}
+        ingest = view.ingest
+        rejected = {} if ingest is None else dict(ingest.rejected)
         for k, v in c.rejected.items():
             rejected[f"engine_{k}"] = int(v)
         hub = self.parts.hub
@@ -345,8 +342,8 @@ class ServiceBackend:
                 ranges=c.ranges,
                 vehicle_heartbeats=c.vehicles_seen,
                 truth_samples=c.truth_samples,
-                packets=int(stats.get("packets", 0)),
-                lost=int(stats.get("lost", 0)),
+                packets=0 if ingest is None else ingest.packets,
+                lost=0 if ingest is None else ingest.lost,
             ),
             rejected=rejected,
             websocket=WebSocketFigures(

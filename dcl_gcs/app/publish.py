@@ -65,6 +65,10 @@ class Publisher:
             if frames:
                 self.loop.call_soon_threadsafe(self.send, frames)
         rec = self.session.recorder
-        if rec is not None and est.t_ns - self._last_stats_ns >= self.stats_every_ns:
-            rec.stats(est.t_ns, view.stats)
+        if (
+            rec is not None
+            and view.ingest is not None
+            and est.t_ns - self._last_stats_ns >= self.stats_every_ns
+        ):
+            rec.stats(est.t_ns, view.ingest.as_dict())
             self._last_stats_ns = est.t_ns

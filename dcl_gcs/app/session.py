@@ -115,8 +115,11 @@ class SessionView:
     residual_m: float
     divergences: int
     ale_history: tuple[tuple[int, float], ...]
-    stats: dict[str, Any]
-    vehicles: tuple[dict[str, Any], ...]
+    ingest: IngestReport | None
+
+    @property
+    def vehicles(self) -> tuple[VehicleReport, ...]:
+        return () if self.ingest is None else self.ingest.vehicles
 
 
 def control_config(
@@ -171,7 +174,7 @@ class Session:
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
         self.subscribers: list[Callable[[Estimate, Scored | None], None]] = []
-        self._reports: tuple[int, dict[str, Any], tuple[dict[str, Any], ...]] | None = None
+        self._reports: tuple[int, IngestReport | None] | None = None
         self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
@@ -299,13 +302,9 @@ class Session:
             truth_m={r: self.truth[r] for r in ids},
         )
 
-    def stats(self, now_ns: int) -> dict[str, Any]:
-        return self.ingest.stats(now_ns).as_dict() if self.ingest is not None else {}
-
-    def vehicles(self, now_ns: int) -> list[dict[str, Any]]:
-        return (
-            [v.as_dict() for v in self.ingest.vehicles(now_ns)] if self.ingest is not None else []
-        )
+    def report(self, now_ns: int) -> IngestReport | None:
+        """What the bridge counted (vehicles, links, rejects), None without an ingest."""
+        return self.ingest.stats(now_ns) if self.ingest is not None else None
 
     def snapshot(self, now_ns: int) -> SessionView:
         """The state the API shows, copied (taken on the thread that drives the session).
@@ -314,8 +313,7 @@ class Session:
         eng = self.engine
         r = self._reports
         if r is None or not 0 <= now_ns - r[0] < REPORTS_EVERY_NS:
-            r = self._reports = (now_ns, self.stats(now_ns), tuple(self.vehicles(now_ns)))
-        _, stats, vehicles = r
+            r = self._reports = (now_ns, self.report(now_ns))
         return SessionView(
             t_ns=now_ns,
             estimate=self.latest or eng.estimate(now_ns),
@@ -331,8 +329,7 @@ class Session:
             residual_m=eng.residual_m,
             divergences=eng.divergences,
             ale_history=tuple(self.ale_history),
-            stats=stats,
-            vehicles=vehicles,
+            ingest=r[1],
         )
 
     def metadata(self) -> dict[str, dict[str, Any]]:

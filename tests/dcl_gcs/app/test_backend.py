@@ -105,7 +105,7 @@ def test_tick_message_is_the_documented_model(parts: FakeParts) -> None:
     sess = parts.session
     est, score = sess.latest, sess.latest_score
     assert est is not None
-    msg = tick_message(est, score, up_by_id(sess.vehicles(est.t_ns)), sess.engine.edges(est.t_ns))
+    msg = tick_message(est, score, up_by_id(sess.view.vehicles), sess.engine.edges(est.t_ns))
     wire = json.loads(msg.to_json())
     assert wire == json.loads(json.dumps(asdict(msg)))  # the hand-built JSON is the dataclass
     TickMessageModel.model_validate(wire)
