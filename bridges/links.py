@@ -136,7 +136,7 @@ class _Udp(Link, asyncio.DatagramProtocol):
         self.transport: asyncio.DatagramTransport | None = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        self.transport = transport  # type: ignore[assignment]
+        self.transport = transport  # type: ignore[assignment]  # asyncio passes the base type; a datagram endpoint gets a DatagramTransport
         sock = transport.get_extra_info("socket")
         if sock is not None:  # the default ~200 KiB holds only ~0.1 s of a 200-robot swarm
             with contextlib.suppress(OSError):

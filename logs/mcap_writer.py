@@ -86,7 +86,7 @@ class McapChunkWriter:
         from mcap.data_stream import RecordBuilder
 
         b = RecordBuilder()
-        record.write(b)  # type: ignore[attr-defined]
+        record.write(b)  # type: ignore[attr-defined]  # every mcap.records class has write(); McapRecord does not declare it
         data = b.end()
         offset = self._stream.tell()
         self._stream.write(data)
@@ -244,7 +244,7 @@ class McapChunkWriter:
         for opcode, records in groups:
             start = b.count
             for r in records:
-                r.write(b)  # type: ignore[attr-defined]
+                r.write(b)  # type: ignore[attr-defined]  # as in _bytes: write() is on each record class
             offsets.append(SummaryOffset(opcode, summary_start + start, b.count - start))
         offset_start = summary_start + b.count
         for o in offsets:

@@ -175,12 +175,13 @@ def live_session(config: ServiceConfig) -> Session:
 def live_service(config: ServiceConfig) -> Service:
     """Links in, the engine on its own thread ticking at config.tick_hz."""
     session = live_session(config)
+    ingest = session.ingest
+    assert isinstance(ingest, Ingest)  # live_session built it
     inbox = new_inbox()
     clock = LiveClock(inbox, config.tick_hz)
     ticker = EngineThread(session, clock)
 
     def closed(link: str, peer: Peer) -> None:  # a TCP client left: free its stream tail
-        if session.ingest is not None:
-            ticker.call(lambda: session.ingest.forget(link, peer))  # type: ignore[union-attr]
+        ticker.call(lambda: ingest.forget(link, peer))
 
     return assemble(config, session, ticker, LiveLinks(config.links, inbox, closed))
