@@ -26,6 +26,7 @@ from dcl_gcs.uncertainty import robot_std
 log = logging.getLogger(__name__)
 
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
+MAX_ITERATIONS_PER_TICK = 1000  # the most one tick may ask (it is cut at its time budget)
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 
@@ -65,6 +66,13 @@ class EngineConfig:
         )
         keep = {k: changes[k] for k in ("method", "radius_m", "edge_ttl_s", "seed") if k in changes}
         return replace(self, solver=solver, **keep)
+
+
+def check_iterations(n: int) -> int:
+    """n, if it is a number of iterations a tick may ask for; else a ConfigError."""
+    if not 1 <= n <= MAX_ITERATIONS_PER_TICK:
+        raise ConfigError(f"iterations per tick must be in 1..{MAX_ITERATIONS_PER_TICK}, got {n}")
+    return n
 
 
 def engine_config_to_dict(cfg: EngineConfig) -> dict[str, Any]:

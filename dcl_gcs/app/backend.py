@@ -40,7 +40,7 @@ from api.views import (
     WebSocketFigures,
 )
 from dcl_gcs import __version__
-from dcl_gcs.app.session import check_iterations
+from dcl_gcs.engine import check_iterations
 
 if TYPE_CHECKING:
     from api.hub import Hub

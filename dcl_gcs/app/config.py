@@ -8,14 +8,14 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from api.security import is_loopback
-from dcl_gcs.app.session import check_iterations
-from dcl_gcs.engine import EngineConfig
+from dcl_gcs.engine import EngineConfig, check_iterations
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.solver import SolverConfig
-from logs.rotation import RecordingPolicy
+
+if TYPE_CHECKING:
+    from logs.rotation import RecordingPolicy
 
 ENV_PREFIX = "DCL_GCS_"
 DEFAULT_LINK = "udpin:0.0.0.0:14550"
@@ -98,6 +98,8 @@ class ServiceConfig:
     def reads_need_token(self) -> bool:
         """Reads are guarded when asked, and by default when HTTP listens beyond loopback
         (anyone on the network could read the swarm's positions) unless open_reads says so."""
+        from api.security import is_loopback  # here: `--help` loads no web framework
+
         return self.protect_reads or (not is_loopback(self.host) and not self.open_reads)
 
     def check_exposure(self, token: str | None) -> None:
@@ -110,6 +112,8 @@ class ServiceConfig:
             )
 
     def recording_policy(self) -> RecordingPolicy:
+        from logs.rotation import RecordingPolicy  # here: `--help` loads no MCAP library
+
         if self.record_when_full not in ("delete-oldest", "stop"):
             raise ConfigError(
                 f"record_when_full is delete-oldest or stop, got {self.record_when_full!r}"

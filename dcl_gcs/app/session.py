@@ -22,7 +22,13 @@ import numpy as np
 
 from bridges.links import is_stream_link
 from dcl_gcs import __version__
-from dcl_gcs.engine import EdgeView, EngineConfig, Localizer, engine_config_from_dict
+from dcl_gcs.engine import (
+    EdgeView,
+    EngineConfig,
+    Localizer,
+    check_iterations,
+    engine_config_from_dict,
+)
 from dcl_gcs.engine import engine_config_to_dict as engine_dict
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import (
@@ -41,7 +47,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-MAX_ITERATIONS_PER_TICK = 1000
 REPORTS_EVERY_NS = 500_000_000
 DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve unless more are asked
 
@@ -61,12 +66,6 @@ class RecorderLike(Protocol):
     def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None: ...
     def stats(self, t_ns: int, stats: dict[str, Any]) -> None: ...
     def close(self) -> None: ...
-
-
-def check_iterations(n: int) -> int:
-    if not 1 <= n <= MAX_ITERATIONS_PER_TICK:
-        raise ConfigError(f"iterations per tick must be in 1..{MAX_ITERATIONS_PER_TICK}, got {n}")
-    return n
 
 
 @dataclass(frozen=True)
