@@ -12,8 +12,11 @@ from typing import Any
 from bridges.codec import ScanCounts, scan
 from bridges.emulator import EmulatorConfig
 from bridges.ingest import Ingest, IngestConfig
+from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session
+from dcl_gcs.app.sources import with_ticks
 from dcl_gcs.engine import EngineConfig, Localizer
+from dcl_gcs.events import RawFrame
 
 NS = 1_000_000_000
 T0_NS = 1_700_000_000_000_000_000
@@ -31,16 +34,10 @@ def frames(data: bytes) -> list[Any]:
 def feed(
     datagrams: Iterable[tuple[int, bytes]], session: Session, end_ns: int, t0_ns: int = T0_NS
 ) -> None:
-    """Feed timed datagrams (times from t0_ns on) with a tick every 100 ms of their time."""
-    next_tick = t0_ns + NS // 10
-    for t, data in datagrams:
-        while t >= next_tick:
-            session.tick(next_tick)
-            next_tick += NS // 10
-        session.on_data(data, t, LINK)
-    while next_tick <= end_ns:
-        session.tick(next_tick)
-        next_tick += NS // 10
+    """Drive timed datagrams (times from t0_ns on) into the session with a tick every 100 ms
+    of their time, and ticks on to end_ns."""
+    frames = (RawFrame(t, LINK, data) for t, data in datagrams)
+    drive(session, with_ticks(frames, NS // 10, t0_ns + NS // 10, end_ns))
 
 
 def new_session(key: bytes | None) -> Session:

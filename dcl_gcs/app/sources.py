@@ -19,18 +19,23 @@ T0_NS = 1_700_000_000_000_000_000
 
 
 def with_ticks(
-    events: Iterable[Any], period_ns: int, first_tick_ns: int, final: bool = True
+    events: Iterable[Any], period_ns: int, first_tick_ns: int, end_ns: int | None = None
 ) -> Iterator[Any]:
     """`events` (each with a `t_ns`, in time order) with Tick(t) at first_tick_ns and every
-    period_ns after, each before the first event at or after it; one more at the end."""
+    period_ns after, each before the first event at or after it; after the last event, one
+    more tick, or (end_ns given) every tick up to end_ns."""
     next_tick = first_tick_ns
     for ev in events:
         while ev.t_ns >= next_tick:
             yield Tick(next_tick)
             next_tick += period_ns
         yield ev
-    if final:
+    if end_ns is None:
         yield Tick(next_tick)
+        return
+    while next_tick <= end_ns:
+        yield Tick(next_tick)
+        next_tick += period_ns
 
 
 def synthetic_events(
