@@ -158,26 +158,45 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_csv(args: argparse.Namespace, src: Path) -> int:
-    from dcl_gcs.app.csv_source import replay_csv
-    from dcl_gcs.engine import EngineConfig
+    """Localize from a CSV of ranges (logs.csv_ranges), a tick every 1/tick_hz of its time."""
+    from itertools import chain
+
+    from dcl_gcs.app.driver import drive
+    from dcl_gcs.app.session import Session
+    from dcl_gcs.app.sources import with_ticks
+    from dcl_gcs.engine import EngineConfig, Localizer
     from dcl_gcs.solver import SolverConfig
+    from logs.csv_ranges import csv_ranges
+    from logs.recorder import Recorder
 
     if args.verify or args.serve:
         raise ConfigError("a CSV holds no estimates to verify or pace: drop --verify/--serve")
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
+    period_ns = round(1e9 / args.tick_hz)
     for method in parse_methods(args.methods) if args.methods else ["dcl-mds"]:
         solver = SolverConfig(alpha=args.alpha or 0.5, beta=args.beta or 0.5)
         engine = EngineConfig(method=method, solver=solver, radius_m=args.radius)
         out = out_dir / f"{src.stem}.{method}.mcap" if out_dir is not None else None
-        run = replay_csv(src, engine, args.tick_hz, args.iterations_per_tick or 20, out)
-        c = run.session.counters
+        rec = Recorder(out, {"replay": {"source": str(src)}}) if out is not None else None
+        session = Session(Localizer(engine), None, rec, args.iterations_per_tick or 20, views=False)
+        reports = csv_ranges(src)
+        first = next(reports, None)
+        if first is None:
+            raise ConfigError(f"{src}: no ranges in the file")
+        events = with_ticks(chain([first], reports), period_ns, first.t_ns + period_ns)
+        try:
+            run = drive(session, chain([session.start_control(first.t_ns)], events))
+        finally:
+            if rec is not None:
+                rec.close()
+        c = session.counters
         rejected = ", ".join(f"{k} {v}" for k, v in sorted(c.rejected.items())) or "none"
         print(
             f"{src.name}: {method}: {c.ranges} ranges ({rejected} rejected), "
-            f"{len(run.session.engine.robot_ids)} robots, {run.ticks} ticks over {run.span_s:.1f} s "
-            f"in {run.wall_s:.2f} s, residual {run.session.engine.residual_m:.4f} m"
+            f"{len(session.engine.robot_ids)} robots, {c.ticks} ticks over {run.span_s:.1f} s "
+            f"in {run.wall_s:.2f} s, residual {session.engine.residual_m:.4f} m"
             + (f" -> {out}" if out is not None else "")
         )
     return 0

@@ -7,10 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcl_gcs.app.csv_source import replay_csv
 from dcl_gcs.app.main import main
-from dcl_gcs.engine import EngineConfig
-from dcl_gcs.errors import ConfigError
 from dcl_gcs.metrics import aligned_rmse
 from logs.replay_source import read_estimates
 
@@ -29,14 +26,16 @@ def write_ranges(path: Path, seconds: float = 4.0, extra: str = "") -> np.ndarra
     return truth
 
 
-def test_localizes_from_a_csv_and_counts_unusable_rows(tmp_path: Path) -> None:
+def test_localizes_from_a_csv_and_counts_unusable_rows(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     truth = write_ranges(tmp_path / "r.csv", extra="3.95,1,2,nan,0.01\n")
-    run = replay_csv(tmp_path / "r.csv", EngineConfig(method="central", radius_m=0.6))
-    est = run.session.latest
-    assert est is not None and sorted(est.robot_ids) == list(range(1, 13))
+    argv = ["replay", str(tmp_path / "r.csv"), "--radius", "0.6", "--methods", "central"]
+    assert main([*argv, "-o", str(tmp_path)]) == 0
+    assert "(non_finite 1 rejected), 12 robots" in capsys.readouterr().out
+    est = read_estimates(tmp_path / "r.central.mcap")[-1]
+    assert sorted(est.robot_ids) == list(range(1, 13)) and est.tick >= 40
     assert aligned_rmse(truth[np.array(est.robot_ids) - 1], est.position_m) < 1e-3
-    assert run.session.counters.rejected == {"non_finite": 1}
-    assert run.ticks >= 40
 
 
 def test_cli_writes_a_recording_per_method(
@@ -52,7 +51,9 @@ def test_cli_writes_a_recording_per_method(
         assert estimates and {e.method for e in estimates} == {method}
 
 
-def test_a_file_without_ranges_is_one_clear_error(tmp_path: Path) -> None:
+def test_a_file_without_ranges_is_one_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "r.csv").write_text("t_s,from,to,range_m\n")
-    with pytest.raises(ConfigError, match="no ranges"):
-        replay_csv(tmp_path / "r.csv", EngineConfig())
+    assert main(["replay", str(tmp_path / "r.csv")]) == 2
+    assert "no ranges in the file" in capsys.readouterr().err
