@@ -64,6 +64,8 @@ class LinksPart(Protocol):
     def urls(self) -> tuple[str, ...]: ...
     @property
     def open_count(self) -> int: ...
+    @property
+    def dropped(self) -> int: ...
 
 
 class TickerPart(Protocol):
@@ -323,6 +325,8 @@ class ServiceBackend:
         c = view.counters
         ingest = view.ingest
         rejected = {} if ingest is None else dict(ingest.rejected)
+        if self.parts.links.dropped:
+            rejected["inbox_full"] = self.parts.links.dropped
         for k, v in c.rejected.items():
             rejected[f"engine_{k}"] = int(v)
         hub = self.parts.hub

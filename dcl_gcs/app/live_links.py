@@ -28,6 +28,11 @@ class LiveLinks:
     def open_count(self) -> int:
         return len(self.links)
 
+    @property
+    def dropped(self) -> int:
+        """Datagrams refused because their sender's inbox queue was full (a flood)."""
+        return sum(self.inbox.drops().values())
+
     def _on_data(self, data: bytes, link: str, peer: Peer) -> None:
         self.inbox.put((link, peer), RawFrame(time.time_ns(), link, data, peer))
 

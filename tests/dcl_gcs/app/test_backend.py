@@ -39,6 +39,7 @@ class FakeRecording:
 class FakeLinks:
     urls: tuple[str, ...] = ("udpin:127.0.0.1:14550",)
     open_count: int = 0
+    dropped: int = 0
 
 
 @dataclass
