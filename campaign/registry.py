@@ -17,7 +17,7 @@ from campaign.report import Row
 from campaign.sizes import Sizes
 from dcl_gcs.errors import ConfigError
 
-GROUPS = ("load", "faults", "bad_input")
+GROUPS = ("load", "faults", "bad_input", "attacks")
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,14 @@ class Sizes:
     flood_frames: forged frames of the signing flood; judge_timing: whether checks on
     timing (tick lateness, a reader's longest wait, ticks in a fixed wall time) decide a
     case; off for TINY, whose test must hold on a loaded CI machine (the figures are still
-    measured and kept)."""
+    measured and kept).
+
+    The attack cases (campaign.attacks, campaign.attacks_edge): overrun_robots and
+    health_requests: the overrunning-tick attack; attack_s: length of each flood or
+    downlink attack; junk_sources: one-byte junk peers beside the downlink;
+    slow_reader_robots: vehicles a never-reading TCP client carries; junk_mbit and
+    flood_mbit: paced rates of the junk and fake-header floods; tcpin_frames: frames of the
+    two splitting tcpin clients; bomb_readers: CLI readers each MCAP bomb goes through."""
 
     long: bool = False
     soak_s: float = 60.0
@@ -29,6 +36,15 @@ class Sizes:
     flood_frames: int = 20_000
     kill_after_s: float = 3.5
     judge_timing: bool = True
+    overrun_robots: int = 100
+    health_requests: int = 100
+    attack_s: float = 10.0
+    junk_sources: int = 3000
+    slow_reader_robots: int = 100
+    junk_mbit: float = 80.0
+    flood_mbit: float = 100.0
+    tcpin_frames: int = 1000
+    bomb_readers: tuple[str, ...] = ("logs info", "logs recover", "replay", "analyze")
 
 
 CI = Sizes()
@@ -54,4 +70,9 @@ TINY = Sizes(
     flood_frames=500,
     kill_after_s=2.5,
     judge_timing=False,
+    health_requests=20,
+    attack_s=4.0,
+    junk_sources=500,
+    tcpin_frames=400,
+    bomb_readers=("logs info",),
 )

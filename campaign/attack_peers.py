@@ -1,0 +1,208 @@
+"""The attackers and the honest peers of the attack cases, each run in its own process
+(`in_child`), so that they do not share the service's GIL: per-vehicle UDP sockets beside
+junk sources, floods paced to a bit rate, a TCP client that never reads, TCP clients that
+split frames at random boundaries."""
+
+from __future__ import annotations
+
+import selectors
+import socket
+import struct
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from typing import Any, TypeVar
+
+import numpy as np
+
+from bridges.emulator import EmulatorConfig, Swarm
+from campaign.harness import frames
+
+T = TypeVar("T")
+NS = 1_000_000_000
+VISION_POSITION_ESTIMATE = 102
+
+
+def in_child(fn: Callable[..., T], *args: Any) -> Any:
+    """A Future of fn(*args) run in a fresh process (spawned: no state of this one)."""
+    pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"))
+    fut = pool.submit(fn, *args)
+    pool.shutdown(wait=False)
+    return fut
+
+
+def _udp(bind: bool = True) -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+    if bind:
+        s.bind(("127.0.0.1", 0))
+    s.setblocking(False)
+    return s
+
+
+def _drain(s: socket.socket, out: list[bytes]) -> None:
+    while True:
+        try:
+            out.append(s.recv(65536))
+        except (BlockingIOError, InterruptedError):
+            return
+
+
+def vehicles_beside_junk(
+    emu: EmulatorConfig, port: int, duration_s: float, junk_sources: int
+) -> dict[str, Any]:
+    """Every emulated system sends from its own UDP socket (frames split by system id) to
+    127.0.0.1:port in real time; first, `junk_sources` other sockets send one junk byte
+    each. Returns what came back: per system id the (t_us, x, y) of each
+    VISION_POSITION_ESTIMATE, frames of other messages, and the junk sockets' datagrams."""
+    swarm = Swarm(emu, signing_t0_unix_ns=time.time_ns())
+    dest = ("127.0.0.1", port)
+    junk = [_udp() for _ in range(junk_sources)]
+    for j in junk:
+        j.sendto(b"\x00", dest)
+    socks: dict[int, socket.socket] = {}
+    sel = selectors.DefaultSelector()
+    got: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
+    other: dict[int, int] = defaultdict(int)
+
+    def sock(system_id: int) -> socket.socket:
+        if system_id not in socks:
+            socks[system_id] = _udp()
+            sel.register(socks[system_id], selectors.EVENT_READ, system_id)
+        return socks[system_id]
+
+    def receive(timeout_s: float) -> None:
+        for key, _ in sel.select(max(timeout_s, 0.0)):
+            buf: list[bytes] = []
+            _drain(key.fileobj, buf)  # type: ignore[arg-type]
+            for data in buf:
+                for f in frames(data):
+                    if f.msg_id == VISION_POSITION_ESTIMATE:
+                        t_us, x, y = struct.unpack_from("<Qff", f.payload)
+                        got[key.data].append((t_us, x, y))
+                    else:
+                        other[key.data] += 1
+
+    t0 = time.monotonic_ns()
+    sent = 0
+    for dg in swarm.datagrams(duration_s, t0_ns=t0):
+        while (wait := dg.t_ns - time.monotonic_ns()) > 0:
+            receive(wait / NS)
+        by_system: dict[int, list[bytes]] = defaultdict(list)
+        for f in frames(dg.data):
+            by_system[f.system_id].append(f.raw)
+        for sid, raws in by_system.items():
+            sock(sid).sendto(b"".join(raws), dest)
+            sent += 1
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        receive(0.05)
+    junk_back: list[bytes] = []
+    for j in junk:
+        _drain(j, junk_back)
+        j.close()
+    for s in socks.values():
+        s.close()
+    return {
+        "estimates": dict(got),
+        "other_frames": dict(other),
+        "junk_datagrams_back": len(junk_back),
+        "junk_bytes_back": sum(len(b) for b in junk_back),
+        "datagrams_sent": sent,
+        "ranges_sent": swarm.stats.ranges,
+    }
+
+
+def flood(
+    port: int, duration_s: float, kind: str, rate_mbit: float, sources: int, seed: int
+) -> dict[str, Any]:
+    """Datagrams of 1472 bytes to 127.0.0.1:port from `sources` sockets in turn, paced to
+    rate_mbit (0: as fast as this process can). kind "random": random bytes, new each
+    time; "fake_headers": 0xFE bytes, every one the header of a 254-byte known message."""
+    rng = np.random.default_rng(seed)
+    dest = ("127.0.0.1", port)
+    socks = [_udp() for _ in range(sources)]
+    pool = [rng.bytes(1472) for _ in range(256)] if kind == "random" else [b"\xfe" * 1472]
+    per_ms = rate_mbit * 1e6 / 8 / 1472 / 1000 if rate_mbit > 0 else float("inf")
+    sent = failed = 0
+    t0 = time.monotonic()
+    budget = 0.0
+    last = t0
+    while (now := time.monotonic()) - t0 < duration_s:
+        budget = min(budget + (now - last) * 1000 * per_ms, 64.0)
+        last = now
+        if budget < 1:
+            time.sleep(0.0005)
+            continue
+        for _ in range(int(budget)):
+            try:
+                socks[sent % sources].sendto(pool[sent % len(pool)], dest)
+                sent += 1
+            except (BlockingIOError, OSError):
+                failed += 1
+            budget -= 1
+    took = time.monotonic() - t0
+    for s in socks:
+        s.close()
+    return {
+        "datagrams": sent,
+        "bytes": sent * 1472,
+        "seconds": took,
+        "mbit_s": sent * 1472 * 8 / took / 1e6,
+        "send_failed": failed,
+    }
+
+
+def silent_tcp_vehicles(emu: EmulatorConfig, port: int, duration_s: float) -> dict[str, Any]:
+    """The swarm's frames over one TCP connection to 127.0.0.1:port in real time, from a
+    client whose receive buffer is 4 KB and that never reads."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.connect(("127.0.0.1", port))
+    swarm = Swarm(emu, signing_t0_unix_ns=time.time_ns())
+    t0 = time.monotonic_ns()
+    sent = 0
+    for dg in swarm.datagrams(duration_s, t0_ns=t0):
+        wait = dg.t_ns - time.monotonic_ns()
+        if wait > 0:
+            time.sleep(wait / NS)
+        s.sendall(dg.data)
+        sent += len(dg.data)
+    time.sleep(0.5)
+    s.close()
+    return {"bytes_sent": sent, "frames_sent": swarm.stats.frames}
+
+
+def splitting_tcp_clients(port: int, frames_each: int, seed: int) -> dict[str, Any]:
+    """Two TCP clients (systems 2 and 3) each send frames_each DCL_RANGE frames, every
+    frame cut at a random boundary and the pieces of both clients interleaved."""
+    from bridges.mavlink import packer
+
+    rng = np.random.default_rng(seed)
+    clients = []
+    for sid, target in ((2, 3), (3, 2)):
+        mav = packer(sid)
+        fs = []
+        for k in range(frames_each):
+            fs.append(mav.dcl_range_encode(k, 1.0 + 0.001 * k, 0.01, target, 1).pack(mav))
+            mav.seq = (mav.seq + 1) & 0xFF
+        c = socket.create_connection(("127.0.0.1", port))
+        c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        clients.append((c, fs))
+    for k in range(frames_each):
+        parts = []
+        for c, fs in clients:
+            cut = int(rng.integers(1, len(fs[k])))
+            parts.append((c, fs[k][:cut], fs[k][cut:]))
+        for c, head, _ in parts:
+            c.sendall(head)
+        time.sleep(0.0005)
+        for c, _, tail in parts:
+            c.sendall(tail)
+        time.sleep(0.0005)
+    time.sleep(0.5)
+    for c, _ in clients:
+        c.close()
+    return {"frames_sent": 2 * frames_each}
