@@ -157,9 +157,10 @@ def flood(
 
 def silent_tcp_vehicles(emu: EmulatorConfig, port: int, duration_s: float) -> dict[str, Any]:
     """The swarm's frames over one TCP connection to 127.0.0.1:port in real time, from a
-    client whose receive buffer is 4 KB and that never reads."""
+    client whose receive buffer is 4 KB (MSS 536 B) and that never reads."""
     s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.setsockopt(socket.IPPROTO_TCP, socket.TCP_MAXSEG, 536)  # a radio modem's segments
     s.connect(("127.0.0.1", port))
     swarm = Swarm(emu, signing_t0_unix_ns=time.time_ns())
     t0 = time.monotonic_ns()
@@ -206,3 +207,43 @@ def splitting_tcp_clients(port: int, frames_each: int, seed: int) -> dict[str, A
     for c, _ in clients:
         c.close()
     return {"frames_sent": 2 * frames_each}
+
+
+def identity_attacker(port: int, duration_s: float, spoof_robot: int) -> dict[str, int]:
+    """Every 0.1 s for duration_s: a HEARTBEAT and a DCL_RANGE from system 0 and from 255
+    (broadcast, the ground station's id), a DCL_GROUND_TRUTH for spoof_robot at 1e19 m from
+    vehicle 7 (not the truth source), and a HEARTBEAT alone from vehicle 77."""
+    from bridges.mavlink import dialect, packer
+
+    d = dialect()
+    s = _udp()
+    dest = ("127.0.0.1", port)
+    mavs = {sid: packer(sid) for sid in (0, 255, 7, 77)}
+
+    def pack(sid: int, msg: Any) -> bytes:
+        buf: bytes = msg.pack(mavs[sid])
+        mavs[sid].seq = (mavs[sid].seq + 1) & 0xFF
+        return buf
+
+    def heartbeat() -> Any:
+        return d.MAVLink_heartbeat_message(
+            d.MAV_TYPE_GROUND_ROVER, d.MAV_AUTOPILOT_GENERIC, 0, 0, d.MAV_STATE_ACTIVE, 3
+        )
+
+    sent: dict[str, int] = defaultdict(int)
+    t0 = time.monotonic()
+    k = 0
+    while time.monotonic() - t0 < duration_s:
+        for sid in (0, 255):
+            rng = d.MAVLink_dcl_range_message(k, 0.3, 0.01, 1, d.DCL_RANGE_SENSOR_UWB)
+            s.sendto(pack(sid, heartbeat()) + pack(sid, rng), dest)
+            sent[f"from_{sid}"] += 2
+        truth = d.MAVLink_dcl_ground_truth_message(k, 1e19, -1e19, 0.0, spoof_robot)
+        s.sendto(pack(7, truth), dest)
+        sent["spoofed_truth"] += 1
+        s.sendto(pack(77, heartbeat()), dest)
+        sent["heartbeat_only"] += 1
+        k += 1
+        time.sleep(0.1)
+    s.close()
+    return dict(sent)

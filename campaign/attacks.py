@@ -29,6 +29,7 @@ import numpy as np
 
 from bridges.downlink import Downlink
 from bridges.emulator import EmulatorConfig
+from bridges.ingest import Ingest
 from campaign.attack_peers import (
     flood,
     in_child,
@@ -50,6 +51,9 @@ TOKEN = "campaign-attack-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 HEAVY = {"method": "dcl-mds", "iterations_per_tick": 1000}  # the schema's maximum
 LIGHT = {"method": "dcl-sparse", "iterations_per_tick": 20}
+# What both kernels may hold for a client with a 4 KB receive buffer and a 536-byte MSS
+# (measured here: about 135 KB in the sender's socket), on top of the link's write cap.
+KERNEL_SLACK_BYTES = 512 * 1024
 
 
 def free_tcp_port() -> int:
@@ -66,7 +70,10 @@ def _pcts(xs: list[float]) -> dict[str, float]:
     return {"p50_ms": round(p50, 1), "p99_ms": round(p99, 1), "max_ms": round(top, 1)}
 
 
-async def _started(cfg: ServiceConfig) -> tuple[Service, asyncio.Event, asyncio.Task[None]]:
+async def started_service(
+    cfg: ServiceConfig,
+) -> tuple[Service, asyncio.Event, asyncio.Task[None]]:
+    """A live service serving (its stop event and task): set stop, await the task."""
     service = live_service(cfg)
     stop = asyncio.Event()
     return service, stop, await service.start(stop)
@@ -75,8 +82,18 @@ async def _started(cfg: ServiceConfig) -> tuple[Service, asyncio.Event, asyncio.
 # -- overrun -----------------------------------------------------------------------------------
 def _serve(rec_dir: Path, udp: int) -> tuple[subprocess.Popen[str], str]:
     proc = subprocess.Popen(
-        [*CLI, "serve", "--port", "0", "--link", f"udpin:127.0.0.1:{udp}"]
-        + ["--record-dir", str(rec_dir), "--radius", "0.25"],
+        [
+            *CLI,
+            "serve",
+            "--port",
+            "0",
+            "--link",
+            f"udpin:127.0.0.1:{udp}",
+            "--record-dir",
+            str(rec_dir),
+            "--radius",
+            "0.25",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -108,8 +125,20 @@ def _overrun(sizes: Sizes, rec_dir: Path) -> dict[str, Any]:
     udp = free_udp_port()
     proc, url = _serve(rec_dir, udp)
     emu = subprocess.Popen(
-        [*CLI, "emulate", "--to", f"udpout:127.0.0.1:{udp}", "--robots", str(sizes.overrun_robots)]
-        + ["--rate", "5", "--radius", "0.25", "--duration", "120"],
+        [
+            *CLI,
+            "emulate",
+            "--to",
+            f"udpout:127.0.0.1:{udp}",
+            "--robots",
+            str(sizes.overrun_robots),
+            "--rate",
+            "5",
+            "--radius",
+            "0.25",
+            "--duration",
+            "120",
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -209,17 +238,22 @@ def overrun(sizes: Sizes) -> Row:
 async def _reflector(sizes: Sizes) -> dict[str, Any]:
     udp = free_udp_port()
     cfg = ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False, downlink=True)
-    service, stop, task = await _started(cfg)
-    ingest = need(service.session.ingest, "the service has no ingest")
+    service, stop, task = await started_service(cfg)
+    ingest = service.session.ingest
+    if not isinstance(ingest, Ingest):
+        raise CampaignFailure("the service has no MAVLink ingest to route from")
     shown: dict[int, dict[int, tuple[float, float]]] = {}  # t_us -> robot -> (x, y)
     routed: Counter[int] = Counter()  # (tick t_us, robot) the downlink could reach
 
     def watch(est: Estimate, score: object) -> None:  # after the Publisher, same thread
         t_us = max(0, est.t_ns) // 1000
-        pos = {int(r): (float(p[0]), float(p[1])) for r, p in zip(est.robot_ids, est.position_m)}
+        pos = {
+            int(r): (float(p[0]), float(p[1]))
+            for r, p in zip(est.robot_ids, est.position_m, strict=True)
+        }
         shown[t_us] = pos
         for r, (x, y) in pos.items():
-            if ingest.route(r, est.t_ns) is not None and math.isfinite(x) and math.isfinite(y):  # type: ignore[union-attr]
+            if ingest.route(r, est.t_ns) is not None and math.isfinite(x) and math.isfinite(y):
                 routed[(t_us << 8) | r] += 1
 
     service.session.subscribers.append(watch)
@@ -240,9 +274,11 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
             if t_us > cut_us:
                 continue
             pos = shown.get(t_us, {}).get(sid)
-            if pos is not None and abs(pos[0] - x) <= 1e-5 * (1 + abs(x)) and abs(
-                pos[1] - y
-            ) <= 1e-5 * (1 + abs(y)):
+            if (
+                pos is not None
+                and abs(pos[0] - x) <= 1e-5 * (1 + abs(x))
+                and abs(pos[1] - y) <= 1e-5 * (1 + abs(y))
+            ):
                 mine += 1
             else:
                 misrouted += 1
@@ -308,13 +344,14 @@ async def _slow_reader(sizes: Sizes) -> dict[str, Any]:
         port=0,
         record=False,
         downlink=True,
-        tick_hz=50.0,
-        radius_m=0.25,
+        radius_m=0.15,
     )
-    service, stop, task = await _started(cfg)
+    service, stop, task = await started_service(cfg)
     rss: list[int] = []
-    emu = EmulatorConfig(robots=sizes.slow_reader_robots, radius_m=0.25, rate_hz=5, seed=4)
-    job = in_child(silent_tcp_vehicles, emu, port, sizes.attack_s)
+    emu = EmulatorConfig(
+        formation="random", robots=sizes.slow_reader_robots, radius_m=0.15, rate_hz=5, seed=4
+    )
+    job = in_child(silent_tcp_vehicles, emu, port, sizes.slow_reader_s)
     fut = asyncio.wrap_future(job)
     while not fut.done():
         rss.append(rss_bytes())
@@ -330,7 +367,7 @@ async def _slow_reader(sizes: Sizes) -> dict[str, Any]:
     warm = rss[min(4, len(rss) - 1)] if rss else 0
     return {
         "robots": sizes.slow_reader_robots,
-        "seconds": sizes.attack_s,
+        "seconds": sizes.slow_reader_s,
         "frames_offered": sent,
         "bytes_offered_about": sent * frame_b,
         "dropped_frames": dropped_frames,
@@ -355,9 +392,10 @@ def tcp_slow_reader(sizes: Sizes) -> Row:
     """A tcpin client carrying a swarm that never reads while the service downlinks."""
     f = asyncio.run(_slow_reader(sizes))
     failed = []
-    if f["dropped_frames"] <= 0:
+    slack = KERNEL_SLACK_BYTES
+    beyond = f["bytes_offered_about"] > f["cap_bytes"] + slack
+    if beyond and f["dropped_frames"] <= 0:
         failed.append(f"nothing dropped of {f['frames_offered']} frames offered")
-    slack = 8 << 20  # kernel socket buffers of both ends
     if f["held_bytes_about"] > f["cap_bytes"] + slack:
         failed.append(f"held {f['held_bytes_about']} bytes for the client")
     if f["rss_max_mib"] - f["rss_warm_mib"] > 50:
@@ -365,8 +403,8 @@ def tcp_slow_reader(sizes: Sizes) -> Row:
     return row(
         "tcp_slow_reader",
         "attacks",
-        f"`--downlink` at 50 ticks/s; one tcpin client carries {f['robots']} emulated vehicles "
-        "(its receive buffer 4 KB) and never reads; write drops from the link's counters, "
+        f"`--downlink` on; one tcpin client carries {f['robots']} emulated vehicles (receive "
+        "buffer 4 KB, MSS 536 B, so the kernel holds little) and never reads; write drops from the link's counters, "
         "RSS sampled every 0.5 s. Before: the service buffered about 120 KB/s per such "
         "client without limit (issue 11)",
         f"{f['seconds']:g} s, {f['frames_offered']} frames (about "
@@ -403,7 +441,7 @@ async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
     cfg = ServiceConfig(
         links=(f"udpin:127.0.0.1:{udp}",), port=0, record=True, record_dir=str(rec_dir)
     )
-    service, stop, task = await _started(cfg)
+    service, stop, task = await started_service(cfg)
     emu = EmulatorConfig(robots=9, radius_m=0.6, noise_std_m=0.01, seed=5)
     vehicles = in_child(emulate, emu, f"udpout:127.0.0.1:{udp}", sizes.attack_s)
     jobs = [asyncio.wrap_future(vehicles)]
@@ -487,7 +525,7 @@ def junk_disk(sizes: Sizes) -> Row:
 async def _scanner(sizes: Sizes) -> dict[str, Any]:
     udp = free_udp_port()
     cfg = ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False)
-    service, stop, task = await _started(cfg)
+    service, stop, task = await started_service(cfg)
     emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=6)
     vehicles = asyncio.wrap_future(
         in_child(emulate, emu, f"udpout:127.0.0.1:{udp}", sizes.attack_s)
@@ -551,7 +589,7 @@ def scanner_flood(sizes: Sizes) -> Row:
 async def _tcpin(sizes: Sizes) -> dict[str, Any]:
     port = free_tcp_port()
     cfg = ServiceConfig(links=(f"tcpin:127.0.0.1:{port}",), port=0, record=False)
-    service, stop, task = await _started(cfg)
+    service, stop, task = await started_service(cfg)
     n = sizes.tcpin_frames // 2
     sent = await asyncio.wrap_future(in_child(splitting_tcp_clients, port, n, 9))
     end = time.monotonic() + 5.0
@@ -588,4 +626,3 @@ def tcpin_clients(sizes: Sizes) -> Row:
         f,
         sizes.long,
     )
-

@@ -20,7 +20,7 @@ class Sizes:
     The attack cases (campaign.attacks, campaign.attacks_edge): overrun_robots and
     health_requests: the overrunning-tick attack; attack_s: length of each flood or
     downlink attack; junk_sources: one-byte junk peers beside the downlink;
-    slow_reader_robots: vehicles a never-reading TCP client carries; junk_mbit and
+    slow_reader_robots, slow_reader_s: vehicles a never-reading TCP client carries, and for how long; junk_mbit and
     flood_mbit: paced rates of the junk and fake-header floods; tcpin_frames: frames of the
     two splitting tcpin clients; bomb_readers: CLI readers each MCAP bomb goes through."""
 
@@ -40,7 +40,8 @@ class Sizes:
     health_requests: int = 100
     attack_s: float = 10.0
     junk_sources: int = 3000
-    slow_reader_robots: int = 100
+    slow_reader_robots: int = 200
+    slow_reader_s: float = 15.0
     junk_mbit: float = 80.0
     flood_mbit: float = 100.0
     tcpin_frames: int = 1000
@@ -73,6 +74,7 @@ TINY = Sizes(
     health_requests=20,
     attack_s=4.0,
     junk_sources=500,
+    slow_reader_s=4.0,
     tcpin_frames=400,
     bomb_readers=("logs info",),
 )
