@@ -1,4 +1,5 @@
-"""The reliability campaign (issue 8): load, faults and bad input, one Row per case.
+"""The reliability campaign (issues 8 and 11): load, faults, bad input and attacks, one Row
+per case.
 
 Dev tooling, not part of a runtime install: it drives the real service, the CLI and
 third-party testers (hypothesis, schemathesis, httpx: the dev extras), so it runs from a
@@ -17,11 +18,13 @@ harness    what the cases share: the synthetic clock, link and swarm, a session,
            loop, the CLI as a subprocess, free ports
 errors     CampaignFailure, and `need(value, missing)` for values a case cannot go without
 load, faults, bad_input   the cases
+attacks, attacks_edge     the attack cases (issue 11); their attackers and honest peers run
+           in their own processes (attack_peers); mcap_bombs builds the bomb files
 cli        what `python -m campaign` and `dcl-gcs campaign` run
 
 Adding a case is a one-file change: in the module of its group (or a new module here),
-write a function `NAME(sizes: Sizes) -> Row` marked `@case("GROUP")` (GROUP: load, faults or
-bad_input), returning `row("NAME", "GROUP", what was done, how much, what was lost,
+write a function `NAME(sizes: Sizes) -> Row` marked `@case("GROUP")` (GROUP: load, faults,
+bad_input or attacks), returning `row("NAME", "GROUP", what was done, how much, what was lost,
 failed checks, figures, sizes.long)`; give it a size in `Sizes` if it needs one. It then
 runs in the campaign, in `--only NAME`, in the table and in the test that runs every case
 at TINY sizes (tests/campaign).

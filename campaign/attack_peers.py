@@ -120,12 +120,18 @@ def flood(
 ) -> dict[str, Any]:
     """Datagrams of 1472 bytes to 127.0.0.1:port from `sources` sockets in turn, paced to
     rate_mbit (0: as fast as this process can). kind "random": random bytes, new each
-    time; "fake_headers": 0xFE bytes, every one the header of a 254-byte known message."""
+    time; "fake_headers": 0xFE bytes, every one the header of a 254-byte known message;
+    "valid_frames": CRC-valid HEARTBEATs of system 99 (70 per datagram)."""
     rng = np.random.default_rng(seed)
     dest = ("127.0.0.1", port)
     socks = [_udp() for _ in range(sources)]
-    pool = [rng.bytes(1472) for _ in range(256)] if kind == "random" else [b"\xfe" * 1472]
-    per_ms = rate_mbit * 1e6 / 8 / 1472 / 1000 if rate_mbit > 0 else float("inf")
+    if kind == "random":
+        pool = [rng.bytes(1472) for _ in range(256)]
+    elif kind == "valid_frames":
+        pool = [_heartbeats(99, 70)]
+    else:
+        pool = [b"\xfe" * 1472]
+    per_ms = rate_mbit * 1e6 / 8 / len(pool[0]) / 1000 if rate_mbit > 0 else float("inf")
     sent = failed = 0
     t0 = time.monotonic()
     budget = 0.0
@@ -146,13 +152,30 @@ def flood(
     took = time.monotonic() - t0
     for s in socks:
         s.close()
+    size = len(pool[0])
     return {
         "datagrams": sent,
-        "bytes": sent * 1472,
+        "frames": sent * (70 if kind == "valid_frames" else 0),
+        "bytes": sent * size,
         "seconds": took,
-        "mbit_s": sent * 1472 * 8 / took / 1e6,
+        "mbit_s": sent * size * 8 / took / 1e6,
         "send_failed": failed,
     }
+
+
+def _heartbeats(system_id: int, n: int) -> bytes:
+    from bridges.mavlink import dialect, packer
+
+    d = dialect()
+    mav = packer(system_id)
+    out = []
+    for _ in range(n):
+        msg = d.MAVLink_heartbeat_message(
+            d.MAV_TYPE_GROUND_ROVER, d.MAV_AUTOPILOT_GENERIC, 0, 0, d.MAV_STATE_ACTIVE, 3
+        )
+        out.append(msg.pack(mav))
+        mav.seq = (mav.seq + 1) & 0xFF
+    return b"".join(out)
 
 
 def silent_tcp_vehicles(emu: EmulatorConfig, port: int, duration_s: float) -> dict[str, Any]:

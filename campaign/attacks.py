@@ -522,7 +522,7 @@ def junk_disk(sizes: Sizes) -> Row:
 
 
 # -- fake frame headers from one source --------------------------------------------------------
-async def _scanner(sizes: Sizes) -> dict[str, Any]:
+async def _scanner(sizes: Sizes, kind: str = "fake_headers") -> dict[str, Any]:
     udp = free_udp_port()
     cfg = ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False)
     service, stop, task = await started_service(cfg)
@@ -531,7 +531,7 @@ async def _scanner(sizes: Sizes) -> dict[str, Any]:
         in_child(emulate, emu, f"udpout:127.0.0.1:{udp}", sizes.attack_s)
     )
     attacker = asyncio.wrap_future(
-        in_child(flood, udp, sizes.attack_s, "fake_headers", sizes.flood_mbit, 1, 8)
+        in_child(flood, udp, sizes.attack_s, kind, sizes.flood_mbit, 1, 8)
     )
     emu_stats, fl = await asyncio.gather(vehicles, attacker)
     await asyncio.sleep(1.0)
@@ -539,12 +539,13 @@ async def _scanner(sizes: Sizes) -> dict[str, Any]:
     drops = sum(service.links.inbox.drops().values())
     stop.set()
     await task
-    vs = st.get("vehicles", [])
+    vs = [v for v in st.get("vehicles", []) if int(v["system_id"]) != 99]  # 99: the flood
     packets = sum(int(v["packets"]) for v in vs)
     lost = sum(int(v["lost"]) for v in vs)
     return {
         "seconds": sizes.attack_s,
         "flood_datagrams": fl["datagrams"],
+        "flood_frames_per_s": round(fl["frames"] / fl["seconds"]),
         "flood_mbit_s": round(fl["mbit_s"], 1),
         "flood_mbit_asked": sizes.flood_mbit,
         "vehicles": len(vs),
@@ -579,6 +580,33 @@ def scanner_flood(sizes: Sizes) -> Row:
         f"{f['vehicle_lost']} vehicle frames by sequence ({f['vehicle_loss_pct']}%); the "
         f"flood: {f['cut_short']} datagrams cut short by the scan budget, "
         f"{f['inbox_drops']} dropped in its own inbox queue",
+        failed,
+        f,
+        sizes.long,
+    )
+
+
+@case("attacks")
+def valid_flood(sizes: Sizes) -> Row:
+    """One source floods CRC-valid frames at ~100 Mbit/s beside 25 real vehicles."""
+    f = asyncio.run(_scanner(sizes, "valid_frames"))
+    failed = []
+    if f["vehicles"] < 25 or f["vehicle_loss_pct"] >= 1.0:
+        failed.append(f"{f['vehicles']} vehicles, {f['vehicle_loss_pct']}% of packets lost")
+    if f["inbox_drops"] <= 0 and sizes.judge_timing:
+        failed.append("the flood never filled its inbox queue")
+    return row(
+        "valid_flood",
+        "attacks",
+        "25 emulated vehicles (one process) and one source (system 99, another process) "
+        "flooding datagrams of 70 CRC-valid HEARTBEATs into the service; loss from the "
+        "vehicles' sequence numbers. Before: a flood of valid frames from one source "
+        "(731k frames/s) cost the others 79% of their packets (issue 11)",
+        f"{f['seconds']:g} s, {f['flood_datagrams']} flood datagrams at {f['flood_mbit_s']} "
+        f"Mbit/s ({f['flood_frames_per_s']} frames/s), {f['vehicle_frames_sent']} vehicle "
+        "frames",
+        f"{f['vehicle_lost']} vehicle frames by sequence ({f['vehicle_loss_pct']}%); the "
+        f"flood: {f['inbox_drops']} datagrams dropped in its own inbox queue",
         failed,
         f,
         sizes.long,

@@ -20,6 +20,20 @@ from dcl_gcs.app.campaign_cmd import NOT_HERE, DevToolingMissing
 
 DEV_EXTRAS = ("hypothesis", "schemathesis", "httpx")
 
+INTRO = """# Reliability
+
+One row per case: what was done, how much, what was lost, and the command that reproduces it.
+`python -m campaign` runs the CI sizes (a slow test runs every case at tiny sizes in CI too);
+`python -m campaign --long` runs the full sizes (10-minute soak, 120,000 fuzzed datagrams).
+`python -m campaign --out docs/RELIABILITY.md` rewrites this page.
+
+The `attacks` group holds one case per defect of issue 11 (a hostile or broken peer on
+127.0.0.1, a misconfiguring user). Each row's "what was done" quotes the issue's figure for the
+old code ("Before", measured by the issue on the code before the fix; that code is gone, so the
+campaign does not re-run it) and the row gives the figure now held. The service runs as a user
+runs it: `dcl-gcs serve` as a subprocess, or `live_service(...)` in-process with real sockets;
+the attackers and the emulated vehicles run in their own processes."""
+
 
 def check_dev_extras() -> None:
     """DevToolingMissing naming the dev extras the cases need that are not installed."""
@@ -38,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     only = [c.strip() for c in args.only.split(",") if c.strip()] if args.only else None
     t0 = time.perf_counter()
     rows = run_campaign(LONG if args.long else CI, only, progress)
-    text = render_report(rows, args.long, time.perf_counter() - t0)
+    text = render_report(rows, args.long, time.perf_counter() - t0, INTRO)
     if args.out:
         Path(args.out).write_text(text)
     else:

@@ -62,3 +62,13 @@ def test_every_case_runs_tiny_and_holds() -> None:
     assert by["soak"].figures["tick_late_p99_ms"] >= 0  # timing measured, not judged at TINY
     assert by["fuzz"].figures["valid_ranges_lost"] == 0
     assert by["signing_flood"].figures["estimates_identical"]
+    # the attack cases (issue 11): what each must show, at tiny sizes
+    assert by["reflector"].figures["junk_datagrams_back"] == 0
+    assert by["reflector"].figures["misrouted"] == 0
+    assert by["overrun"].figures["too_much_status"] == 422
+    assert by["overrun"].figures["exit_code"] == 0
+    assert by["tcpin_clients"].figures["ranges_in"] == by["tcpin_clients"].figures["frames_sent"]
+    assert by["scanner_flood"].figures["vehicle_loss_pct"] < 1.0
+    assert by["junk_disk"].figures["extra_mb_per_10_min"] < 1.0
+    peaks = by["mcap_bombs"].figures["peak_mb"]
+    assert len(peaks) == 4 and max(v for p in peaks.values() for v in p.values()) < 200
