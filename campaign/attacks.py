@@ -496,6 +496,8 @@ def junk_disk(sizes: Sizes) -> Row:
         "clean_raw_recorded": a["raw"],
         "clean_vehicle_datagrams": a["sent"],
         "vehicle_frames_lost": b["seq_lost"],
+        "clean_ticks": a["ticks"],
+        "junk_run_ticks": b["ticks"],
     }
     failed = []
     if per_10min >= 1.0:
@@ -513,7 +515,8 @@ def junk_disk(sizes: Sizes) -> Row:
         f"{j['datagrams']} junk datagrams, {f['junk_mb_per_min']} MB/min "
         f"({f['junk_mbit_s']} Mbit/s); {b['sent']} vehicle datagrams",
         f"recording {a['bytes'] / 1e6:.2f} MB clean vs {b['bytes'] / 1e6:.2f} MB under junk: "
-        f"{extra_mb * 1e3:+.0f} KB, {per_10min:+.2f} MB per 10 min; {b['unrecorded']} junk "
+        f"{extra_mb * 1e3:+.0f} KB ({b['ticks']} vs {a['ticks']} ticks recorded, the same "
+        f"{b['raw']} raw datagrams), {per_10min:+.2f} MB per 10 min; {b['unrecorded']} junk "
         f"datagrams scanned and not recorded, {b['inbox_drops']} dropped in the inbox",
         failed,
         f,
