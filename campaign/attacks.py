@@ -420,20 +420,28 @@ def tcp_slow_reader(sizes: Sizes) -> Row:
 
 
 # -- junk against the recording ----------------------------------------------------------------
-def _recorded(rec_dir: Path) -> tuple[int, dict[str, int]]:
-    """Bytes of every recording in rec_dir, and messages per topic (their summaries)."""
+def _recorded(rec_dir: Path) -> tuple[int, dict[str, int], dict[str, int]]:
+    """Bytes of every recording in rec_dir; messages and message bytes per topic."""
     from mcap.reader import make_reader
 
     total = 0
-    topics: Counter[str] = Counter()
+    count: Counter[str] = Counter()
+    size: Counter[str] = Counter()
     for path in sorted(rec_dir.glob("*.mcap")):
         total += path.stat().st_size
         with path.open("rb") as fh:
-            summary = make_reader(fh).get_summary()
-        if summary is not None and summary.statistics is not None:
-            for cid, n in summary.statistics.channel_message_counts.items():
-                topics[summary.channels[cid].topic] += n
-    return total, dict(topics)
+            for _, channel, message in make_reader(fh).iter_messages():
+                count[channel.topic] += 1
+                size[channel.topic] += len(message.data)
+    return total, dict(count), dict(size)
+
+
+def _input_bytes(count: dict[str, int], size: dict[str, int]) -> int:
+    """Message bytes on the topics that record input, not the engine's output: every topic
+    but those with one message per tick (their size follows the tick count, which varies
+    from run to run with the machine's load; junk never reaches them)."""
+    ticks = count.get("/ticks", 0)
+    return sum(n for topic, n in size.items() if count[topic] != ticks)
 
 
 async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
@@ -454,9 +462,10 @@ async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
     drops = sum(service.links.inbox.drops().values())
     stop.set()
     await task
-    size, topics = _recorded(rec_dir)
+    size, topics, topic_bytes = _recorded(rec_dir)
     return {
         "bytes": size,
+        "input_bytes": _input_bytes(topics, topic_bytes),
         "raw": topics.get("/mavlink/raw", 0),
         "ticks": topics.get("/ticks", 0),
         "sent": done[0].datagrams,
@@ -478,12 +487,14 @@ def junk_disk(sizes: Sizes) -> Row:
         b = asyncio.run(_junk_run(sizes, b_dir, junk=True))
     j = b["junk"]
     d = sizes.attack_s
-    extra_mb = (b["bytes"] - a["bytes"]) / 1e6
+    extra_mb = (b["input_bytes"] - a["input_bytes"]) / 1e6
     per_10min = extra_mb * 600 / d
     f = {
         "seconds": d,
         "clean_bytes": a["bytes"],
         "junk_run_bytes": b["bytes"],
+        "clean_input_bytes": a["input_bytes"],
+        "junk_run_input_bytes": b["input_bytes"],
         "extra_mb": round(extra_mb, 3),
         "extra_mb_per_10_min": round(per_10min, 3),
         "junk_datagrams": j["datagrams"],
@@ -510,13 +521,15 @@ def junk_disk(sizes: Sizes) -> Row:
         "junk_disk",
         "attacks",
         f"the recording service with 9 emulated robots, {d:g} s with and {d:g} s without "
-        "random-junk datagrams from 16 sources; recording sizes compared. Before: every "
+        "random-junk datagrams from 16 sources; the bytes recorded for input (every topic "
+        "but the per-tick output) compared. Before: every "
         "datagram was recorded, random junk grew a recording by 432 MB in 10 s (issue 11)",
         f"{j['datagrams']} junk datagrams, {f['junk_mb_per_min']} MB/min "
         f"({f['junk_mbit_s']} Mbit/s); {b['sent']} vehicle datagrams",
-        f"recording {a['bytes'] / 1e6:.2f} MB clean vs {b['bytes'] / 1e6:.2f} MB under junk: "
-        f"{extra_mb * 1e3:+.0f} KB ({b['ticks']} vs {a['ticks']} ticks recorded, the same "
-        f"{b['raw']} raw datagrams), {per_10min:+.2f} MB per 10 min; {b['unrecorded']} junk "
+        f"input recorded {a['input_bytes'] / 1e3:.1f} KB clean vs {b['input_bytes'] / 1e3:.1f} KB "
+        f"under junk ({b['raw']} vs {a['raw']} raw datagrams): {extra_mb * 1e3:+.1f} KB, "
+        f"{per_10min:+.3f} MB per 10 min (files {a['bytes'] / 1e6:.2f} vs {b['bytes'] / 1e6:.2f} "
+        f"MB with {a['ticks']} vs {b['ticks']} ticks); {b['unrecorded']} junk "
         f"datagrams scanned and not recorded, {b['inbox_drops']} dropped in the inbox",
         failed,
         f,
