@@ -195,6 +195,12 @@ def _overrun(sizes: Sizes, rec_dir: Path) -> dict[str, Any]:
     return f
 
 
+def ingest_stats(service: Any) -> dict[str, Any]:
+    """The bridge's counts now, read on the engine thread (the thread that owns them)."""
+    report = service.ticker.call(lambda: service.session.report(time.time_ns())).result(5)
+    return {} if report is None else dict(report.as_dict())
+
+
 @case("attacks")
 def overrun(sizes: Sizes) -> Row:
     """The heaviest accepted tick with 100 robots: health answers, SIGTERM ends in 3 s."""
@@ -296,7 +302,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
         "misrouted": misrouted,
         "other_frames_to_vehicles": sum(got["other_frames"].values()),
         "downlink_sent": downlink.sent if isinstance(downlink, Downlink) else None,
-        "routes": int(service.session.stats(time.time_ns()).get("routes", 0)),
+        "routes": int(ingest_stats(service).get("routes", 0)),
         "ticks": service.session.counters.ticks,
         "seconds": sizes.attack_s,
     }
@@ -458,7 +464,7 @@ async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
         jobs.append(asyncio.wrap_future(in_child(flood, *args)))
     done = await asyncio.gather(*jobs)
     await asyncio.sleep(0.5)
-    st = service.session.stats(time.time_ns())
+    st = ingest_stats(service)
     drops = sum(service.links.inbox.drops().values())
     stop.set()
     await task
@@ -551,7 +557,7 @@ async def _scanner(sizes: Sizes, kind: str = "fake_headers") -> dict[str, Any]:
     )
     emu_stats, fl = await asyncio.gather(vehicles, attacker)
     await asyncio.sleep(1.0)
-    st = service.session.stats(time.time_ns())
+    st = ingest_stats(service)
     drops = sum(service.links.inbox.drops().values())
     stop.set()
     await task
@@ -639,7 +645,7 @@ async def _tcpin(sizes: Sizes) -> dict[str, Any]:
     end = time.monotonic() + 5.0
     while service.session.counters.ranges < sent["frames_sent"] and time.monotonic() < end:
         await asyncio.sleep(0.1)
-    st = service.session.stats(time.time_ns())
+    st = ingest_stats(service)
     stop.set()
     await task
     return {
