@@ -84,8 +84,11 @@ class Verifier:
 
 
 def recorded_events(log_: SessionLog, overrides: dict[str, Any]) -> tuple[Control, Iterator[Any]]:
-    """The recording's first Control (its start) and everything after it, overridden."""
-    events = with_overrides(iter_session_events(log_), overrides)
+    """The recording's first Control (its start) and everything after it, overridden. A
+    recording without raw frames (made from domain events, as the golden sessions are)
+    replays its recorded events instead."""
+    events_only = log_.complete and log_.summary_counts.get(schemas.RAW, 0) == 0
+    events = with_overrides(iter_session_events(log_, include_events=events_only), overrides)
     for ev in events:
         if isinstance(ev, Control):
             return ev, events
