@@ -255,7 +255,8 @@ def extrapolate(
     prev: FramedEstimate | None, cur: FramedEstimate, t_ns: int, max_ahead_ns: int
 ) -> np.ndarray:
     """(n, 3) positions of `cur`'s robots at `t_ns`, moved on at the velocity between `prev`
-    and `cur` (same reset_counter only), for at most `max_ahead_ns` past `cur`."""
+    and `cur` (same reset_counter only), for at most `max_ahead_ns` past `cur`. A move
+    within twice the robot's std is noise, not motion: that robot stays put."""
     if prev is None or prev.reset_counter != cur.reset_counter or cur.t_ns <= prev.t_ns:
         return cur.ned_m
     ahead_s = min(max(t_ns - cur.t_ns, 0), max_ahead_ns) / 1e9
@@ -265,7 +266,11 @@ def extrapolate(
     for k, rid in enumerate(cur.robot_ids):
         j = index.get(rid)
         if j is not None:
-            v = (cur.ned_m[k] - prev.ned_m[j]) / dt_s
+            step = cur.ned_m[k] - prev.ned_m[j]
+            std = float(cur.std_m[k]) if cur.std_m is not None else 0.0
+            if math.isfinite(std) and float(np.linalg.norm(step)) <= 2.0 * std:
+                continue
+            v = step / dt_s
             if np.isfinite(v).all():
                 out[k] = cur.ned_m[k] + v * ahead_s
     return out

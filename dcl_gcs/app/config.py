@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import tomllib
 from collections.abc import Mapping
@@ -14,6 +15,7 @@ from api.security import is_loopback
 from dcl_gcs.app.session import check_iterations
 from dcl_gcs.engine import EngineConfig
 from dcl_gcs.errors import ConfigError
+from dcl_gcs.frame import FrameSpec, parse_anchor
 from dcl_gcs.solver import SolverConfig
 from logs.rotation import RecordingPolicy
 
@@ -22,7 +24,8 @@ DEFAULT_LINK = "udpin:0.0.0.0:14550"
 DEFAULT_HTTP_PORT = 8000
 DEFAULT_MAVLINK_PORT = 14550
 MAX_TICK_HZ = 100.0
-LIST_FIELDS = ("links", "allowed_hosts", "allowed_origins")
+LIST_FIELDS = ("links", "allowed_hosts", "allowed_origins", "anchors", "forward")
+MAX_DOWNLINK_HZ = 50.0
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,15 @@ class ServiceConfig:
     downlink: bool = False
     ws_queue: int = 16
     stats_every_s: float = 1.0
+    anchors: tuple[str, ...] = ()  # "ID:NORTH,EAST" (m): robots with known positions
+    frame_toward: int = 0  # convention without anchors: north towards this robot (0: lowest id)
+    downlink_message: str = "vision"  # or "odometry"
+    downlink_hz: float = 0.0  # 0: one frame per tick; else up to 50, extrapolated
+    heartbeat_type: str = "gcs"  # or "onboard"
+    origin: str | None = None  # "LAT,LON[,ALT_M]": SET_GPS_GLOBAL_ORIGIN, map positions
+    forward: tuple[str, ...] = ()  # other ground stations that get the vehicles' traffic
+    forward_positions: bool = False  # and each estimate as GLOBAL_POSITION_INT (needs origin)
+    foxglove_port: int = -1  # the live Foxglove server's port (-1: off; 0: any free one)
 
     def __post_init__(self) -> None:
         if not 0 < self.tick_hz <= MAX_TICK_HZ:
@@ -81,6 +93,47 @@ class ServiceConfig:
             raise ConfigError("open_reads and protect_reads contradict each other: choose one")
         self.engine()  # validates method, gains, radius
         self.recording_policy()
+        self.frame_spec()
+        self.geo_origin()
+        if self.downlink_message not in ("vision", "odometry"):
+            raise ConfigError(
+                f"downlink_message is vision or odometry, got {self.downlink_message!r}"
+            )
+        if self.heartbeat_type not in ("gcs", "onboard"):
+            raise ConfigError(f"heartbeat_type is gcs or onboard, got {self.heartbeat_type!r}")
+        if not 0 <= self.downlink_hz <= MAX_DOWNLINK_HZ:
+            raise ConfigError(
+                f"downlink_hz must be in 0..{MAX_DOWNLINK_HZ}, got {self.downlink_hz}"
+            )
+        if not -1 <= self.foxglove_port <= 65535:
+            raise ConfigError(
+                f"Foxglove port must be in 0..65535 (-1: off), got {self.foxglove_port}"
+            )
+        if self.forward_positions and self.origin is None:
+            raise ConfigError("forward_positions needs an origin (--origin LAT,LON[,ALT])")
+
+    def frame_spec(self) -> FrameSpec:
+        return FrameSpec(
+            anchors=tuple(parse_anchor(a) for a in self.anchors),
+            toward_id=self.frame_toward or None,
+        )
+
+    def geo_origin(self) -> tuple[float, float, float] | None:
+        """(lat_deg, lon_deg, alt_m) of the frame's origin, None if not configured."""
+        if self.origin is None:
+            return None
+        try:
+            parts = [float(v) for v in self.origin.split(",")]
+        except ValueError:
+            parts = []
+        if len(parts) not in (2, 3) or not all(map(math.isfinite, parts)):
+            raise ConfigError(
+                f"origin is LAT,LON[,ALT_M] in degrees and metres, got {self.origin!r}"
+            )
+        lat, lon, alt = (*parts, 0.0)[:3]
+        if not (-90 < lat < 90 and -180 <= lon <= 180):
+            raise ConfigError(f"origin {self.origin!r}: latitude or longitude out of range")
+        return lat, lon, alt
 
     def engine(self) -> EngineConfig:
         return EngineConfig(

@@ -26,7 +26,7 @@ SESSION_EVENTS = (RawFrame, Tick, Control, RangeReport, VehicleSeen, TruthSample
 def dispatch(session: Session, ev: object) -> None:
     """Hand one event to the session."""
     if isinstance(ev, RawFrame):
-        session.on_data(ev.data, ev.t_ns, ev.link)
+        session.on_data(ev.data, ev.t_ns, ev.link, ev.peer)
     elif isinstance(ev, Tick):
         session.tick(ev.t_ns, ev.iterations, ev.budget_s)
     elif isinstance(ev, Control):

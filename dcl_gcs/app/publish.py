@@ -9,6 +9,7 @@ from collections.abc import Callable
 from api.hub import Hub
 from api.views import TickMessage
 from bridges.downlink import Downlink
+from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import tick_message, up_by_id
 from dcl_gcs.app.live_links import SendFrames
 from dcl_gcs.app.session import Scored, Session
@@ -30,7 +31,8 @@ class Publisher:
     """Subscribed to the session (runs on the engine thread after each tick).
 
     downlink/send: each vehicle's own estimate, as frames `send` delivers on the event
-    loop (None: no downlink).
+    loop (None: no downlink); autopilot: the same in the anchored NED frame, at its own
+    rate (it replaces downlink/send when given).
     """
 
     def __init__(
@@ -41,12 +43,14 @@ class Publisher:
         downlink: Downlink | None = None,
         send: SendFrames | None = None,
         stats_every_s: float = 1.0,
+        autopilot: AutopilotStream | None = None,
     ) -> None:
         self.session = session
         self.hub = hub
         self.loop = loop
         self.downlink = downlink
         self.send = send
+        self.autopilot = autopilot
         self.stats_every_ns = int(stats_every_s * 1e9)
         self._last_stats_ns = 0
         self.on_tick: list[Callable[[TickMessage], None]] = []
@@ -60,7 +64,9 @@ class Publisher:
                 self.hub.publish_from_thread(self.loop, msg.to_json())
             for fn in self.on_tick:
                 fn(msg)
-        if self.downlink is not None and self.send is not None:
+        if self.autopilot is not None:
+            self._to_autopilots(self.autopilot, est)
+        elif self.downlink is not None and self.send is not None:
             frames = self.downlink.frames(positions_3d(self.session, est), est.t_ns)
             if frames:
                 self.loop.call_soon_threadsafe(self.send, frames)
@@ -68,3 +74,13 @@ class Publisher:
         if rec is not None and est.t_ns - self._last_stats_ns >= self.stats_every_ns:
             rec.stats(est.t_ns, view.stats)
             self._last_stats_ns = est.t_ns
+
+    def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
+        ingest = self.session.ingest
+        routes = getattr(ingest, "routes", None)
+        alt = getattr(ingest, "altitude_m", None)
+        altitude = {}
+        if alt is not None:
+            altitude = {rid: a for rid in est.robot_ids if (a := alt(rid)) is not None}
+        live = routes(est.t_ns) if routes is not None else {}
+        stream.on_tick(est, altitude, live, self.session.epoch)

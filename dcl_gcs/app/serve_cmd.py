@@ -123,7 +123,65 @@ def add_service_options(p: argparse.ArgumentParser) -> None:
         "--downlink",
         action="store_true",
         default=None,
-        help="send each vehicle its estimate (VISION_POSITION_ESTIMATE)",
+        help="send each vehicle its estimate (VISION_POSITION_ESTIMATE), in the anchored "
+        "NED frame, with the service's HEARTBEAT (docs/AUTOPILOTS.md)",
+    )
+    g.add_argument(
+        "--anchor",
+        dest="anchors",
+        action="append",
+        metavar="ID:N,E",
+        help="a robot with a known position (north, east m), repeatable: two or more fix the "
+        "swarm frame (three not on a line also fix its mirror)",
+    )
+    g.add_argument(
+        "--frame-toward",
+        type=int,
+        metavar="ID",
+        help="without anchors: the UAV at the origin, north towards this robot (default the "
+        "lowest other id)",
+    )
+    g.add_argument(
+        "--downlink-message",
+        choices=("vision", "odometry"),
+        help="VISION_POSITION_ESTIMATE (default) or ODOMETRY (ArduPilot prefers it)",
+    )
+    g.add_argument(
+        "--downlink-hz",
+        type=float,
+        help="downlink frames per second per vehicle, up to 50, extrapolated between ticks "
+        "(default 0: one per tick)",
+    )
+    g.add_argument(
+        "--heartbeat-type",
+        choices=("gcs", "onboard"),
+        help="the MAV_TYPE of the service's HEARTBEAT (default gcs)",
+    )
+    g.add_argument(
+        "--origin",
+        metavar="LAT,LON[,ALT]",
+        help="where the frame's origin is on Earth: sent as SET_GPS_GLOBAL_ORIGIN with the "
+        "downlink (ArduPilot without GPS needs it) and used by --forward-positions",
+    )
+    g.add_argument(
+        "--forward",
+        action="append",
+        metavar="URL",
+        help="relay the vehicles' MAVLink traffic to another ground station, repeatable "
+        "(e.g. udpout:127.0.0.1:14551); nothing it sends is relayed back",
+    )
+    g.add_argument(
+        "--forward-positions",
+        action="store_true",
+        default=None,
+        help="also send each estimate to the --forward stations as GLOBAL_POSITION_INT "
+        "from that vehicle's id, around --origin",
+    )
+    g.add_argument(
+        "--foxglove-port",
+        type=int,
+        metavar="PORT",
+        help="serve the live swarm to the Foxglove app on this port (e.g. 8765; 0 any free)",
     )
 
 
@@ -133,7 +191,8 @@ def config_from(args: argparse.Namespace, **overrides: Any) -> ServiceConfig:
         "edge_ttl_s", "record", "record_dir", "token_file", "protect_reads", "signing_key_file",
         "signing_key_env", "down_after_s", "downlink", "open_reads", "allowed_hosts",
         "allowed_origins", "max_body_kb", "record_max_mb", "record_max_s", "record_budget_mb",
-        "record_when_full",
+        "record_when_full", "anchors", "frame_toward", "downlink_message", "downlink_hz",
+        "heartbeat_type", "origin", "forward", "forward_positions", "foxglove_port",
     )  # fmt: skip
     flags = {k: getattr(args, k, None) for k in keys}
     flags.update(overrides)

@@ -17,24 +17,33 @@ import logging
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from api.app import create_app
 from api.auth import load_token
 from api.hub import Hub
 from api.security import ApiSecurity, default_allowed_hosts
+from bridges.autopilot import GeoOrigin
 from bridges.downlink import Downlink
+from bridges.forward import MapPositions
 from bridges.ingest import Ingest, IngestConfig
 from bridges.links import Peer
 from bridges.signing import load_key
+from dcl_gcs.app.autopilot_stream import AutopilotStream, fixes_of
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.engine_thread import EngineThread, LiveClock, new_inbox
+from dcl_gcs.app.forwarding import Forwarding
 from dcl_gcs.app.http_server import HttpServer
-from dcl_gcs.app.live_links import LiveLinks
+from dcl_gcs.app.live_links import LiveLinks, SendFrames
 from dcl_gcs.app.publish import Publisher
 from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
-from dcl_gcs.events import Control
+from dcl_gcs.events import Control, Estimate, RangeReport, TruthSample
+from dcl_gcs.frame import SwarmFrame
+
+if TYPE_CHECKING:
+    from logs.foxglove_live import FoxgloveLive
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +73,9 @@ class Service:
     started_ns: int = field(default_factory=time.time_ns)
     http: HttpServer | None = None
     publisher: Publisher | None = None
+    autopilot: AutopilotStream | None = None
+    forwarding: Forwarding | None = None
+    foxglove: FoxgloveLive | None = None
 
     def submit(
         self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
@@ -88,17 +100,27 @@ class Service:
         from dcl_gcs.app.backend import ServiceBackend
 
         loop = asyncio.get_running_loop()
-        downlink = None
-        if self.config.downlink and isinstance(self.session.ingest, Ingest):
-            key = self.session.ingest.config.signing_key
-            downlink = Downlink(self.session.ingest, key)
+        self.autopilot = autopilot_stream(self.config, self.session, self.links.send_to, loop)
+        self.forwarding = forwarding(self.config, self.session, loop)
         self.publisher = Publisher(
-            self.session, self.hub, loop, downlink, self.links.send_to, self.config.stats_every_s
+            self.session,
+            self.hub,
+            loop,
+            stats_every_s=self.config.stats_every_s,
+            autopilot=self.autopilot,
         )
+        tasks: list[asyncio.Task[None]] = []
         try:
             if self.config.record:
                 self.recording.start()
             await self.links.open()
+            if self.forwarding is not None:
+                await self.forwarding.open()
+                self.session.taps.append(self.forwarding.tap)
+            if self.autopilot is not None:
+                tasks.append(self.autopilot.start())
+            if self.config.foxglove_port >= 0:
+                self.foxglove = foxglove_live(self.config, self.session)
             app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
@@ -111,10 +133,16 @@ class Service:
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(stop.wait(), 0.5)
         finally:
+            for task in tasks:
+                await AutopilotStream.stop(task)
             self.ticker.stop(STOP_TIMEOUT_S)
+            if self.foxglove is not None:
+                self.foxglove.close()
             if self.http is not None:
                 await self.http.stop()
             await self.links.close()
+            if self.forwarding is not None:
+                await self.forwarding.close()
             self.recording.stop(timeout_s=STOP_TIMEOUT_S)
         if self.ticker.error is not None:
             raise self.ticker.error
@@ -129,6 +157,69 @@ class Service:
             waiter.cancel()
             task.result()  # raises the start-up error
         return task
+
+
+def _origin(config: ServiceConfig) -> GeoOrigin | None:
+    geo = config.geo_origin()
+    return None if geo is None else GeoOrigin(*geo)
+
+
+def autopilot_stream(
+    config: ServiceConfig, session: Session, send: SendFrames, loop: asyncio.AbstractEventLoop
+) -> AutopilotStream | None:
+    """The downlink (--downlink): each vehicle its own position in the anchored frame."""
+    if not (config.downlink and isinstance(session.ingest, Ingest)):
+        return None
+    downlink = Downlink(
+        session.ingest,
+        session.ingest.config.signing_key,
+        message=config.downlink_message,
+        heartbeat_type=config.heartbeat_type,
+        origin=_origin(config),
+    )
+    frame = SwarmFrame(config.frame_spec())
+    return AutopilotStream(downlink, frame, send, loop, config.downlink_hz, config.tick_hz)
+
+
+def forwarding(
+    config: ServiceConfig, session: Session, loop: asyncio.AbstractEventLoop
+) -> Forwarding | None:
+    """--forward: the vehicles' traffic (and, with --forward-positions, the estimates as
+    map positions) to other ground stations."""
+    if not config.forward:
+        return None
+    origin = _origin(config)
+    positions = (
+        MapPositions(origin, time.time_ns()) if config.forward_positions and origin else None
+    )
+    fwd = Forwarding(config.forward, loop, positions)
+    if positions is not None:
+        frame = SwarmFrame(config.frame_spec())
+
+        def on_tick(est: Estimate, score: object) -> None:
+            framed = frame.update(est, {}, session.epoch)
+            if framed is not None:
+                fixes = fixes_of(framed, framed.ned_m)
+                loop.call_soon_threadsafe(fwd.send_positions, fixes, est.t_ns)
+
+        session.subscribers.append(on_tick)
+    return fwd
+
+
+def foxglove_live(config: ServiceConfig, session: Session) -> FoxgloveLive:
+    """--foxglove-port: the live Foxglove server, fed on the engine thread like the recorder."""
+    from logs.foxglove_live import FoxgloveLive
+
+    live = FoxgloveLive(config.host, config.foxglove_port)
+
+    def on_event(ev: object) -> None:
+        if isinstance(ev, RangeReport | TruthSample):
+            live.event(ev)
+
+    session.listeners.append(on_event)
+    session.subscribers.append(lambda est, score: live.estimate(est, est.std_m))
+    log.info("Foxglove live on ws://%s:%d", config.host, live.port)
+    return live
 
 
 def settle_garbage_collector() -> None:

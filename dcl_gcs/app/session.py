@@ -167,6 +167,9 @@ class Session:
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
         self.subscribers: list[Callable[[Estimate, Scored | None], None]] = []
+        self.taps: list[Callable[[bytes, str], None]] = []
+        self.listeners: list[Callable[[Event], None]] = []  # decoded events, as recorded
+        self.epoch = 0  # bumped when the estimate's frame must jump (start, reset, method)
         self._reports: tuple[int, dict[str, Any], tuple[dict[str, Any], ...]] | None = None
         self.view = self.snapshot(0)
 
@@ -182,6 +185,9 @@ class Session:
         kept = decoded.frame_bytes if stream else data if decoded.valid_frames else b""
         if self.recorder is not None and kept:
             self.recorder.raw_frame(t_ns, link, kept)
+        if kept:
+            for tap in self.taps:  # e.g. --forward: what a vehicle sent, to other stations
+                tap(kept, link)
         self.counters.frames += 1
         self.counters.bytes += len(data)
         for ev in decoded.events:
@@ -191,6 +197,8 @@ class Session:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
         if self.recorder is not None:
             self.recorder.event(ev)
+        for fn in self.listeners:
+            fn(ev)
         if isinstance(ev, RangeReport):
             why = ev.problem()
             if why is not None:
@@ -251,6 +259,8 @@ class Session:
             self.iterations_per_tick = ipt
         if self.recorder is not None:
             self.recorder.control(ev.t_ns, ev.action, self.control_config(cfg))
+        if ev.action in ("start", "reset") or cfg.method != self.engine.config.method:
+            self.epoch += 1
         self.engine.reconfigure(cfg)
         if ev.action in ("start", "reset"):
             self.engine.reset()
