@@ -10,6 +10,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[dev]'
+	$(BIN)/pip install -q --no-deps 'MAVProxy>=1.8.70,<2'  # the receiving GCS of the --forward test; its GUI deps are not needed
 	touch $(STAMP)
 
 setup: $(STAMP)
