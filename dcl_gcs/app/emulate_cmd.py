@@ -82,6 +82,12 @@ def add_parser(sub: Any, name: str) -> None:
     )
     g.add_argument("--no-truth", action="store_true", help="do not send the ground-truth stream")
     g.add_argument(
+        "--truth-at-range-rate",
+        action="store_true",
+        help="send ground truth with every range cycle (default 1 Hz): scoring of moving "
+        "robots interpolates between samples",
+    )
+    g.add_argument(
         "--seed", type=int, default=0, help="random seed (formation, noise, loss; default 0)"
     )
     g.add_argument(
@@ -121,6 +127,7 @@ def config_from(args: argparse.Namespace) -> Any:
         signing_key=key,
         seed=args.seed,
         truth=not args.no_truth,
+        truth_hz=args.rate if args.truth_at_range_rate else 1.0,
     )
 
 

@@ -44,6 +44,7 @@ log = logging.getLogger(__name__)
 MAX_ITERATIONS_PER_TICK = 1000
 REPORTS_EVERY_NS = 500_000_000
 DEFAULT_CHUNK_ITERATIONS = 10
+TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
 
 
 class IngestLike(Protocol):
@@ -163,6 +164,7 @@ class Session:
         self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
         self.truth: dict[int, tuple[float, float]] = {}
+        self._truth_track: dict[int, deque[tuple[int, float, float]]] = {}
         self.latest: Estimate | None = None
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
@@ -217,6 +219,8 @@ class Session:
             self.counters.vehicles_seen += 1
         elif isinstance(ev, TruthSample):
             self.truth[ev.robot_id] = (ev.x_m, ev.y_m)
+            track = self._truth_track.setdefault(ev.robot_id, deque(maxlen=TRUTH_TRACK))
+            track.append((ev.t_ns, ev.x_m, ev.y_m))
             self.counters.truth_samples += 1
 
     def tick(
@@ -269,6 +273,7 @@ class Session:
         if ev.action == "start":
             self.counters = Counters()
             self.truth.clear()
+            self._truth_track.clear()
             self.kinds.clear()
         self.view = self.snapshot(ev.t_ns)
 
@@ -285,14 +290,36 @@ class Session:
         return Control(t_ns, "start", self.control_config())
 
     # -- scoring and views ------------------------------------------------------------------
+    def truth_at(self, robot_id: int, t_ns: int) -> tuple[float, float]:
+        """A robot's truth at `t_ns`, interpolated between the samples around it (the
+        nearest end sample outside them): a held 1 Hz sample overstates a mover's error."""
+        track = self._truth_track.get(robot_id)
+        if not track:
+            return self.truth[robot_id]
+        before = after = None
+        for sample in track:
+            if sample[0] <= t_ns:
+                before = sample
+            elif after is None:
+                after = sample
+        if before is None or after is None:
+            end = before if before is not None else after
+            return (end[1], end[2]) if end is not None else self.truth[robot_id]
+        w = (t_ns - before[0]) / (after[0] - before[0])
+        return (before[1] + w * (after[1] - before[1]), before[2] + w * (after[2] - before[2]))
+
     def score(self, est: Estimate) -> Scored | None:
-        """ALE and aligned RMSE over the robots that have both an estimate and a truth."""
+        """ALE and aligned RMSE over the robots that have both an estimate and a truth; the
+        truth taken when the tick's newest range was received (the estimate's epoch),
+        interpolated between truth samples."""
         ids = [r for r in est.robot_ids if r in self.truth]
         if len(ids) < 3:
             return None
+        t_ref = est.newest_report_ns if est.newest_report_ns >= 0 else est.t_ns
         index = {r: k for k, r in enumerate(est.robot_ids)}
         e = est.position_m[[index[r] for r in ids]]
-        t = np.array([self.truth[r] for r in ids])
+        truth = {r: self.truth_at(r, t_ref) for r in ids}
+        t = np.array([truth[r] for r in ids])
         aligned = align_rigid(t, e)
         return Scored(
             t_ns=est.t_ns,
@@ -300,7 +327,7 @@ class Session:
             ale=ale(t, e),
             rmse_m=aligned_rmse(t, e),
             aligned_m={r: (float(x), float(y)) for r, (x, y) in zip(ids, aligned, strict=True)},
-            truth_m={r: self.truth[r] for r in ids},
+            truth_m=truth,
         )
 
     def stats(self, now_ns: int) -> dict[str, Any]:
