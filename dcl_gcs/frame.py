@@ -85,7 +85,8 @@ class FramedEstimate:
 
     robot_ids: (n,); ned_m: (n, 3) north, east, down in metres; std_m: (n,) position std
     (m, inf where unbounded; None if not assessed); basis: "anchors" or "convention";
-    reset_counter: increments at each frame jump (0..255 wraps on the wire)."""
+    reset_counter: increments at each frame jump (0..255 wraps on the wire);
+    rotation (2, 2), translation_m (2,): the engine's plane to (north, east), ne = R p + t."""
 
     t_ns: int
     robot_ids: tuple[int, ...]
@@ -95,6 +96,8 @@ class FramedEstimate:
     basis: str
     mirror_known: bool
     uav_ids: tuple[int, ...] = field(default=())
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(2))
+    translation_m: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def position(self, robot_id: int) -> tuple[float, float, float] | None:
         try:
@@ -180,6 +183,8 @@ class SwarmFrame:
             basis,
             mirror_known,
             est.uav_ids,
+            r,
+            t,
         )
 
     # -- the pieces ---------------------------------------------------------------------

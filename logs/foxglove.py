@@ -19,12 +19,14 @@ tests validate every message against `@foxglove/schemas`' full schemas.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from dcl_gcs.events import Estimate
+from dcl_gcs.frame import SwarmFrame
 from logs import schemas as s
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
@@ -257,15 +259,41 @@ def scene_update(
     return {"deletions": [], "entities": entities}
 
 
-def frame_transform(t_ns: int) -> dict[str, Any]:
-    """The FrameTransform placing the swarm frame in the world frame (identity: the swarm
-    frame is the estimate's own; a gauge-fixed frame would set it here)."""
+def _quaternion(m: np.ndarray) -> dict[str, float]:
+    """{x, y, z, w} of a proper 3x3 rotation matrix."""
+    w = math.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2.0
+    x = math.copysign(
+        math.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2.0, m[2, 1] - m[1, 2]
+    )
+    y = math.copysign(
+        math.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2.0, m[0, 2] - m[2, 0]
+    )
+    z = math.copysign(
+        math.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2.0, m[1, 0] - m[0, 1]
+    )
+    return {"x": x, "y": y, "z": z, "w": w}
+
+
+def frame_transform(
+    t_ns: int, rotation: np.ndarray | None = None, translation_m: np.ndarray | None = None
+) -> dict[str, Any]:
+    """The FrameTransform placing the swarm frame (the estimate's own) in the world frame:
+    identity, or the anchored NED frame of `dcl_gcs.frame` (ne = R p + t, R (2, 2); a
+    mirror R is made a proper rotation by flipping z, which the planar scene does not use)."""
+    if rotation is None or translation_m is None:
+        quat, shift = _IDENTITY, _point(0.0, 0.0)
+    else:
+        m = np.eye(3)
+        m[:2, :2] = rotation
+        m[2, 2] = float(np.sign(np.linalg.det(rotation))) or 1.0
+        quat = _quaternion(m)
+        shift = _point(float(translation_m[0]), float(translation_m[1]))
     return {
         "timestamp": _stamp(t_ns),
         "parent_frame_id": WORLD_FRAME_ID,
         "child_frame_id": FRAME_ID,
-        "translation": _point(0.0, 0.0),
-        "rotation": _IDENTITY,
+        "translation": shift,
+        "rotation": quat,
     }
 
 
@@ -278,16 +306,19 @@ def encode_scene(
     return json.dumps(scene_update(est, edges, truth, std_m), separators=_COMPACT).encode()
 
 
-def encode_transform(t_ns: int) -> bytes:
-    return json.dumps(frame_transform(t_ns), separators=_COMPACT).encode()
+def encode_transform(
+    t_ns: int, rotation: np.ndarray | None = None, translation_m: np.ndarray | None = None
+) -> bytes:
+    return json.dumps(frame_transform(t_ns, rotation, translation_m), separators=_COMPACT).encode()
 
 
 class SceneState:
     """What a scene draws besides the estimate: the robot pairs ranged lately and each
     robot's newest truth, fed in session order (the recorder and the live server each
-    keep one)."""
+    keep one). frame: when given, /tf places the swarm in its anchored NED frame."""
 
-    def __init__(self) -> None:
+    def __init__(self, frame: SwarmFrame | None = None) -> None:
+        self.frame = frame
         self.edges: dict[tuple[int, int], int] = {}  # (low id, high id) -> newest range, ns
         self.truth: dict[int, tuple[float, float]] = {}
 
@@ -302,7 +333,9 @@ class SceneState:
         if len(self.edges) > 4 * len(est.robot_ids) ** 2 + 64:
             oldest = est.t_ns - EDGE_TTL_NS
             self.edges = {k: t for k, t in self.edges.items() if t >= oldest}
-        return [
-            (s.SCENE, encode_scene(est, self.edges, self.truth, std_m)),
-            (s.TRANSFORMS, encode_transform(est.t_ns)),
-        ]
+        framed = self.frame.update(est) if self.frame is not None else None
+        if framed is None:
+            tf = encode_transform(est.t_ns)
+        else:
+            tf = encode_transform(est.t_ns, framed.rotation, framed.translation_m)
+        return [(s.SCENE, encode_scene(est, self.edges, self.truth, std_m)), (s.TRANSFORMS, tf)]

@@ -1,6 +1,7 @@
 """A live Foxglove WebSocket server (foxglove-sdk): the recording's /scene and /tf channels
 streamed while the service runs, so the Foxglove app connects to the live swarm
-(`ws://HOST:PORT`, opt-in; 8765 is Foxglove's usual port).
+(`ws://HOST:PORT`, opt-in; 8765 is Foxglove's usual port). With a `SwarmFrame`, /tf
+places the swarm in its anchored NED frame ("world").
 
 Feed it what the recorder gets: `event` for ranges and truth (they shape the scene) and
 `estimate` after each tick. A scene is encoded only while some client subscribes to it.
@@ -13,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.frame import SwarmFrame
 from logs import foxglove
 from logs import schemas as s
 
@@ -22,7 +24,9 @@ DEFAULT_PORT = 8765
 class FoxgloveLive:
     """The server on `host:port` (port 0: any free one, see `port`); `close()` stops it."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT) -> None:
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, frame: SwarmFrame | None = None
+    ) -> None:
         import foxglove as sdk
 
         self._context = sdk.Context()  # own channels, apart from any other foxglove use
@@ -36,7 +40,7 @@ class FoxgloveLive:
             for topic, (name, schema) in foxglove.CHANNELS.items()
         }
         self._server = sdk.start_server(name="dcl-gcs", host=host, port=port, context=self._context)
-        self._scene = foxglove.SceneState()
+        self._scene = foxglove.SceneState(frame)  # frame: /tf in the anchored NED frame
 
     @property
     def port(self) -> int:

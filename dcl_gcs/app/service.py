@@ -210,7 +210,7 @@ def foxglove_live(config: ServiceConfig, session: Session) -> FoxgloveLive:
     """--foxglove-port: the live Foxglove server, fed on the engine thread like the recorder."""
     from logs.foxglove_live import FoxgloveLive
 
-    live = FoxgloveLive(config.host, config.foxglove_port)
+    live = FoxgloveLive(config.host, config.foxglove_port, SwarmFrame(config.frame_spec()))
 
     def on_event(ev: object) -> None:
         if isinstance(ev, RangeReport | TruthSample):

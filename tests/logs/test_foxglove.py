@@ -120,3 +120,35 @@ def test_no_truth_no_std_no_edges_still_valid(official):
     check(official, "foxglove.SceneUpdate", msg)
     assert [e["id"] for e in msg["entities"]] == ["robots", "graph"]
     check(official, "foxglove.FrameTransform", foxglove.frame_transform(5))
+
+
+def test_the_transform_places_the_swarm_in_its_anchored_frame():
+    """/tf with a SwarmFrame: the transform maps each robot's estimate onto its anchor."""
+    import json as _json
+    import math as _math
+
+    import numpy as _np
+
+    from dcl_gcs.events import Estimate as _Estimate
+    from dcl_gcs.frame import Anchor, FrameSpec, SwarmFrame
+    from logs.foxglove import SceneState
+
+    a = 0.7
+    rot = _np.array([[_math.cos(a), -_math.sin(a)], [_math.sin(a), _math.cos(a)]])
+    truth = _np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]])
+    pos = (truth - [1.0, 2.0]) @ rot  # the engine's frame: turned by -a and shifted
+    est = _Estimate(5, 1, "x", (1, 2, 3), pos, 1, 0.0, 2)
+    spec = FrameSpec(anchors=tuple(Anchor(r, *truth[r - 1]) for r in (1, 2, 3)))
+    msgs = dict(SceneState(SwarmFrame(spec)).messages(est))
+    tf = _json.loads(msgs["/tf"])
+    q, t = tf["rotation"], tf["translation"]
+    w, x, y, z = q["w"], q["x"], q["y"], q["z"]
+    m = _np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    world = _np.column_stack([pos, _np.zeros(3)]) @ m.T + [t["x"], t["y"], t["z"]]
+    assert _np.allclose(world[:, :2], truth, atol=1e-9)
