@@ -123,3 +123,48 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     relay = service.forwarding.relay  # type: ignore[union-attr]
     assert relay.relayed <= sent  # each vehicle frame relayed at most once: no loop
     assert relay.echoes > 0  # the frames that came back through MAVProxy stopped here
+
+
+@pytest.mark.slow
+def test_mavsdk_discovers_the_vehicles_through_the_forward(tmp_path: Path):
+    """MAVSDK (PyPI, its native library bundled) as the other ground station: it discovers
+    each vehicle the service relays, by system id."""
+    from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
+
+    gcs_port, svc_port = _port(), _port()
+    config = ServiceConfig(
+        links=(f"udpin:127.0.0.1:{svc_port}",),
+        port=0,
+        record=False,
+        record_dir=str(tmp_path),
+        forward=(f"udpout:127.0.0.1:{gcs_port}",),
+    )
+    service = live_service(config)
+    mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        result = mavsdk.add_any_connection(f"udpin://127.0.0.1:{gcs_port}")
+        assert result == ConnectionResult.SUCCESS
+
+        async def go() -> set[int]:
+            stop = asyncio.Event()
+            task = await service.start(stop)
+            seen: set[int] = set()
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+                for k in range(40):
+                    for rid in (4, 5, 6):
+                        m = packer(rid, 1)
+                        m.seq = k & 0xFF
+                        hb = m.heartbeat_encode(10, 3, 0, 0, 4, 3).pack(m)  # a rover, ArduPilot
+                        tx.sendto(hb, ("127.0.0.1", svc_port))
+                    await asyncio.sleep(0.1)
+                    seen = {s.get_system_id() for s in mavsdk.get_systems()}
+                    if seen >= {4, 5, 6}:
+                        break
+            stop.set()
+            await asyncio.wait_for(task, 10)
+            return seen
+
+        seen = asyncio.run(go())
+    finally:
+        mavsdk.destroy()
+    assert seen >= {4, 5, 6}
