@@ -126,3 +126,27 @@ def test_malformed_toml_from_the_real_command(tmp_path: Path) -> None:
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "not valid TOML" in lines[0] and "Traceback" not in r.stderr
+
+
+def test_downlink_frame_and_forward_settings_are_checked():
+    from dcl_gcs.app.config import ServiceConfig as _Config
+    from dcl_gcs.errors import ConfigError as _ConfigError
+
+    cfg = _Config(anchors=("1:0,0", "2:3,4"), origin="47.5,8.25,400", forward=("udpout:h:1",))
+    assert cfg.geo_origin() == (47.5, 8.25, 400.0)
+    assert [a.robot_id for a in cfg.frame_spec().anchors] == [1, 2]
+    assert cfg.public()["anchors"] == ["1:0,0", "2:3,4"]
+    bad = (
+        {"anchors": ("1:0,0",)},
+        {"anchors": ("1:0",)},
+        {"origin": "95,0"},
+        {"origin": "x"},
+        {"downlink_hz": 51.0},
+        {"downlink_message": "pose"},
+        {"heartbeat_type": "uav"},
+        {"foxglove_port": 70000},
+        {"forward_positions": True},
+    )
+    for kwargs in bad:
+        with pytest.raises(_ConfigError):
+            _Config(**kwargs)  # type: ignore[arg-type]
