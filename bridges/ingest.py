@@ -65,7 +65,7 @@ _HEARTBEAT = Decoder("HEARTBEAT", ("type",))
 _RANGE = Decoder("DCL_RANGE", ("distance", "distance_std", "target_system"))
 _TRUTH = Decoder("DCL_GROUND_TRUTH", ("robot_system", "x", "y"))
 _ALTITUDE = Decoder("ALTITUDE", ("altitude_relative",))
-_LOCAL_NED = Decoder("LOCAL_POSITION_NED", ("z",))
+_LOCAL_NED = Decoder("LOCAL_POSITION_NED", ("x", "y", "z"))
 _GLOBAL_INT = Decoder("GLOBAL_POSITION_INT", ("relative_alt",))
 _NAMES: dict[int, str] = {mid: cls.msgname for mid, cls in dialect().mavlink_map.items()}
 _REFUSED_IDS = {0: "broadcast_system_id", GCS_SYSTEM_ID: "gcs_system_id"}
@@ -138,6 +138,7 @@ class Ingest:
         self._pending: dict[tuple[str, Peer], bytes] = {}
         self._streams: dict[tuple[int, int, int], int] = {}
         self._sign_newest = 0
+        self._local_ne: dict[int, tuple[float, float]] = {}  # LOCAL_POSITION_NED x, y
         self._dh_std_m = 2.0**0.5 * self.config.altitude_std_m
         self._down_ns = int(self.config.down_after_s * 1e9)
 
@@ -313,7 +314,10 @@ class Ingest:
         elif mid == _ALTITUDE.msg_id:
             self._altitude(v, ls, _ALTITUDE(f.payload)[0])
         elif mid == _LOCAL_NED.msg_id:
-            self._altitude(v, ls, -_LOCAL_NED(f.payload)[0])
+            x, y, z = _LOCAL_NED(f.payload)
+            self._altitude(v, ls, -z)
+            if math.isfinite(x) and math.isfinite(y) and abs(x) + abs(y) < 1e6:
+                self._local_ne[f.system_id] = (float(x), float(y))
         elif mid == _GLOBAL_INT.msg_id:
             self._altitude(v, ls, _GLOBAL_INT(f.payload)[0] / 1000.0)
         else:
@@ -357,6 +361,10 @@ class Ingest:
         """The latest altitude `system_id` reported (None if it never did)."""
         v = self._vehicles.get(system_id)
         return None if v is None else v.altitude_m
+
+    def local_position_m(self, system_id: int) -> tuple[float, float] | None:
+        """The latest (north, east) m `system_id` reported of itself (LOCAL_POSITION_NED)."""
+        return self._local_ne.get(system_id)
 
     def route(self, system_id: int, now_ns: int) -> Route | None:
         """Where `system_id` was last heard, if it is up at `now_ns` and among the

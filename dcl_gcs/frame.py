@@ -9,8 +9,14 @@ y east, z down; metres), defined by what the user has, in this order:
    fit of the anchors' estimates onto their known positions. Three anchors not on one
    line also fix the mirror; with two, the mirror is unknown (`mirror_known` False) and is
    taken from the previous tick (proper, det +1 of the engine's frame, at the first);
-2. else the convention: the UAV (else the lowest robot id) at the origin, north towards a
+2. positions the vehicles report of themselves (`reported_ne`, e.g. a UAV's
+   LOCAL_POSITION_NED from its own GPS or optical flow) count as anchors of that tick; a
+   single one places the convention below at its reported position ("uav");
+3. else the convention: the UAV (else the lowest robot id) at the origin, north towards a
    named robot (`toward_id`, else the lowest other id).
+
+A vehicle that fuses this very downlink reports our own estimate back: never use its
+reports as anchors (the frame would anchor itself and its drift would go unseen).
 
 Free choices (the mirror with fewer than three anchors) are made to match the previous
 tick's output, so that the frame does not flip. z is minus the altitude the vehicle
@@ -141,12 +147,17 @@ class SwarmFrame:
         self._prev = {}
 
     def update(
-        self, est: Estimate, altitude_m: Mapping[int, float] | None = None, epoch: int = 0
+        self,
+        est: Estimate,
+        altitude_m: Mapping[int, float] | None = None,
+        epoch: int = 0,
+        reported_ne: Mapping[int, tuple[float, float]] | None = None,
     ) -> FramedEstimate | None:
         """The estimate in the swarm frame (None while fewer than two robots are finite).
 
         altitude_m: robot id -> altitude above the frame's origin (z = -altitude);
-        epoch: the engine's epoch (bumped at a reset or method change: the frame jumps)."""
+        epoch: the engine's epoch (bumped at a reset or method change: the frame jumps);
+        reported_ne: robot id -> (north, east) m the vehicle reports of itself."""
         ids = est.robot_ids
         pos = np.asarray(est.position_m, dtype=float).reshape(len(ids), 2)
         ok = np.isfinite(pos).all(axis=1)
@@ -157,11 +168,20 @@ class SwarmFrame:
         self._epoch = epoch
         index = {r: k for k, r in enumerate(ids) if ok[k]}
         anchors = [a for a in self.spec.anchors if a.robot_id in index]
+        given = {a.robot_id for a in self.spec.anchors}
+        for rid, (n, e) in sorted((reported_ne or {}).items()):
+            if rid in index and rid not in given and math.isfinite(n) and math.isfinite(e):
+                anchors.append(Anchor(rid, float(n), float(e)))
         if len(anchors) >= 2:
             basis, (src, dst) = "anchors", self._anchor_pairs(anchors, pos, index)
             mirror_known = len(anchors) >= 3 and self._spread_2d(dst)
         else:
-            basis, (src, dst) = "convention", self._convention_pairs(ids, est.uav_ids, pos, index)
+            uav = anchors[0] if anchors else None
+            basis = "uav" if uav is not None else "convention"
+            origin_id = uav.robot_id if uav is not None else None
+            src, dst = self._convention_pairs(ids, est.uav_ids, pos, index, origin_id)
+            if uav is not None:
+                dst = dst + np.array([uav.north_m, uav.east_m])
             mirror_known = False
         if self._basis is not None and basis != self._basis:
             self.reset()
@@ -207,9 +227,10 @@ class SwarmFrame:
         uav_ids: tuple[int, ...],
         pos: np.ndarray,
         index: dict[int, int],
+        origin_id: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         uavs = [u for u in uav_ids if u in index]
-        origin = uavs[0] if uavs else min(index)
+        origin = origin_id if origin_id is not None else uavs[0] if uavs else min(index)
         toward = self.spec.toward_id
         if toward is None or toward not in index or toward == origin:
             toward = min(r for r in index if r != origin)

@@ -73,9 +73,11 @@ class AutopilotStream:
         altitude_m: Mapping[int, float],
         routes: Mapping[int, RouteLike],
         epoch: int,
+        reported_ne: Mapping[int, tuple[float, float]] | None = None,
     ) -> None:
-        """A tick's estimate (engine thread): framed, and sent at once when rate_hz is 0."""
-        framed = self.frame.update(est, altitude_m, epoch)
+        """A tick's estimate (engine thread): framed, and sent at once when rate_hz is 0.
+        reported_ne: what vehicles report of their own position (anchors of this tick)."""
+        framed = self.frame.update(est, altitude_m, epoch, reported_ne)
         with self._lock:
             self._routes = dict(routes)
             if framed is None:

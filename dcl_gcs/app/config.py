@@ -65,6 +65,7 @@ class ServiceConfig:
     ws_queue: int = 16
     stats_every_s: float = 1.0
     anchors: tuple[str, ...] = ()  # "ID:NORTH,EAST" (m): robots with known positions
+    frame_from_uav: bool = False  # UAVs' own LOCAL_POSITION_NED anchor the frame
     frame_toward: int = 0  # convention without anchors: north towards this robot (0: lowest id)
     downlink_message: str = "vision"  # or "odometry"
     downlink_hz: float = 0.0  # 0: one frame per tick; else up to 50, extrapolated

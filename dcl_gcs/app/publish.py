@@ -44,6 +44,7 @@ class Publisher:
         send: SendFrames | None = None,
         stats_every_s: float = 1.0,
         autopilot: AutopilotStream | None = None,
+        frame_from_uav: bool = False,
     ) -> None:
         self.session = session
         self.hub = hub
@@ -51,6 +52,7 @@ class Publisher:
         self.downlink = downlink
         self.send = send
         self.autopilot = autopilot
+        self.frame_from_uav = frame_from_uav
         self.stats_every_ns = int(stats_every_s * 1e9)
         self._last_stats_ns = 0
         self.on_tick: list[Callable[[TickMessage], None]] = []
@@ -83,4 +85,8 @@ class Publisher:
         if alt is not None:
             altitude = {rid: a for rid in est.robot_ids if (a := alt(rid)) is not None}
         live = routes(est.t_ns) if routes is not None else {}
-        stream.on_tick(est, altitude, live, self.session.epoch)
+        reported = {}
+        local = getattr(ingest, "local_position_m", None)
+        if self.frame_from_uav and local is not None:
+            reported = {u: ne for u in est.uav_ids if (ne := local(u)) is not None}
+        stream.on_tick(est, altitude, live, self.session.epoch, reported)

@@ -135,6 +135,13 @@ def add_service_options(p: argparse.ArgumentParser) -> None:
         "swarm frame (three not on a line also fix its mirror)",
     )
     g.add_argument(
+        "--frame-from-uav",
+        action="store_true",
+        default=None,
+        help="the UAVs' own LOCAL_POSITION_NED (from their GPS or flow) anchor the frame; "
+        "never with a UAV that fuses this downlink (it would report our estimate back)",
+    )
+    g.add_argument(
         "--frame-toward",
         type=int,
         metavar="ID",
@@ -191,7 +198,7 @@ def config_from(args: argparse.Namespace, **overrides: Any) -> ServiceConfig:
         "edge_ttl_s", "record", "record_dir", "token_file", "protect_reads", "signing_key_file",
         "signing_key_env", "down_after_s", "downlink", "open_reads", "allowed_hosts",
         "allowed_origins", "max_body_kb", "record_max_mb", "record_max_s", "record_budget_mb",
-        "record_when_full", "anchors", "frame_toward", "downlink_message", "downlink_hz",
+        "record_when_full", "anchors", "frame_toward", "frame_from_uav", "downlink_message", "downlink_hz",
         "heartbeat_type", "origin", "forward", "forward_positions", "foxglove_port",
     )  # fmt: skip
     flags = {k: getattr(args, k, None) for k in keys}

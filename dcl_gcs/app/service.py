@@ -108,6 +108,7 @@ class Service:
             loop,
             stats_every_s=self.config.stats_every_s,
             autopilot=self.autopilot,
+            frame_from_uav=self.config.frame_from_uav,
         )
         tasks: list[asyncio.Task[None]] = []
         try:

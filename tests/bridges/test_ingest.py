@@ -351,3 +351,13 @@ def test_reports_are_frozen_and_json_ready_with_the_links_write_drops():
     doc = json.loads(json.dumps(rep.as_dict()))
     assert doc["vehicles"][0]["link"] == "udpin:x" and doc["vehicles"][0]["has_ranged"]
     assert doc["links"][0]["dropped_bytes"] == 300 and doc["routes"] == 1
+
+
+def test_a_vehicle_reports_its_own_local_position():
+    from bridges.mavlink import packer as _packer
+
+    mav = _packer(3, 1)
+    ing = Ingest()
+    assert ing.local_position_m(3) is None
+    ing.feed(mav.local_position_ned_encode(0, 4.0, -2.5, -10.0, 0, 0, 0).pack(mav), 0, "u")
+    assert ing.local_position_m(3) == (4.0, -2.5) and ing.altitude_m(3) == 10.0

@@ -154,3 +154,17 @@ def test_the_real_engine_in_the_anchored_frame_is_within_5_cm_of_the_truth():
     mirrored = np.linalg.norm(out.ned_m[:, :2] - mirror, axis=1)
     assert not out.mirror_known
     assert min(err.max(), mirrored.max()) < 0.05
+
+
+def test_reported_positions_anchor_the_frame():
+    """A UAV that knows where it is (its own GPS or flow) places the frame; two such
+    reports fix the heading as anchors do."""
+    truth = _lattice(9)
+    est = _estimate(truth, _rot(0.4), np.array([9.0, 9.0]), 0)
+    one = SwarmFrame(FrameSpec(toward_id=3)).update(est, reported_ne={1: (100.0, 50.0)})
+    assert one is not None and one.basis == "uav"
+    assert np.allclose(one.ned_m[0, :2], [100.0, 50.0])
+    two = SwarmFrame().update(est, reported_ne={1: tuple(truth[0]), 9: tuple(truth[8])})
+    assert two is not None and two.basis == "anchors"
+    err = np.linalg.norm(two.ned_m[:, :2] - truth, axis=1)
+    assert err.max() < 1e-9 or np.allclose(two.ned_m[[0, 8], :2], truth[[0, 8]])
