@@ -4,8 +4,9 @@
 valid frame, or a stream's complete frames) and returns the frames to relay, one by one:
 - only CRC-valid frames of vehicle system ids (1..249): never a ground station's (255 and
   the like), so another GCS's own traffic, or ours, is not sent around;
-- never a frame relayed in the last `memory` frames (same bytes): a frame that comes back
-  through a loop (a GCS forwarding to our links again) stops here.
+- never a frame relayed or made here (`remember`) in the last `memory` frames (same
+  bytes): a frame that comes back through a loop (a GCS forwarding to our links again)
+  stops here.
 What the other stations send back is not relayed to the vehicles (the relay is one-way).
 
 `MapPositions` packs each estimate as GLOBAL_POSITION_INT from that vehicle's own system id
@@ -35,6 +36,12 @@ class Relay:
         self.echoes = 0
         self.not_vehicle = 0
 
+    def remember(self, frame: bytes) -> None:
+        """A frame the service made itself (e.g. a map position): never relay it back."""
+        self._seen[frame] = None
+        if len(self._seen) > self._memory:
+            self._seen.popitem(last=False)
+
     def frames(self, data: bytes) -> list[bytes]:
         found, _ = scan(data, ScanCounts(), final=True)
         out = []
@@ -46,9 +53,7 @@ class Relay:
                 self.echoes += 1
                 self._seen.move_to_end(f.raw)
                 continue
-            self._seen[f.raw] = None
-            if len(self._seen) > self._memory:
-                self._seen.popitem(last=False)
+            self.remember(f.raw)
             out.append(f.raw)
         self.relayed += len(out)
         return out

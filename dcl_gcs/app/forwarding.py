@@ -55,6 +55,7 @@ class Forwarding:
         for rid, fix in sorted(fixes.items()):
             frame = self.positions.frame(rid, fix, t_ns)
             if frame is not None:
+                self.relay.remember(frame)  # should it come back, it is not relayed again
                 for link in self.links:
                     link.send(frame)
 

@@ -76,6 +76,8 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
         record=False,
         record_dir=str(tmp_path),
         forward=(f"udpout:127.0.0.1:{gcs_in}",),
+        forward_positions=True,
+        origin="47.0,8.0,400",
     )
     service = live_service(config)
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -120,6 +122,11 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     ranges = [m for m in got if m.get_msgId() == DCL_RANGE_ID]
     assert {1, 2} <= vehicles
     assert len(ranges) >= 10  # our private message ids pass MAVProxy too
+    # --forward-positions: each estimate as a map position from its own vehicle id
+    geo = [m for m in got if m.get_type() == "GLOBAL_POSITION_INT"]
+    assert {m.get_srcSystem() for m in geo} == {1, 2}
+    assert all(m.get_srcComponent() == 197 for m in geo)
+    assert all(abs(m.lat - 470_000_000) < 1000 and abs(m.lon - 80_000_000) < 1000 for m in geo)
     relay = service.forwarding.relay  # type: ignore[union-attr]
     assert relay.relayed <= sent  # each vehicle frame relayed at most once: no loop
     assert relay.echoes > 0  # the frames that came back through MAVProxy stopped here
