@@ -27,7 +27,11 @@ def _mirror(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _run(
-    tmp_path: Path, seconds: float, anchor_ids: tuple[int, ...], **cfg: object
+    tmp_path: Path,
+    seconds: float,
+    anchor_ids: tuple[int, ...],
+    reset_at_s: float | None = None,
+    **cfg: object,
 ) -> tuple[np.ndarray, dict[int, list]]:
     """Nine vehicles (3x3, 2 m square, noise 0.01 m); returns truth (9, 2) and, per vehicle
     id, the messages its own socket received."""
@@ -83,7 +87,9 @@ def _run(
     async def go() -> None:
         stop = asyncio.Event()
         task = await service.start(stop)
-        for _ in range(int(seconds * 10)):
+        for k in range(int(seconds * 10)):
+            if reset_at_s is not None and k == int(reset_at_s * 10):
+                await asyncio.to_thread(service.submit, "reset", None, None)
             send_all()
             await asyncio.sleep(0.1)
             drain()
@@ -150,3 +156,11 @@ def test_odometry_at_30_hz_with_origin_and_onboard_heartbeat(tmp_path):
             80_000_000,
             400_000,
         )
+
+
+def test_an_operator_reset_increments_reset_counter_on_the_wire(tmp_path):
+    _truth, got = _run(tmp_path, 2.0, (1, 9), reset_at_s=1.0)
+    for rid, msgs in got.items():
+        counters = [m.reset_counter for m in msgs if m.get_type() == "VISION_POSITION_ESTIMATE"]
+        assert counters[0] == 0 and counters[-1] == 1, (rid, counters)
+        assert counters == sorted(counters)  # never back
