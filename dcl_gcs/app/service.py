@@ -198,7 +198,9 @@ def forwarding(
         frame = SwarmFrame(config.frame_spec())
 
         def on_tick(est: Estimate, score: object) -> None:
-            framed = frame.update(est, {}, session.epoch)
+            alt = getattr(session.ingest, "altitude_m", None)
+            heights = {r: a for r in est.robot_ids if alt and (a := alt(r)) is not None}
+            framed = frame.update(est, heights, session.epoch)
             if framed is not None:
                 fixes = fixes_of(framed, framed.ned_m)
                 loop.call_soon_threadsafe(fwd.send_positions, fixes, est.t_ns)
