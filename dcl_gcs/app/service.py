@@ -23,24 +23,21 @@ from api.app import create_app
 from api.auth import load_token
 from api.hub import Hub
 from api.security import ApiSecurity, default_allowed_hosts
-from bridges.autopilot import GeoOrigin
-from bridges.downlink import Downlink
-from bridges.forward import MapPositions
 from bridges.ingest import Ingest, IngestConfig
 from bridges.links import Peer
 from bridges.signing import load_key
-from dcl_gcs.app.autopilot_stream import AutopilotStream, fixes_of
+from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.config import ServiceConfig
+from dcl_gcs.app.consumers import autopilot_stream, forwarding, foxglove_live
 from dcl_gcs.app.engine_thread import EngineThread, LiveClock, new_inbox
 from dcl_gcs.app.forwarding import Forwarding
 from dcl_gcs.app.http_server import HttpServer
-from dcl_gcs.app.live_links import LiveLinks, SendFrames
+from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.publish import Publisher
 from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
-from dcl_gcs.events import Control, Estimate, RangeReport, TruthSample
-from dcl_gcs.frame import SwarmFrame
+from dcl_gcs.events import Control
 
 if TYPE_CHECKING:
     from logs.foxglove_live import FoxgloveLive
@@ -158,71 +155,6 @@ class Service:
             waiter.cancel()
             task.result()  # raises the start-up error
         return task
-
-
-def _origin(config: ServiceConfig) -> GeoOrigin | None:
-    geo = config.geo_origin()
-    return None if geo is None else GeoOrigin(*geo)
-
-
-def autopilot_stream(
-    config: ServiceConfig, session: Session, send: SendFrames, loop: asyncio.AbstractEventLoop
-) -> AutopilotStream | None:
-    """The downlink (--downlink): each vehicle its own position in the anchored frame."""
-    if not (config.downlink and isinstance(session.ingest, Ingest)):
-        return None
-    downlink = Downlink(
-        session.ingest,
-        session.ingest.config.signing_key,
-        message=config.downlink_message,
-        heartbeat_type=config.heartbeat_type,
-        origin=_origin(config),
-    )
-    frame = SwarmFrame(config.frame_spec())
-    return AutopilotStream(downlink, frame, send, loop, config.downlink_hz, config.tick_hz)
-
-
-def forwarding(
-    config: ServiceConfig, session: Session, loop: asyncio.AbstractEventLoop
-) -> Forwarding | None:
-    """--forward: the vehicles' traffic (and, with --forward-positions, the estimates as
-    map positions) to other ground stations."""
-    if not config.forward:
-        return None
-    origin = _origin(config)
-    positions = (
-        MapPositions(origin, time.time_ns()) if config.forward_positions and origin else None
-    )
-    fwd = Forwarding(config.forward, loop, positions)
-    if positions is not None:
-        frame = SwarmFrame(config.frame_spec())
-
-        def on_tick(est: Estimate, score: object) -> None:
-            alt = getattr(session.ingest, "altitude_m", None)
-            heights = {r: a for r in est.robot_ids if alt and (a := alt(r)) is not None}
-            framed = frame.update(est, heights, session.epoch)
-            if framed is not None:
-                fixes = fixes_of(framed, framed.ned_m)
-                loop.call_soon_threadsafe(fwd.send_positions, fixes, est.t_ns)
-
-        session.subscribers.append(on_tick)
-    return fwd
-
-
-def foxglove_live(config: ServiceConfig, session: Session) -> FoxgloveLive:
-    """--foxglove-port: the live Foxglove server, fed on the engine thread like the recorder."""
-    from logs.foxglove_live import FoxgloveLive
-
-    live = FoxgloveLive(config.host, config.foxglove_port, SwarmFrame(config.frame_spec()))
-
-    def on_event(ev: object) -> None:
-        if isinstance(ev, RangeReport | TruthSample):
-            live.event(ev)
-
-    session.listeners.append(on_event)
-    session.subscribers.append(lambda est, score: live.estimate(est, est.std_m))
-    log.info("Foxglove live on ws://%s:%d", config.host, live.port)
-    return live
 
 
 def settle_garbage_collector() -> None:
