@@ -35,6 +35,7 @@ import numpy as np
 
 from dcl_gcs import __version__
 from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.frame import SwarmFrame
 from logs import foxglove
 from logs import schemas as s
 from logs.mcap_writer import McapChunkWriter
@@ -118,6 +119,7 @@ class Recorder:
         path: Path,
         metadata: Mapping[str, Mapping[str, Any]],
         flush_interval_s: float = 1.0,
+        frame: SwarmFrame | None = None,
     ) -> None:
         self._path = Path(path)
         self._lock = threading.Lock()
@@ -130,7 +132,7 @@ class Recorder:
         self._file: IO[bytes] | None = None
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
-        self._scene = foxglove.SceneState()
+        self._scene = foxglove.SceneState(frame)  # frame: /tf in the anchored NED frame
         self._queue: deque[Any] = deque()
         self._put = self._queue.append
         self._stop = threading.Event()

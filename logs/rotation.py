@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.frame import SwarmFrame
 from logs.recorder import Recorder, RecorderHealth, session_path
 
 log = logging.getLogger(__name__)
@@ -123,8 +124,10 @@ class RotatingRecorder:
         policy: RecordingPolicy | None = None,
         flush_interval_s: float = 1.0,
         now: Callable[[], datetime] = lambda: datetime.now(UTC),
+        frame: SwarmFrame | None = None,
     ) -> None:
         self._dir = Path(directory)
+        self._frame = frame  # one for every part: /tf continues across them
         self._meta = {k: dict(v) for k, v in metadata.items()}
         self.policy = policy or RecordingPolicy()
         self._flush_s = flush_interval_s
@@ -155,7 +158,7 @@ class RotatingRecorder:
         self._parts += 1
         self._first = self._first or path.name
         meta = {**self._meta, "part": {"index": self._parts, "first": self._first}}
-        rec = Recorder(path, meta, self._flush_s)
+        rec = Recorder(path, meta, self._flush_s, self._frame)
         if self._config is not None and t_ns is not None:
             rec.control(t_ns, "start", self._config)
         self._rec, self._last = rec, path

@@ -15,6 +15,7 @@ from typing import Any
 from api.views import RecordingStatus
 from dcl_gcs.app.engine_thread import EngineThread
 from dcl_gcs.app.session import Session
+from dcl_gcs.frame import FrameSpec, SwarmFrame
 from logs.rotation import RecordingPolicy, RotatingRecorder
 from logs.rotation import RecordingStatus as PartsStatus
 
@@ -49,7 +50,9 @@ class Recording:
         directory: str | Path,
         service_config: dict[str, Any],
         policy: RecordingPolicy | None = None,
+        frame_spec: FrameSpec | None = None,
     ) -> None:
+        self.frame_spec = frame_spec  # given: /tf places the swarm in its anchored frame
         self.session = session
         self.ticker = ticker
         self.directory = Path(directory)
@@ -78,7 +81,8 @@ class Recording:
     def _start(self) -> RecordingStatus:
         if self.recorder is None:
             meta = {**self.session.metadata(), "service": self.service_config}
-            rec = RotatingRecorder(self.directory, meta, self.policy)
+            frame = SwarmFrame(self.frame_spec) if self.frame_spec is not None else None
+            rec = RotatingRecorder(self.directory, meta, self.policy, frame=frame)
             ctl = self.session.start_control(time.time_ns())
             rec.control(ctl.t_ns, ctl.action, ctl.config)
             self.recorder = self.session.recorder = rec

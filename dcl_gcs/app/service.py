@@ -178,7 +178,12 @@ def assemble(
         session=session,
         ticker=ticker,
         recording=Recording(
-            session, ticker, config.record_dir, config.public(), config.recording_policy()
+            session,
+            ticker,
+            config.record_dir,
+            config.public(),
+            config.recording_policy(),
+            config.frame_spec() if config.anchors else None,
         ),
         links=links,
         hub=Hub(config.ws_queue),
