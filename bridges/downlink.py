@@ -25,6 +25,7 @@ from bridges.autopilot import Fix, GeoOrigin
 from bridges.links import Peer
 from bridges.mavlink import GCS_SYSTEM_ID, dialect, packer
 from bridges.signing import timestamp_from_unix_ns
+from dcl_gcs.errors import ConfigError
 
 MESSAGES = ("vision", "odometry")
 
@@ -76,7 +77,7 @@ class Downlink:
         origin: GeoOrigin | None = None,
     ) -> None:
         if message not in MESSAGES:
-            raise ValueError(f"downlink message is one of {MESSAGES}, got {message!r}")
+            raise ConfigError(f"downlink message is one of {MESSAGES}, got {message!r}")
         self._routes = routes
         self._key = signing_key
         self._system_id = system_id

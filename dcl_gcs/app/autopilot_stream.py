@@ -20,6 +20,7 @@ import numpy as np
 from bridges.autopilot import Fix
 from bridges.downlink import Downlink, RouteLike
 from dcl_gcs.app.live_links import SendFrames
+from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Estimate
 from dcl_gcs.frame import FramedEstimate, SwarmFrame, extrapolate
 
@@ -50,7 +51,7 @@ class AutopilotStream:
         tick_hz: float = 10.0,
     ) -> None:
         if not 0 <= rate_hz <= MAX_RATE_HZ:
-            raise ValueError(f"downlink rate is 0..{MAX_RATE_HZ} Hz, got {rate_hz}")
+            raise ConfigError(f"downlink rate is 0..{MAX_RATE_HZ} Hz, got {rate_hz}")
         self.downlink = downlink
         self.frame = frame
         self.send = send

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import time
 from collections.abc import Iterable
 
 from bridges.autopilot import Fix
@@ -44,7 +45,7 @@ class Forwarding:
         self.loop.call_soon_threadsafe(self._relay, data)
 
     def _relay(self, data: bytes) -> None:
-        for frame in self.relay.frames(data):
+        for frame in self.relay.frames(data, time.monotonic_ns()):
             for link in self.links:
                 link.send(frame)
 
@@ -55,7 +56,7 @@ class Forwarding:
         for rid, fix in sorted(fixes.items()):
             frame = self.positions.frame(rid, fix, t_ns)
             if frame is not None:
-                self.relay.remember(frame)  # should it come back, it is not relayed again
+                self.relay.remember(frame, time.monotonic_ns())  # never relayed back
                 for link in self.links:
                     link.send(frame)
 

@@ -21,6 +21,7 @@ from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import live_service
 
 DCL_RANGE_ID = dialect().MAVLINK_MSG_ID_DCL_RANGE
+S = 1_000_000_000
 
 
 def _port() -> int:
@@ -39,13 +40,15 @@ def _vehicle_frames(rid: int, k: int) -> bytes:
 
 
 def test_relay_drops_echoes_and_ground_station_frames():
-    relay = Relay()
+    relay = Relay(window_ns=2 * S)
     data = _vehicle_frames(1, 0)
-    assert len(relay.frames(data)) == 2
-    assert relay.frames(data) == [] and relay.echoes == 2
+    assert len(relay.frames(data, 0)) == 2
+    assert relay.frames(data, S) == [] and relay.echoes == 2  # back within the window
     gcs = packer(255, 190)
-    assert relay.frames(gcs.heartbeat_encode(6, 8, 0, 0, 4, 3).pack(gcs)) == []
+    assert relay.frames(gcs.heartbeat_encode(6, 8, 0, 0, 4, 3).pack(gcs), S) == []
     assert relay.not_vehicle == 1
+    # the same bytes much later are the vehicle's own again (its sequence wrapped): relayed
+    assert len(relay.frames(data, 300 * S)) == 2
 
 
 def test_map_positions_are_global_position_int_from_the_vehicle():
