@@ -8,31 +8,18 @@ from collections.abc import Callable
 
 from api.hub import Hub
 from api.views import TickMessage
-from bridges.downlink import Downlink
 from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import tick_message, up_by_id
-from dcl_gcs.app.live_links import SendFrames
 from dcl_gcs.app.session import Scored, Session
 from dcl_gcs.events import Estimate
-
-
-def positions_3d(session: Session, est: Estimate) -> dict[int, tuple[float, float, float]]:
-    """Robot id -> (x, y, z) m: the estimate in the plane, z from the altitude the vehicle
-    reports (0 without)."""
-    alt = getattr(session.ingest, "altitude_m", None)
-    out = {}
-    for k, rid in enumerate(est.robot_ids):
-        z = alt(rid) if alt is not None else None
-        out[rid] = (float(est.position_m[k, 0]), float(est.position_m[k, 1]), float(z or 0.0))
-    return out
 
 
 class Publisher:
     """Subscribed to the session (runs on the engine thread after each tick).
 
-    downlink/send: each vehicle's own estimate, as frames `send` delivers on the event
-    loop (None: no downlink); autopilot: the same in the anchored NED frame, at its own
-    rate (it replaces downlink/send when given).
+    autopilot: the downlink (each vehicle its own estimate in the anchored NED frame, sent
+    on the event loop at its own rate; None: no downlink); frame_from_uav: the UAVs' own
+    LOCAL_POSITION_NED reports anchor that frame.
     """
 
     def __init__(
@@ -40,8 +27,6 @@ class Publisher:
         session: Session,
         hub: Hub,
         loop: asyncio.AbstractEventLoop,
-        downlink: Downlink | None = None,
-        send: SendFrames | None = None,
         stats_every_s: float = 1.0,
         autopilot: AutopilotStream | None = None,
         frame_from_uav: bool = False,
@@ -49,8 +34,6 @@ class Publisher:
         self.session = session
         self.hub = hub
         self.loop = loop
-        self.downlink = downlink
-        self.send = send
         self.autopilot = autopilot
         self.frame_from_uav = frame_from_uav
         self.stats_every_ns = int(stats_every_s * 1e9)
@@ -68,10 +51,6 @@ class Publisher:
                 fn(msg)
         if self.autopilot is not None:
             self._to_autopilots(self.autopilot, est)
-        elif self.downlink is not None and self.send is not None:
-            frames = self.downlink.frames(positions_3d(self.session, est), est.t_ns)
-            if frames:
-                self.loop.call_soon_threadsafe(self.send, frames)
         rec = self.session.recorder
         if rec is not None and est.t_ns - self._last_stats_ns >= self.stats_every_ns:
             rec.stats(est.t_ns, view.stats)
