@@ -268,7 +268,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
     got = await asyncio.wrap_future(job)
     stop.set()
     await task
-    downlink = need(service.publisher, "no publisher").downlink
+    downlink = need(service.autopilot, "no downlink").downlink
     # compare up to 0.5 s before the vehicles stopped listening (frames still in flight)
     last_us = max((t for est in got["estimates"].values() for t, _, _ in est), default=0)
     cut_us = last_us - 500_000
@@ -365,7 +365,7 @@ async def _slow_reader(sizes: Sizes) -> dict[str, Any]:
     client = fut.result()
     link = next(iter(service.links.links.values()))
     dropped_frames, dropped_bytes = link.dropped_frames, link.dropped_bytes
-    downlink = need(service.publisher, "no publisher").downlink
+    downlink = need(service.autopilot, "no downlink").downlink
     sent = downlink.sent if isinstance(downlink, Downlink) else 0
     frame_b = _vpe_bytes()
     stop.set()

@@ -8,29 +8,18 @@ from collections.abc import Callable
 
 from api.hub import Hub
 from api.views import TickMessage
-from bridges.downlink import Downlink
+from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import tick_message, up_by_id
-from dcl_gcs.app.live_links import SendFrames
 from dcl_gcs.app.session import Scored, Session
 from dcl_gcs.events import Estimate
-
-
-def positions_3d(session: Session, est: Estimate) -> dict[int, tuple[float, float, float]]:
-    """Robot id -> (x, y, z) m: the estimate in the plane, z from the altitude the vehicle
-    reports (0 without)."""
-    alt = getattr(session.ingest, "altitude_m", None)
-    out = {}
-    for k, rid in enumerate(est.robot_ids):
-        z = alt(rid) if alt is not None else None
-        out[rid] = (float(est.position_m[k, 0]), float(est.position_m[k, 1]), float(z or 0.0))
-    return out
 
 
 class Publisher:
     """Subscribed to the session (runs on the engine thread after each tick).
 
-    downlink/send: each vehicle's own estimate, as frames `send` delivers on the event
-    loop (None: no downlink).
+    autopilot: the downlink (each vehicle its own estimate in the anchored NED frame, sent
+    on the event loop at its own rate; None: no downlink); frame_from_uav: the UAVs' own
+    LOCAL_POSITION_NED reports anchor that frame.
     """
 
     def __init__(
@@ -38,15 +27,15 @@ class Publisher:
         session: Session,
         hub: Hub,
         loop: asyncio.AbstractEventLoop,
-        downlink: Downlink | None = None,
-        send: SendFrames | None = None,
         stats_every_s: float = 1.0,
+        autopilot: AutopilotStream | None = None,
+        frame_from_uav: bool = False,
     ) -> None:
         self.session = session
         self.hub = hub
         self.loop = loop
-        self.downlink = downlink
-        self.send = send
+        self.autopilot = autopilot
+        self.frame_from_uav = frame_from_uav
         self.stats_every_ns = int(stats_every_s * 1e9)
         self._last_stats_ns = 0
         self.on_tick: list[Callable[[TickMessage], None]] = []
@@ -60,10 +49,8 @@ class Publisher:
                 self.hub.publish_from_thread(self.loop, msg.to_json())
             for fn in self.on_tick:
                 fn(msg)
-        if self.downlink is not None and self.send is not None:
-            frames = self.downlink.frames(positions_3d(self.session, est), est.t_ns)
-            if frames:
-                self.loop.call_soon_threadsafe(self.send, frames)
+        if self.autopilot is not None:
+            self._to_autopilots(self.autopilot, est)
         rec = self.session.recorder
         if (
             rec is not None
@@ -72,3 +59,17 @@ class Publisher:
         ):
             rec.stats(est.t_ns, view.ingest.as_dict())
             self._last_stats_ns = est.t_ns
+
+    def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
+        ingest = self.session.ingest
+        routes = getattr(ingest, "routes", None)
+        alt = getattr(ingest, "altitude_m", None)
+        altitude = {}
+        if alt is not None:
+            altitude = {rid: a for rid in est.robot_ids if (a := alt(rid)) is not None}
+        live = routes(est.t_ns) if routes is not None else {}
+        reported = {}
+        local = getattr(ingest, "local_position_m", None)
+        if self.frame_from_uav and local is not None:
+            reported = {u: ne for u in est.uav_ids if (ne := local(u)) is not None}
+        stream.on_tick(est, altitude, live, self.session.epoch, reported)

@@ -17,6 +17,7 @@ import logging
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from threadpoolctl import threadpool_limits
 
@@ -25,18 +26,23 @@ from api.auth import load_token
 from api.hub import Hub
 from api.security import ApiSecurity, default_allowed_hosts
 from api.server import HttpServer
-from bridges.downlink import Downlink
 from bridges.ingest import Ingest, IngestConfig
 from bridges.links import Peer
 from bridges.signing import load_key
+from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.config import ServiceConfig
+from dcl_gcs.app.consumers import autopilot_stream, forwarding, foxglove_live
 from dcl_gcs.app.engine_thread import EngineThread, LiveClock, new_inbox
+from dcl_gcs.app.forwarding import Forwarding
 from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.publish import Publisher
 from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.events import Control
+
+if TYPE_CHECKING:
+    from logs.foxglove_live import FoxgloveLive
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +72,9 @@ class Service:
     started_ns: int = field(default_factory=time.time_ns)
     http: HttpServer | None = None
     publisher: Publisher | None = None
+    autopilot: AutopilotStream | None = None
+    forwarding: Forwarding | None = None
+    foxglove: FoxgloveLive | None = None
 
     def submit(
         self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
@@ -90,17 +99,28 @@ class Service:
         from dcl_gcs.app.backend import ServiceBackend
 
         loop = asyncio.get_running_loop()
-        downlink = None
-        if self.config.downlink and isinstance(self.session.ingest, Ingest):
-            key = self.session.ingest.config.signing_key
-            downlink = Downlink(self.session.ingest, key)
+        self.autopilot = autopilot_stream(self.config, self.session, self.links.send_to, loop)
+        self.forwarding = forwarding(self.config, self.session, loop)
         self.publisher = Publisher(
-            self.session, self.hub, loop, downlink, self.links.send_to, self.config.stats_every_s
+            self.session,
+            self.hub,
+            loop,
+            stats_every_s=self.config.stats_every_s,
+            autopilot=self.autopilot,
+            frame_from_uav=self.config.frame_from_uav,
         )
+        tasks: list[asyncio.Task[None]] = []
         try:
             if self.config.record:
                 self.recording.start()
             await self.links.open()
+            if self.forwarding is not None:
+                await self.forwarding.open()
+                self.session.taps.append(self.forwarding.tap)
+            if self.autopilot is not None:
+                tasks.append(self.autopilot.start())
+            if self.config.foxglove_port >= 0:
+                self.foxglove = foxglove_live(self.config, self.session)
             app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
@@ -113,10 +133,16 @@ class Service:
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(stop.wait(), 0.5)
         finally:
+            for task in tasks:
+                await AutopilotStream.stop(task)
             self.ticker.stop(STOP_TIMEOUT_S)
+            if self.foxglove is not None:
+                self.foxglove.close()
             if self.http is not None:
                 await self.http.stop()
             await self.links.close()
+            if self.forwarding is not None:
+                await self.forwarding.close()
             self.recording.stop(timeout_s=STOP_TIMEOUT_S)
         if self.ticker.error is not None:
             raise self.ticker.error
@@ -158,7 +184,12 @@ def assemble(
         session=session,
         ticker=ticker,
         recording=Recording(
-            session, ticker, config.record_dir, config.public(), config.recording_policy()
+            session,
+            ticker,
+            config.record_dir,
+            config.public(),
+            config.recording_policy(),
+            config.frame_spec() if config.anchors else None,
         ),
         links=links,
         hub=Hub(config.ws_queue),

@@ -49,6 +49,7 @@ log = logging.getLogger(__name__)
 
 REPORTS_EVERY_NS = 500_000_000
 DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve unless more are asked
+TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
 
 
 class IngestLike(Protocol):
@@ -169,10 +170,14 @@ class Session:
         self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
         self.truth: dict[int, tuple[float, float]] = {}
+        self._truth_track: dict[int, deque[tuple[int, float, float]]] = {}
         self.latest: Estimate | None = None
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
         self.subscribers: list[Callable[[Estimate, Scored | None], None]] = []
+        self.taps: list[Callable[[bytes, str], None]] = []
+        self.listeners: list[Callable[[Event], None]] = []  # decoded events, as recorded
+        self.epoch = 0  # bumped when the estimate's frame must jump (start, reset, method)
         self._reports: tuple[int, IngestReport | None] | None = None
         self.view = self.snapshot(0)
 
@@ -188,6 +193,9 @@ class Session:
         kept = decoded.frame_bytes if stream else data if decoded.valid_frames else b""
         if self.recorder is not None and kept:
             self.recorder.raw_frame(t_ns, link, kept)
+        if kept:
+            for tap in self.taps:  # e.g. --forward: what a vehicle sent, to other stations
+                tap(kept, link)
         self.counters.frames += 1
         self.counters.bytes += len(data)
         for ev in decoded.events:
@@ -197,6 +205,8 @@ class Session:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
         if self.recorder is not None:
             self.recorder.event(ev)
+        for fn in self.listeners:
+            fn(ev)
         if isinstance(ev, RangeReport):
             why = ev.problem()
             if why is not None:
@@ -215,6 +225,8 @@ class Session:
             self.counters.vehicles_seen += 1
         elif isinstance(ev, TruthSample):
             self.truth[ev.robot_id] = (ev.x_m, ev.y_m)
+            track = self._truth_track.setdefault(ev.robot_id, deque(maxlen=TRUTH_TRACK))
+            track.append((ev.t_ns, ev.x_m, ev.y_m))
             self.counters.truth_samples += 1
 
     def tick(
@@ -258,6 +270,8 @@ class Session:
             self.iterations_per_tick = ipt
         if self.recorder is not None:
             self.recorder.control(ev.t_ns, ev.action, self.control_config(cfg))
+        if ev.action in ("start", "reset") or cfg.method != self.engine.config.method:
+            self.epoch += 1
         self.engine.reconfigure(cfg)
         if ev.action in ("start", "reset"):
             self.engine.reset()
@@ -266,6 +280,7 @@ class Session:
         if ev.action == "start":
             self.counters = Counters()
             self.truth.clear()
+            self._truth_track.clear()
             self.kinds.clear()
         if self.views:
             self.view = self.snapshot(ev.t_ns)
@@ -283,14 +298,36 @@ class Session:
         return Control(t_ns, "start", self.control_config())
 
     # -- scoring and views ------------------------------------------------------------------
+    def truth_at(self, robot_id: int, t_ns: int) -> tuple[float, float]:
+        """A robot's truth at `t_ns`, interpolated between the samples around it (the
+        nearest end sample outside them): a held 1 Hz sample overstates a mover's error."""
+        track = self._truth_track.get(robot_id)
+        if not track:
+            return self.truth[robot_id]
+        before = after = None
+        for sample in track:
+            if sample[0] <= t_ns:
+                before = sample
+            elif after is None:
+                after = sample
+        if before is None or after is None:
+            end = before if before is not None else after
+            return (end[1], end[2]) if end is not None else self.truth[robot_id]
+        w = (t_ns - before[0]) / (after[0] - before[0])
+        return (before[1] + w * (after[1] - before[1]), before[2] + w * (after[2] - before[2]))
+
     def score(self, est: Estimate) -> Scored | None:
-        """ALE and aligned RMSE over the robots that have both an estimate and a truth."""
+        """ALE and aligned RMSE over the robots that have both an estimate and a truth; the
+        truth taken when the tick's newest range was received (the estimate's epoch),
+        interpolated between truth samples."""
         ids = [r for r in est.robot_ids if r in self.truth]
         if len(ids) < 3:
             return None
+        t_ref = est.newest_report_ns if est.newest_report_ns >= 0 else est.t_ns
         index = {r: k for k, r in enumerate(est.robot_ids)}
         e = est.position_m[[index[r] for r in ids]]
-        t = np.array([self.truth[r] for r in ids])
+        truth = {r: self.truth_at(r, t_ref) for r in ids}
+        t = np.array([truth[r] for r in ids])
         aligned = align_rigid(t, e)
         return Scored(
             t_ns=est.t_ns,
@@ -298,7 +335,7 @@ class Session:
             ale=ale(t, e),
             rmse_m=aligned_rmse(t, e),
             aligned_m={r: (float(x), float(y)) for r, (x, y) in zip(ids, aligned, strict=True)},
-            truth_m={r: self.truth[r] for r in ids},
+            truth_m=truth,
         )
 
     def report(self, now_ns: int) -> IngestReport | None:
