@@ -251,11 +251,14 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
     shown: dict[int, dict[int, tuple[float, float]]] = {}  # t_us -> robot -> (x, y)
     routed: Counter[int] = Counter()  # (tick t_us, robot) the downlink could reach
 
-    def watch(est: Estimate, score: object) -> None:  # after the Publisher, same thread
+    def watch(est: Estimate, score: object) -> None:  # after the downlink framed it
+        framed = service.autopilot.latest if service.autopilot is not None else None
+        if framed is None or framed.t_ns != est.t_ns:
+            return
         t_us = max(0, est.t_ns) // 1000
-        pos = {
+        pos = {  # what the downlink sends: the anchored frame's north, east
             int(r): (float(p[0]), float(p[1]))
-            for r, p in zip(est.robot_ids, est.position_m, strict=True)
+            for r, p in zip(framed.robot_ids, framed.ned_m, strict=True)
         }
         shown[t_us] = pos
         for r, (x, y) in pos.items():
