@@ -1,100 +1,621 @@
-// dcl-gcs live page: draws each tick from the WebSocket stream. No build step.
+// dcl-gcs operator console: the WebSocket stream draws the map and charts each tick; REST
+// polls (robots, health, session, replay) fill the table and panels. No build step.
 "use strict";
 const $ = (id) => document.getElementById(id);
+const API = "/api/v1";
+const MAX_POINTS = 1200;
+const TOKEN_KEY = "dcl-gcs-token";
+
+// -- state ----------------------------------------------------------------------------------
+const S = {
+  tick: null,            // latest TickMessage
+  robots: new Map(),     // id -> RobotView (REST)
+  selected: null,        // robot id
+  sort: { key: "id", dir: 1 },
+  trails: new Map(),     // id -> [[t_s, x, y], ...]
+  view: null,            // {cx, cy, scale} when the user panned/zoomed; null: fit
+  series: { ale: [], rmse: [], residual: [], tick: [], tickP99: [] },
+  prev: { up: new Map(), method: null, recPath: undefined, problems: new Set() },
+  replay: null,
+  dirty: false,
+  perf: { frames: [], renderMs: [] },
+};
+window.dclConsole = S; // for tests and the benchmark (frame times)
+
+function token() {
+  return sessionStorage.getItem(TOKEN_KEY) || new URLSearchParams(location.search).get("token");
+}
+function authHeaders() {
+  const t = token();
+  return t ? { Authorization: "Bearer " + t } : {};
+}
+async function api(path, opts = {}) {
+  const r = await fetch(API + path, { ...opts, headers: { ...authHeaders(), ...(opts.headers || {}) } });
+  let body = null;
+  try { body = await r.json(); } catch (e) { body = null; }
+  if (!r.ok) {
+    const msg = body && (body.detail || body.error || body.message);
+    const err = new Error(typeof msg === "string" ? msg : `HTTP ${r.status}`);
+    err.status = r.status;
+    throw err;
+  }
+  return body;
+}
+const fmt = (v, d) => (v === null || v === undefined || Number.isNaN(v) ? "–" : Number(v).toFixed(d));
+function stateOf(id) {
+  const r = S.robots.get(id), est = S.tick && S.tick.robots.find((e) => e.id === id);
+  const up = r ? r.up : est ? est.up : true;
+  if (!up && (r ? r.link : true)) return "down";
+  return (est && est.status) || (r && r.status) || "unknown";
+}
+function colourOf(state) {
+  const css = getComputedStyle(document.documentElement);
+  return css.getPropertyValue("--" + (state === "down" ? "down" : state)).trim() || "#1f77b4";
+}
+
+// -- events log -----------------------------------------------------------------------------
+function logEvent(text) {
+  const li = document.createElement("li");
+  const time = document.createElement("time");
+  time.textContent = new Date().toLocaleTimeString();
+  li.append(time, text);
+  const ol = $("events");
+  ol.prepend(li);
+  while (ol.children.length > 60) ol.lastChild.remove();
+}
+
+// -- map ------------------------------------------------------------------------------------
 const map = $("map"), mctx = map.getContext("2d");
-const chart = $("chart"), cctx = chart.getContext("2d");
-const history = [];
-const MAX_POINTS = 600;
-
-function fmt(v, d) { return v === null || v === undefined ? "–" : Number(v).toFixed(d); }
-
-function drawMap(msg) {
-  const useTruth = msg.aligned && msg.aligned.length > 0;
+function sizeCanvas(c) {
+  const dpr = window.devicePixelRatio || 1, w = c.clientWidth, h = c.clientHeight;
+  if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
+    c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+  }
+  const ctx = c.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  return [w, h, ctx];
+}
+function positions(msg) {
+  const useTruth = $("show-truth").checked && msg.aligned && msg.aligned.length > 0;
   const pos = new Map();
-  for (const r of (useTruth ? msg.aligned : msg.robots)) pos.set(r.id, [r.x_m, r.y_m]);
-  const info = new Map(msg.robots.map((r) => [r.id, r]));
-  const pts = [...pos.values()].concat(useTruth ? msg.truth.map((t) => [t.x_m, t.y_m]) : []);
-  mctx.clearRect(0, 0, map.width, map.height);
-  if (pts.length === 0) return;
+  for (const r of useTruth ? msg.aligned : msg.robots) pos.set(r.id, [r.x_m, r.y_m]);
+  return [pos, useTruth];
+}
+function fitView(pts, w, h) {
   let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
   for (const [x, y] of pts) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  if (!Number.isFinite(x0)) return { cx: 0, cy: 0, scale: 100 };
   const span = Math.max(x1 - x0, y1 - y0, 1e-6), pad = 30;
-  const s = (map.width - 2 * pad) / span;
-  const X = (x) => pad + (x - x0) * s, Y = (y) => map.height - pad - (y - y0) * s;
-  mctx.lineWidth = 1;
+  return { cx: (x0 + x1) / 2, cy: (y0 + y1) / 2, scale: (Math.min(w, h) - 2 * pad) / span };
+}
+let lastView = { cx: 0, cy: 0, scale: 100 };
+function niceStep(raw) {
+  const p = Math.pow(10, Math.floor(Math.log10(raw))), f = raw / p;
+  return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
+}
+function drawMap() {
+  const msg = S.tick;
+  const [w, h, ctx] = sizeCanvas(map);
+  ctx.clearRect(0, 0, w, h);
+  if (!msg) return;
+  const [pos, useTruth] = positions(msg);
+  const truth = useTruth && msg.truth ? msg.truth : [];
+  const v = S.view || fitView([...pos.values()].concat(truth.map((t) => [t.x_m, t.y_m])), w, h);
+  lastView = v;
+  const X = (x) => w / 2 + (x - v.cx) * v.scale, Y = (y) => h / 2 - (y - v.cy) * v.scale;
+  const info = new Map(msg.robots.map((r) => [r.id, r]));
   const isUav = (id) => (info.get(id) || {}).kind === "UAV";
-  for (const [a, b] of msg.edges) {
-    const pa = pos.get(a), pb = pos.get(b);
-    if (!pa || !pb) continue;
-    mctx.strokeStyle = isUav(a) || isUav(b) ? "rgba(214,39,40,0.12)" : "#c8c8c8";
-    mctx.beginPath(); mctx.moveTo(X(pa[0]), Y(pa[1])); mctx.lineTo(X(pb[0]), Y(pb[1])); mctx.stroke();
+  // edges (outliers from the graph view, dashed red)
+  if ($("show-edges").checked) {
+    ctx.lineWidth = 1;
+    for (const [a, b] of msg.edges) {
+      const pa = pos.get(a), pb = pos.get(b);
+      if (!pa || !pb) continue;
+      const out = S.outliers && S.outliers.has(a + ":" + b);
+      ctx.strokeStyle = out ? "#e03131" : isUav(a) || isUav(b) ? "rgba(214,39,40,0.10)" : "#d0d0d0";
+      ctx.setLineDash(out ? [4, 3] : []);
+      ctx.lineWidth = out ? 2 : 1;
+      ctx.beginPath(); ctx.moveTo(X(pa[0]), Y(pa[1])); ctx.lineTo(X(pb[0]), Y(pb[1])); ctx.stroke();
+    }
+    ctx.setLineDash([]); ctx.lineWidth = 1;
   }
-  if (useTruth) {
-    mctx.strokeStyle = "#555";
-    for (const t of msg.truth) { mctx.beginPath(); mctx.arc(X(t.x_m), Y(t.y_m), 6, 0, 2 * Math.PI); mctx.stroke(); }
+  // trails
+  const trailS = Number($("trail-s").value);
+  if (trailS > 0) {
+    ctx.strokeStyle = "rgba(31,119,180,0.45)";
+    const span = spanOf(pos);
+    for (const [id, tr] of S.trails) {
+      if (tr.length < 2 || !pos.has(id) || !moving(tr, (info.get(id) || {}).std_m, span)) continue;
+      ctx.beginPath();
+      tr.forEach(([, x, y], k) => (k ? ctx.lineTo(X(x), Y(y)) : ctx.moveTo(X(x), Y(y))));
+      ctx.stroke();
+    }
   }
+  for (const t of truth) { ctx.strokeStyle = "#555"; ctx.beginPath(); ctx.arc(X(t.x_m), Y(t.y_m), 6, 0, 2 * Math.PI); ctx.stroke(); }
+  // robots, 2-sigma circles (std_m is sqrt of the covariance trace: std_m/sqrt(2) per axis)
+  const showEll = $("show-ellipses").checked;
   for (const [id, [x, y]] of pos) {
     const r = info.get(id) || { kind: "UGV", up: true };
-    mctx.fillStyle = !r.up ? "#bbb" : r.kind === "UAV" ? "#d62728" : "#1f77b4";
-    mctx.beginPath();
-    if (r.kind === "UAV") { mctx.moveTo(X(x), Y(y) - 9); mctx.lineTo(X(x) - 8, Y(y) + 6); mctx.lineTo(X(x) + 8, Y(y) + 6); mctx.closePath(); }
-    else mctx.arc(X(x), Y(y), 4.5, 0, 2 * Math.PI);
-    mctx.fill();
-    mctx.fillStyle = "#666"; mctx.font = "10px sans-serif"; mctx.fillText(String(id), X(x) + 6, Y(y) - 6);
+    const st = stateOf(id), col = colourOf(st);
+    if (showEll && r.std_m) {
+      const rad = (2 * r.std_m / Math.SQRT2) * v.scale;
+      if (rad > 1 && rad < 4 * Math.max(w, h)) {
+        ctx.strokeStyle = col; ctx.globalAlpha = 0.5;
+        ctx.beginPath(); ctx.arc(X(x), Y(y), rad, 0, 2 * Math.PI); ctx.stroke(); ctx.globalAlpha = 1;
+      }
+    }
+    ctx.fillStyle = col;
+    ctx.beginPath();
+    if (r.kind === "UAV") { ctx.moveTo(X(x), Y(y) - 9); ctx.lineTo(X(x) - 8, Y(y) + 6); ctx.lineTo(X(x) + 8, Y(y) + 6); ctx.closePath(); }
+    else ctx.arc(X(x), Y(y), 4.5, 0, 2 * Math.PI);
+    ctx.fill();
+    if (r.kind === "UAV") { ctx.strokeStyle = "#7a0c0c"; ctx.stroke(); }
+    ctx.fillStyle = "#555"; ctx.font = "10px sans-serif"; ctx.fillText(String(id), X(x) + 6, Y(y) - 6);
   }
+  if (S.selected !== null && pos.has(S.selected)) {
+    const [x, y] = pos.get(S.selected);
+    ctx.strokeStyle = "#1c7ed6"; ctx.lineWidth = 3;
+    ctx.beginPath(); ctx.arc(X(x), Y(y), 12, 0, 2 * Math.PI); ctx.stroke(); ctx.lineWidth = 1;
+  }
+  // the frame's axes at its origin, and a metre scale bar
+  const ox = X(0), oy = Y(0);
+  ctx.strokeStyle = "#999"; ctx.fillStyle = "#999"; ctx.font = "10px sans-serif";
+  ctx.beginPath(); ctx.moveTo(ox, oy); ctx.lineTo(ox + 30, oy); ctx.moveTo(ox, oy); ctx.lineTo(ox, oy - 30); ctx.stroke();
+  ctx.fillText("x", ox + 32, oy + 3); ctx.fillText("y", ox - 3, oy - 33);
+  const step = niceStep(100 / v.scale), px = step * v.scale;
+  ctx.strokeStyle = "#222"; ctx.fillStyle = "#222"; ctx.lineWidth = 2;
+  ctx.beginPath(); ctx.moveTo(12, h - 14); ctx.lineTo(12 + px, h - 14); ctx.moveTo(12, h - 18); ctx.lineTo(12, h - 10);
+  ctx.moveTo(12 + px, h - 18); ctx.lineTo(12 + px, h - 10); ctx.stroke(); ctx.lineWidth = 1;
+  const label = step >= 1 ? `${step} m` : `${+(step * 100).toPrecision(3)} cm`;
+  ctx.fillText(label, 16 + px, h - 10);
   map.dataset.robots = String(pos.size);
-  $("map-title").textContent = useTruth ? "Estimates aligned to truth (rings)" : "Estimated positions (swarm frame)";
+  map.dataset.selected = S.selected === null ? "" : String(S.selected);
+  map.dataset.scaleBarM = String(step);
+  $("map-title").textContent = useTruth ? "Estimates aligned to truth (rings: truth)" : "Estimated positions (swarm frame)";
+}
+function robotAt(px, py) {
+  if (!S.tick) return null;
+  const [pos] = positions(S.tick), v = lastView, w = map.clientWidth, h = map.clientHeight;
+  let best = null, bestD = 12;
+  for (const [id, [x, y]] of pos) {
+    const d = Math.hypot(w / 2 + (x - v.cx) * v.scale - px, h / 2 - (y - v.cy) * v.scale - py);
+    if (d < bestD) { best = id; bestD = d; }
+  }
+  return best;
+}
+let drag = null;
+map.addEventListener("mousedown", (e) => { drag = { x: e.offsetX, y: e.offsetY, moved: false, v: { ...lastView } }; });
+window.addEventListener("mouseup", (e) => {
+  if (drag && !drag.moved && e.target === map) select(robotAt(e.offsetX, e.offsetY), true);
+  drag = null;
+});
+map.addEventListener("mousemove", (e) => {
+  if (!drag) return;
+  const dx = e.offsetX - drag.x, dy = e.offsetY - drag.y;
+  if (Math.abs(dx) + Math.abs(dy) > 3) drag.moved = true;
+  if (drag.moved) { S.view = { ...drag.v, cx: drag.v.cx - dx / drag.v.scale, cy: drag.v.cy + dy / drag.v.scale }; schedule(); }
+});
+map.addEventListener("wheel", (e) => {
+  e.preventDefault();
+  zoomAt(e.offsetX, e.offsetY, Math.exp(-e.deltaY * 0.0015));
+}, { passive: false });
+function zoomAt(px, py, f) {
+  const v = { ...lastView }, w = map.clientWidth, h = map.clientHeight;
+  const wx = v.cx + (px - w / 2) / v.scale, wy = v.cy - (py - h / 2) / v.scale;
+  const scale = v.scale * f;
+  S.view = { scale, cx: wx - (px - w / 2) / scale, cy: wy + (py - h / 2) / scale };
+  schedule();
+}
+map.addEventListener("dblclick", () => { S.view = null; schedule(); });
+map.addEventListener("keydown", (e) => {
+  const v = { ...lastView }, k = 40 / v.scale, w = map.clientWidth, h = map.clientHeight;
+  const moves = { ArrowLeft: [-k, 0], ArrowRight: [k, 0], ArrowUp: [0, k], ArrowDown: [0, -k] };
+  if (moves[e.key]) { S.view = { ...v, cx: v.cx + moves[e.key][0], cy: v.cy + moves[e.key][1] }; }
+  else if (e.key === "+" || e.key === "=") zoomAt(w / 2, h / 2, 1.25);
+  else if (e.key === "-") zoomAt(w / 2, h / 2, 0.8);
+  else if (e.key === "0") S.view = null;
+  else return;
+  e.preventDefault(); schedule();
+});
+$("map-fit").addEventListener("click", () => { S.view = null; schedule(); });
+for (const id of ["show-edges", "show-ellipses", "show-truth", "trail-s"]) $(id).addEventListener("change", schedule);
+
+function spanOf(pos) {
+  let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
+  for (const [x, y] of pos.values()) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  return Number.isFinite(x0) ? Math.max(x1 - x0, y1 - y0, 1e-6) : 1;
+}
+// A robot moves when its trail spans more than 3 of its std (or 1% of the swarm): only those draw one.
+function moving(tr, std, span) {
+  let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
+  for (const [, x, y] of tr) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), 0.01 * span);
 }
 
-function drawChart() {
-  cctx.clearRect(0, 0, chart.width, chart.height);
-  chart.dataset.points = String(history.length);
-  if (history.length < 2) return;
-  const pad = 36, w = chart.width - pad - 10, h = chart.height - 2 * 20;
-  const ymax = Math.max(...history.map((p) => p[1]), 1e-9);
-  const t0 = history[0][0], t1 = history[history.length - 1][0];
-  cctx.strokeStyle = "#999"; cctx.strokeRect(pad, 20, w, h);
-  cctx.fillStyle = "#555"; cctx.font = "10px sans-serif";
-  cctx.fillText(ymax.toFixed(1), 2, 26); cctx.fillText("0", 20, 20 + h);
-  cctx.fillText(((t1 - t0) / 1e9).toFixed(0) + " s", pad + w - 30, 20 + h + 14);
-  cctx.strokeStyle = "#2ca02c"; cctx.lineWidth = 2; cctx.beginPath();
-  history.forEach(([t, v], k) => {
-    const px = pad + ((t - t0) / Math.max(t1 - t0, 1)) * w, py = 20 + h - (v / ymax) * h;
-    if (k === 0) cctx.moveTo(px, py); else cctx.lineTo(px, py);
+// -- vehicle table --------------------------------------------------------------------------
+function degrees() {
+  const d = new Map();
+  if (S.tick) for (const [a, b] of S.tick.edges) { d.set(a, (d.get(a) || 0) + 1); d.set(b, (d.get(b) || 0) + 1); }
+  return d;
+}
+function rows() {
+  const est = new Map(S.tick ? S.tick.robots.map((r) => [r.id, r]) : []);
+  const ids = new Set([...S.robots.keys(), ...est.keys()]);
+  const deg = degrees();
+  return [...ids].map((id) => {
+    const r = S.robots.get(id) || {}, e = est.get(id) || {}, l = r.link || {};
+    const signing = !r.link ? "–" : l.signing_rejected ? `rej ${l.signing_rejected}` : l.signing_accepted ? "yes" : "no";
+    return {
+      id, kind: r.kind || e.kind || "UGV", state: stateOf(id), x: e.x_m, y: e.y_m,
+      std: e.std_m ?? r.std_m, degree: deg.get(id) || 0, packets: l.packets, loss: l.loss_pct,
+      rate: l.rate_hz, seen: r.last_seen_s, signing,
+    };
   });
-  cctx.stroke();
 }
+function renderTable() {
+  const { key, dir } = S.sort;
+  const data = rows().sort((a, b) => {
+    const va = a[key], vb = b[key];
+    if (va === vb) return a.id - b.id;
+    if (va === undefined || va === null) return 1;
+    if (vb === undefined || vb === null) return -1;
+    return (va < vb ? -1 : 1) * dir;
+  });
+  const tb = $("vehicles").tBodies[0];
+  const html = data.map((r) =>
+    `<tr data-id="${r.id}" tabindex="0"${r.id === S.selected ? ' class="selected" aria-selected="true"' : ""}>` +
+    `<td>${r.id}</td><td>${r.kind}</td><td class="st ${r.state}">${r.state}</td>` +
+    `<td>${fmt(r.x, 2)}</td><td>${fmt(r.y, 2)}</td><td>${fmt(r.std, 3)}</td><td>${r.degree}</td>` +
+    `<td>${r.packets ?? "–"}</td><td>${fmt(r.loss, 1)}</td><td>${fmt(r.rate, 1)}</td>` +
+    `<td>${fmt(r.seen, 1)}</td><td>${r.signing}</td></tr>`).join("");
+  const focused = document.activeElement && document.activeElement.closest && document.activeElement.closest("#vehicles tbody tr");
+  const focusId = focused ? focused.dataset.id : null;
+  tb.innerHTML = html;
+  if (focusId !== null) { const row = tb.querySelector(`tr[data-id="${focusId}"]`); if (row) row.focus(); }
+  $("table-note").textContent = `${data.length} robots, ${data.filter((r) => r.state === "down").length} down`;
+  for (const th of $("vehicles").tHead.rows[0].cells) {
+    th.setAttribute("aria-sort", th.dataset.key === key ? (dir > 0 ? "ascending" : "descending") : "none");
+  }
+}
+for (const th of $("vehicles").tHead.rows[0].cells) {
+  th.querySelector("button").addEventListener("click", () => {
+    const k = th.dataset.key;
+    S.sort = { key: k, dir: S.sort.key === k ? -S.sort.dir : 1 };
+    renderTable();
+  });
+}
+function select(id, fromMap) {
+  S.selected = id === S.selected && !fromMap ? null : id;
+  renderTable();
+  if (fromMap && id !== null) {
+    const row = $("vehicles").querySelector(`tr[data-id="${id}"]`);
+    if (row) row.scrollIntoView({ block: "nearest" });
+  }
+  schedule();
+}
+$("vehicles").tBodies[0].addEventListener("click", (e) => {
+  const tr = e.target.closest("tr");
+  if (tr) select(Number(tr.dataset.id), false);
+});
+$("vehicles").tBodies[0].addEventListener("keydown", (e) => {
+  const tr = e.target.closest("tr");
+  if (!tr) return;
+  if (e.key === "Enter" || e.key === " ") { e.preventDefault(); select(Number(tr.dataset.id), false); }
+  else if (e.key === "ArrowDown" && tr.nextElementSibling) { e.preventDefault(); tr.nextElementSibling.focus(); }
+  else if (e.key === "ArrowUp" && tr.previousElementSibling) { e.preventDefault(); tr.previousElementSibling.focus(); }
+});
 
+// -- charts ---------------------------------------------------------------------------------
+function push(series, t, v) {
+  if (v === null || v === undefined || !Number.isFinite(v)) return;
+  series.push([t, v]);
+  if (series.length > MAX_POINTS) series.splice(0, series.length - MAX_POINTS);
+}
+function clock(t_s) {
+  const d = new Date(t_s * 1000);
+  return d.toISOString().slice(11, 19);
+}
+function drawChart(id, lines, unit) {
+  const c = $(id), [w, h, ctx] = sizeCanvas(c);
+  ctx.clearRect(0, 0, w, h);
+  const main = lines[0].data;
+  c.dataset.points = String(main.length);
+  ctx.font = "10px sans-serif"; ctx.fillStyle = "#666";
+  if (main.length < 2) { ctx.fillText("no data yet", 10, h / 2); return; }
+  const all = lines.flatMap((l) => l.data);
+  const log = $("log-scale").checked && all.every(([, v]) => v > 0);
+  const f = log ? Math.log10 : (v) => v;
+  let lo = Math.min(...all.map(([, v]) => f(v))), hi = Math.max(...all.map(([, v]) => f(v)));
+  if (!log) lo = Math.min(lo, 0);
+  if (hi - lo < 1e-12) { hi += log ? 0.5 : Math.abs(hi) * 0.1 + 1e-9; lo -= log ? 0.5 : 0; }
+  const t0 = Math.min(...all.map(([t]) => t)), t1 = Math.max(...all.map(([t]) => t));
+  const L = 44, R = 8, T = 6, B = 18, pw = w - L - R, ph = h - T - B;
+  const px = (t) => L + ((t - t0) / Math.max(t1 - t0, 1e-9)) * pw, py = (v) => T + ph - ((f(v) - lo) / (hi - lo)) * ph;
+  ctx.strokeStyle = "#ccc"; ctx.strokeRect(L, T, pw, ph);
+  // y ticks
+  const ticks = [];
+  if (log) { for (let e = Math.ceil(lo); e <= Math.floor(hi); e++) ticks.push(Math.pow(10, e)); if (ticks.length < 2) ticks.push(Math.pow(10, lo), Math.pow(10, hi)); }
+  else { const st = niceStep((hi - lo) / 4); for (let v = Math.ceil(lo / st) * st; v <= hi + 1e-12; v += st) ticks.push(v); }
+  ctx.textAlign = "right";
+  for (const v of ticks) {
+    const y = py(v);
+    if (y < T - 1 || y > T + ph + 1) continue;
+    ctx.strokeStyle = "#f0f0f0"; ctx.beginPath(); ctx.moveTo(L, y); ctx.lineTo(L + pw, y); ctx.stroke();
+    ctx.fillText(Number(v.toPrecision(3)).toString(), L - 3, y + 3);
+  }
+  // time ticks: clock times (UTC) of the data
+  ctx.textAlign = "center";
+  const span = t1 - t0, tst = niceStep(Math.max(span / 4, 1));
+  for (let t = Math.ceil(t0 / tst) * tst; t <= t1; t += tst) ctx.fillText(clock(t), px(t), h - 5);
+  ctx.textAlign = "left";
+  ctx.fillText(unit + (log ? " (log)" : ""), L + 3, T + 10);
+  for (const { data, colour, dash } of lines) {
+    if (data.length < 2) continue;
+    ctx.strokeStyle = colour; ctx.lineWidth = 1.5; ctx.setLineDash(dash || []);
+    ctx.beginPath();
+    data.forEach(([t, v], k) => (k ? ctx.lineTo(px(t), py(v)) : ctx.moveTo(px(t), py(v))));
+    ctx.stroke();
+  }
+  ctx.setLineDash([]); ctx.lineWidth = 1;
+}
+function drawCharts() {
+  const s = S.series;
+  drawChart("chart-ale", [{ data: s.ale, colour: "#2ca02c" }], "m");
+  drawChart("chart-rmse", [{ data: s.rmse, colour: "#1f77b4" }], "m");
+  drawChart("chart-residual", [{ data: s.residual, colour: "#9467bd" }], "m");
+  drawChart("chart-tick", [{ data: s.tick, colour: "#ff7f0e" }, { data: s.tickP99, colour: "#d62728", dash: [4, 3] }], "ms");
+}
+$("log-scale").addEventListener("change", schedule);
+
+// -- drawing, coalesced to animation frames -------------------------------------------------
+let lastFrame = null;
+function schedule() {
+  if (S.dirty) return;
+  S.dirty = true;
+  requestAnimationFrame((ts) => {
+    S.dirty = false;
+    const t0 = performance.now();
+    drawMap();
+    drawCharts();
+    const ms = performance.now() - t0;
+    S.perf.renderMs.push(ms);
+    if (lastFrame !== null) S.perf.frames.push(ts - lastFrame);
+    lastFrame = ts;
+    if (S.perf.renderMs.length > 2000) { S.perf.renderMs.splice(0, 1000); S.perf.frames.splice(0, 1000); }
+  });
+}
+window.addEventListener("resize", schedule);
+
+// -- stream ---------------------------------------------------------------------------------
 function onTick(msg) {
+  if (S.prev.method !== null && S.prev.method !== msg.method) logEvent(`method changed: ${S.prev.method} → ${msg.method}`);
+  S.prev.method = msg.method;
+  if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); logEvent(`ticks restarted at ${msg.tick}`); }
+  S.tick = msg;
   $("method").textContent = msg.method;
   $("tick").textContent = msg.tick;
   $("robot-count").textContent = msg.robots.length;
   $("down-count").textContent = msg.robots.filter((r) => !r.up).length;
   $("ale").textContent = fmt(msg.ale, 2);
   $("rmse").textContent = fmt(msg.rmse_m, 3);
-  if (msg.ale !== null && msg.ale !== undefined) {
-    history.push([msg.t_ns, msg.ale]);
-    if (history.length > MAX_POINTS) history.shift();
-    $("chart-note").textContent = "ALE (sum over ordered pairs, m) from the source's ground truth.";
+  $("residual").textContent = fmt(msg.residual_m, 4);
+  const t = msg.t_ns / 1e9;
+  const last = S.series.residual.length ? S.series.residual[S.series.residual.length - 1][0] : -Infinity;
+  if (t < last) for (const k of Object.keys(S.series)) S.series[k].length = 0; // a seek back
+  push(S.series.ale, t, msg.ale);
+  push(S.series.rmse, t, msg.rmse_m);
+  push(S.series.residual, t, msg.residual_m);
+  if (msg.ale !== null && msg.ale !== undefined) $("chart-note").textContent = "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.";
+  const trailS = Number($("trail-s").value);
+  if (trailS > 0) {
+    const [pos] = positions(msg);
+    const span = spanOf(pos);
+    for (const [id, [x, y]] of pos) {
+      let tr = S.trails.get(id) || [];
+      const last = tr[tr.length - 1];
+      if (last && Math.hypot(x - last[1], y - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
+      tr.push([t, x, y]);
+      while (tr.length && tr[0][0] < t - trailS) tr.shift();
+      S.trails.set(id, tr);
+    }
   }
-  drawMap(msg);
-  drawChart();
+  schedule();
 }
-
+let ws = null;
 function connect() {
   const proto = location.protocol === "https:" ? "wss" : "ws";
-  const q = new URLSearchParams(location.search).get("token");
-  const ws = new WebSocket(`${proto}://${location.host}/api/v1/stream${q ? "?token=" + encodeURIComponent(q) : ""}`);
+  const t = token();
+  ws = new WebSocket(`${proto}://${location.host}${API}/stream${t ? "?token=" + encodeURIComponent(t) : ""}`);
   ws.onopen = () => { $("conn").textContent = "live"; $("conn").className = "ok"; };
   ws.onmessage = (ev) => onTick(JSON.parse(ev.data));
   ws.onclose = () => { $("conn").textContent = "reconnecting…"; $("conn").className = "bad"; setTimeout(connect, 1000); };
 }
-// Start the chart from the service's recent history, then follow the stream.
-fetch("/api/v1/metrics/history" + location.search)
+
+// -- polls: robots, health, session, graph, replay ------------------------------------------
+let readError = null;
+async function pollRobots() {
+  const list = await api("/robots");
+  const now = new Map(list.map((r) => [r.id, r]));
+  for (const r of list) {
+    const was = S.prev.up.get(r.id);
+    if (r.link && was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
+    if (r.link) S.prev.up.set(r.id, r.up);
+  }
+  S.robots = now;
+  renderTable();
+  renderLinks(list);
+  schedule();
+}
+function renderLinks(list) {
+  const links = new Map();
+  for (const r of list) {
+    if (!r.link) continue;
+    for (const [name, s] of Object.entries(r.link.links || {})) {
+      const l = links.get(name) || { vehicles: 0, up: 0, packets: 0, lost: 0, rate: 0 };
+      l.vehicles++; if (r.up) l.up++;
+      l.packets += s.packets; l.lost += s.lost; l.rate += r.link.rate_hz;
+      links.set(name, l);
+    }
+  }
+  $("links").tBodies[0].innerHTML = [...links].map(([name, l]) => {
+    const loss = l.packets + l.lost ? (100 * l.lost) / (l.packets + l.lost) : 0;
+    return `<tr><td>${name}</td><td class="st ${l.up ? "localized" : "down"}">${l.up ? "up" : "down"}</td>` +
+      `<td>${l.up}/${l.vehicles}</td><td>${l.packets}</td><td>${l.lost}</td><td>${loss.toFixed(1)}</td><td>${l.rate.toFixed(1)}</td></tr>`;
+  }).join("") || '<tr><td colspan="7">no vehicle heard yet</td></tr>';
+}
+async function pollHealth() {
+  const [h, m] = await Promise.all([api("/health"), api("/metrics")]);
+  const tk = h.ticking;
+  $("health-line").textContent = `${h.status}; up ${h.uptime_s.toFixed(0)} s; ${h.ticks} ticks; ` +
+    `tick p50 ${fmt(tk.p50_s && tk.p50_s * 1e3, 1)} ms, p99 ${fmt(tk.p99_s && tk.p99_s * 1e3, 1)} ms of ${fmt(tk.budget_s * 1e3, 0)} ms; ` +
+    `${tk.late_ticks} late, ${tk.overrun_ticks} cut short, ${tk.skipped_ticks} skipped; ${m.edges} edges; WebSocket ${m.websocket.clients} clients, ${m.websocket.dropped} dropped`;
+  const rej = Object.entries(m.rejected).filter(([, n]) => n > 0);
+  $("rejects").textContent = rej.length ? "rejected: " + rej.map(([k, n]) => `${k} ${n}`).join(", ") : "nothing rejected";
+  const t = Date.now() / 1e3;
+  if (tk.last_s !== null) push(S.series.tick, S.tick ? S.tick.t_ns / 1e9 : t, tk.last_s * 1e3);
+  if (tk.p99_s !== null) push(S.series.tickP99, S.tick ? S.tick.t_ns / 1e9 : t, tk.p99_s * 1e3);
+  const kind = (p) => p.split(":")[0].replace(/[\d.]+/g, "#"); // one event per kind of problem
+  const kinds = new Set(h.problems.map(kind));
+  for (const p of h.problems) if (!S.prev.problems.has(kind(p))) logEvent("problem: " + p);
+  for (const k of S.prev.problems) if (!kinds.has(k)) logEvent("cleared: " + k.replace(/#/g, "N"));
+  S.prev.problems = kinds;
+  showBanner(h.problems);
+  showRecording(h.recording);
+}
+function showBanner(problems) {
+  const b = $("banner");
+  const items = [...problems];
+  if (readError) items.unshift(readError);
+  if ($("conn").className !== "ok" && S.tick) items.unshift("stream disconnected: reconnecting");
+  b.hidden = items.length === 0;
+  b.className = "banner" + (readError ? " bad" : "");
+  b.innerHTML = "<ul>" + items.map((p) => `<li>${p.replace(/</g, "&lt;")}</li>`).join("") + "</ul>";
+}
+function showRecording(rec) {
+  const path = rec.active ? rec.path : null;
+  if (S.prev.recPath !== undefined && S.prev.recPath !== path) {
+    logEvent(path ? (S.prev.recPath ? `recording rotated: ${path}` : `recording started: ${path}`) : `recording stopped: ${S.prev.recPath}`);
+  }
+  S.prev.recPath = path;
+  $("rec-file").textContent = rec.path ? (rec.active ? rec.path : `${rec.path} (stopped)`) : "none";
+  $("rec-file").dataset.active = String(rec.active);
+  $("rec-size").textContent = rec.path ? `${(rec.bytes / 1e6).toFixed(2)} MB, ${rec.messages} messages${rec.parts > 1 ? `, ${rec.parts} parts` : ""}` : "";
+  $("rec-badge").textContent = rec.active ? "● recording" : rec.ok ? "not recording" : "recording failed";
+  $("rec-badge").className = rec.active ? "on" : "muted";
+}
+let methodsFilled = false;
+async function pollSession() {
+  const s = await api("/session");
+  if (!methodsFilled) {
+    await fillMethods(s.engine.method);
+    $("cfg-alpha").value = s.engine.solver.alpha;
+    $("cfg-beta").value = s.engine.solver.beta;
+    $("cfg-ipt").value = s.iterations_per_tick;
+    methodsFilled = true;
+  }
+  showRecording(s.recording);
+}
+async function fillMethods(current) {
+  let names = [current];
+  try {
+    const doc = await (await fetch("/openapi.json", { headers: authHeaders() })).json();
+    const m = doc.components.schemas.ConfigChange.properties.method;
+    const e = (m.anyOf || [m]).find((x) => x.enum);
+    if (e) names = e.enum;
+  } catch (e) { /* keep the current method only */ }
+  $("cfg-method").innerHTML = names.map((n) => `<option${n === current ? " selected" : ""}>${n}</option>`).join("");
+}
+async function pollGraph() {
+  const g = await api("/graph");
+  S.outliers = new Set(g.edges.filter((e) => e.outlier).map((e) => e.a + ":" + e.b));
+}
+async function guarded(fn) {
+  try { await fn(); readError = null; }
+  catch (e) { readError = e.status === 401 ? "reads need the API token: enter it under Control" : `API: ${e.message}`; showBanner([]); }
+}
+function every(ms, fn) { guarded(fn); setInterval(() => guarded(fn), ms); }
+
+// -- control --------------------------------------------------------------------------------
+function showToken() {
+  const t = sessionStorage.getItem(TOKEN_KEY);
+  $("controls").disabled = !t;
+  $("control-reason").textContent = t ? "Token set for this tab: changes are sent with it." : "Enter the API token to change the engine: changes need it (kept for this browser tab only).";
+  $("control-reason").className = "reason" + (t ? " ok" : "");
+}
+$("token-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const v = $("token").value.trim();
+  if (v) sessionStorage.setItem(TOKEN_KEY, v);
+  $("token").value = "";
+  showToken();
+  if (ws) ws.close(); // reconnect with it (when reads are protected)
+});
+$("token-forget").addEventListener("click", () => { sessionStorage.removeItem(TOKEN_KEY); showToken(); });
+async function write(path, body, what) {
+  const out = $("control-result");
+  try {
+    const r = await api(path, { method: body ? "PUT" : "POST", headers: { "Content-Type": "application/json" }, body: body ? JSON.stringify(body) : undefined });
+    out.textContent = `${what}: done`;
+    out.className = "reason ok";
+    return r;
+  } catch (e) {
+    out.textContent = `${what} refused: ${e.message}${e.status === 401 ? " (wrong token?)" : ""}`;
+    out.className = "reason";
+    return null;
+  }
+}
+$("config-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const body = { method: $("cfg-method").value };
+  for (const [id, key, conv] of [["cfg-alpha", "alpha", Number], ["cfg-beta", "beta", Number], ["cfg-ipt", "iterations_per_tick", (v) => Math.round(Number(v))]]) {
+    if ($(id).value !== "") body[key] = conv($(id).value);
+  }
+  const r = await write("/engine/config", body, "change " + body.method);
+  if (r) logEvent(`configured: ${r.engine.method}, α ${r.engine.solver.alpha}, β ${r.engine.solver.beta}, ${r.iterations_per_tick} it/tick`);
+});
+$("engine-reset").addEventListener("click", async () => { if (await write("/engine/reset", null, "reset")) logEvent("engine reset"); });
+$("rec-start").addEventListener("click", async () => { const r = await write("/recording/start", null, "start recording"); if (r) showRecording(r); });
+$("rec-stop").addEventListener("click", async () => { const r = await write("/recording/stop", null, "stop recording"); if (r) showRecording(r); });
+
+// -- replay (only when served by `replay --serve`) ------------------------------------------
+let seeking = false;
+function showReplay(r) {
+  S.replay = r;
+  $("replay").hidden = false;
+  $("replay-play").textContent = r.playing ? "Pause" : "Play";
+  $("replay-play").setAttribute("aria-pressed", String(!r.playing));
+  const len = r.length_s, at = r.position_s;
+  $("replay-seek").max = String(len);
+  if (!seeking) $("replay-seek").value = String(at);
+  $("replay-time").textContent = at.toFixed(1);
+  $("replay-length").textContent = len.toFixed(1);
+  $("replay-run").textContent = r.method + (r.runs > 1 ? ` (${r.run} of ${r.runs})` : "");
+  $("replay-state").textContent = r.finished ? "finished" : r.seeking ? "seeking…" : r.playing ? "playing" : "paused";
+  if (document.activeElement !== $("replay-speed")) $("replay-speed").value = String(r.speed);
+}
+async function pollReplay() {
+  try { showReplay(await api("/replay")); }
+  catch (e) { if (e.status === 404) return "none"; throw e; }
+  return "ok";
+}
+async function replayCmd(body) {
+  try { showReplay(await api("/replay", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) })); }
+  catch (e) { $("replay-state").textContent = "refused: " + e.message; }
+}
+$("replay-play").addEventListener("click", () => replayCmd({ action: S.replay && S.replay.playing ? "pause" : "play" }));
+$("replay-speed").addEventListener("change", () => replayCmd({ action: "speed", speed: Number($("replay-speed").value) }));
+$("replay-seek").addEventListener("input", () => { seeking = true; $("replay-time").textContent = Number($("replay-seek").value).toFixed(1); });
+$("replay-seek").addEventListener("change", async () => { await replayCmd({ action: "seek", position_s: Number($("replay-seek").value) }); seeking = false; });
+
+// -- start ----------------------------------------------------------------------------------
+showToken();
+fetch(API + "/metrics/history", { headers: authHeaders() })
   .then((r) => (r.ok ? r.json() : []))
-  .then((points) => {
-    if (history.length === 0) for (const p of points.slice(-MAX_POINTS)) history.push([p.t_ns, p.ale]);
-    drawChart();
-  })
+  .then((points) => { if (S.series.ale.length === 0) for (const p of points.slice(-MAX_POINTS)) push(S.series.ale, p.t_ns / 1e9, p.ale); schedule(); })
   .catch(() => {})
   .finally(connect);
+every(1000, pollRobots);
+every(1000, pollHealth);
+every(3000, pollSession);
+every(2000, pollGraph);
+pollReplay().then((r) => { if (r === "ok") setInterval(() => guarded(pollReplay), 500); }).catch(() => {});
