@@ -2,7 +2,8 @@
 
 Every method returns a frozen view of `api.views`, so no service type crosses into the API
 and no pydantic model leaves it. Control calls raise a `DclError` child (a 400) for a value
-the engine refuses.
+the engine refuses. `replay()` is None unless the service is a served replay
+(`dcl-gcs replay --serve`); `replay_command` then steers it.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from api.views import (
     MetricsView,
     Ready,
     RecordingStatus,
+    ReplayCommand,
+    ReplayStatus,
     RobotView,
     SessionInfoView,
 )
@@ -36,3 +39,5 @@ class Backend(Protocol):
     def reset(self) -> SessionInfoView: ...
     def start_recording(self) -> RecordingStatus: ...
     def stop_recording(self) -> RecordingStatus: ...
+    def replay(self) -> ReplayStatus | None: ...
+    def replay_command(self, command: ReplayCommand) -> ReplayStatus: ...

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-from api.views import HealthStatus, Kind, RobotStatus
+from api.views import HealthStatus, Kind, ReplayAction, RobotStatus
 from dcl_gcs.methods import METHODS
 
 if TYPE_CHECKING:
@@ -255,3 +255,25 @@ class ConfigChange(Strict):
     ) = None
     radius_m: float | None = Field(default=None, gt=0, le=1e5)
     edge_ttl_s: float | None = Field(default=None, gt=0, le=3600)
+
+
+class ReplayStatus(BaseModel):
+    playing: bool
+    speed: float
+    position_s: float
+    length_s: float
+    seeking: bool
+    finished: bool
+    method: str
+    run: int
+    runs: int
+    source: str
+
+
+class ReplayCommand(Strict):
+    """play, pause, speed (with `speed`, times real time) or seek (with `position_s`, s
+    since the recording's first tick)."""
+
+    action: ReplayAction
+    speed: float | None = Field(default=None, gt=0, le=1000)
+    position_s: float | None = Field(default=None, ge=0, le=1e7)

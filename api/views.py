@@ -341,3 +341,38 @@ class SessionInfoView:
     links: tuple[str, ...]
     recording: RecordingStatus
     version: str
+
+
+ReplayAction = Literal["play", "pause", "speed", "seek"]
+
+
+@dataclass(frozen=True)
+class ReplayStatus:
+    """A replay served by `dcl-gcs replay --serve`: its pace and where it is.
+
+    position_s / length_s: seconds of recorded time since the recording's first tick;
+    seeking: running as fast as it can to a requested time; finished: every event was fed
+    (it waits there: seek back to watch again); method: of this run; run / runs: this run's
+    number with `--methods`; source: the recording's file name.
+    """
+
+    playing: bool
+    speed: float
+    position_s: float
+    length_s: float
+    seeking: bool
+    finished: bool
+    method: str
+    run: int = 1
+    runs: int = 1
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class ReplayCommand:
+    """What a client asked of a served replay (`POST /api/v1/replay`): play, pause, a new
+    speed (`speed`, times real time) or a seek (`position_s`, as ReplayStatus)."""
+
+    action: ReplayAction
+    speed: float | None = None
+    position_s: float | None = None

@@ -28,6 +28,8 @@ from api.views import (
     PlacedRobot,
     Ready,
     RecordingStatus,
+    ReplayCommand,
+    ReplayStatus,
     RobotEstimate,
     RobotStatus,
     RobotView,
@@ -41,6 +43,7 @@ from api.views import (
 )
 from dcl_gcs import __version__
 from dcl_gcs.app.session import check_iterations
+from dcl_gcs.errors import ConfigError
 
 if TYPE_CHECKING:
     from api.hub import Hub
@@ -73,6 +76,13 @@ class TickerPart(Protocol):
     @property
     def skipped_ticks(self) -> int: ...
     def durations_s(self) -> list[float]: ...
+
+
+class ReplayPart(Protocol):
+    """A served replay's controls (`dcl_gcs.app.replay_serve.ReplayControl`)."""
+
+    def status(self) -> ReplayStatus: ...
+    def command(self, command: ReplayCommand) -> ReplayStatus: ...
 
 
 @runtime_checkable
@@ -248,8 +258,11 @@ def engine_settings(cfg: EngineConfig) -> EngineSettings:
 
 # -- the backend --------------------------------------------------------------------------------
 class ServiceBackend:
-    def __init__(self, parts: ServiceParts) -> None:
+    """replay: the controls of a served replay (None for a live service)."""
+
+    def __init__(self, parts: ServiceParts, replay: ReplayPart | None = None) -> None:
         self.parts = parts
+        self._replay = replay
 
     @property
     def _view(self) -> SessionView:
@@ -391,3 +404,11 @@ class ServiceBackend:
 
     def stop_recording(self) -> RecordingStatus:
         return self.parts.recording.stop()
+
+    def replay(self) -> ReplayStatus | None:
+        return None if self._replay is None else self._replay.status()
+
+    def replay_command(self, command: ReplayCommand) -> ReplayStatus:
+        if self._replay is None:
+            raise ConfigError("not a replay: nothing to play, pause or seek")
+        return self._replay.command(command)

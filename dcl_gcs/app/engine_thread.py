@@ -141,6 +141,9 @@ class EngineThread:
     def stop(self, timeout_s: float = 2.0) -> bool:
         """Stop after the current event; True if the thread ended within timeout_s."""
         self._stop.set()
+        close = getattr(self.pace, "close", None)  # a paused replay's pace waits for this
+        if close is not None:
+            close()
         stopped = getattr(self.source, "stopped", None)
         if stopped is not None:
             stopped.set()
@@ -159,11 +162,15 @@ class EngineThread:
             inbox.wake()
 
     # -- on the engine thread -----------------------------------------------------------
+    def run_calls(self) -> None:
+        """Run the queued calls now (a pace or source that waits long calls this)."""
+        while self._calls:
+            _run_call(*self._calls.popleft())
+
     def _events(self) -> Iterator[Any]:
         clock = time.perf_counter
         for ev in self.source:
-            while self._calls:
-                _run_call(*self._calls.popleft())
+            self.run_calls()
             if self._stop.is_set():
                 return
             if not isinstance(ev, Tick):

@@ -1,12 +1,24 @@
 """`replay --serve`: the replay drives its session on the engine thread, paced, while the
-API and live page serve it: the same parts as a live service, a recording for links."""
+API and live page serve it: the same parts as a live service, a recording for links.
+
+The operator steers it through `ReplayControl` (the API's `/api/v1/replay`): play, pause,
+speed, and seek. A seek forward runs the events as fast as the engine goes up to the
+requested time; a seek back restarts the replay from the recording's start control (a
+fresh ingest, the engine restarted) and runs fast to the time. At the end it waits, so
+the operator can seek back, as long as a page watches it; with no page open it ends there,
+as a replay without pages does.
+"""
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
+from api.views import ReplayCommand, ReplayStatus
+from bridges.ingest import Ingest, IngestConfig
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.driver import RealTime
 from dcl_gcs.app.engine_thread import EngineThread, new_inbox
@@ -15,13 +27,133 @@ from dcl_gcs.app.replay import (
     ReplayOptions,
     ReplayResult,
     Verifier,
-    counted,
     ignore,
+    recorded_events,
     replay_session,
 )
 from dcl_gcs.app.service import assemble
+from dcl_gcs.app.session import Session
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.events import Tick
+from logs import schemas
 from logs.reader import open_session
 from logs.recorder import Recorder
+
+
+def tick_span_ns(src: Path) -> tuple[int, int]:
+    """The first and last tick times of a recording (ns; (0, 0) without ticks)."""
+    first = last = -1
+    for _topic, _log_ns, _seq, p in open_session(src).payloads([schemas.TICKS]):
+        t = int(p["t_ns"])
+        first = t if first < 0 else min(first, t)
+        last = max(last, t)
+    return (first, last) if first >= 0 else (0, 0)
+
+
+class ReplayControl:
+    """The events of a served replay (iterate it on the engine thread) and their controls
+    (call `status` / `command` from any thread). progress(1) is called per tick fed;
+    watching() says whether a page is open (the replay then waits at its end).
+
+    The source restarts from the recording's start when a seek goes back; it cannot while
+    the replay is verified or written to a file (both need every event once, in order).
+    """
+
+    def __init__(
+        self,
+        src: Path,
+        options: ReplayOptions,
+        session: Session,
+        first_events: Iterator[Any],
+        pace: RealTime,
+        can_rewind: bool,
+        progress: Callable[[int], None] | None = None,
+    ) -> None:
+        self.src, self.options, self.session = src, options, session
+        self.pace = pace
+        self.can_rewind = can_rewind
+        self.start_ns, self.end_ns = tick_span_ns(src)
+        self.finished = False
+        self.stopped = threading.Event()  # EngineThread.stop sets it
+        self._events = first_events
+        self._rewind = threading.Event()
+        self._lock = threading.Lock()
+        self.progress = progress
+        self.watching: Callable[[], bool] = lambda: False
+
+    # -- any thread ---------------------------------------------------------------------
+    def status(self) -> ReplayStatus:
+        pace = self.pace
+        at = max(pace.position_ns, self.start_ns) if pace.position_ns >= 0 else self.start_ns
+        return ReplayStatus(
+            playing=not pace.paused,
+            speed=pace.speed,
+            position_s=max(at - self.start_ns, 0) / 1e9,
+            length_s=max(self.end_ns - self.start_ns, 0) / 1e9,
+            seeking=pace.seeking or self._rewind.is_set(),
+            finished=self.finished and not pace.seeking,
+            method=self.session.view.config.method,
+            source=self.src.name,
+        )
+
+    def command(self, cmd: ReplayCommand) -> ReplayStatus:
+        """Play, pause, set the speed or seek; a ConfigError (a 400) for what cannot be."""
+        with self._lock:
+            if cmd.action == "pause":
+                self.pace.pause()
+            elif cmd.action == "play":
+                self.pace.play()
+            elif cmd.action == "speed":
+                if cmd.speed is None:
+                    raise ConfigError("a speed change needs `speed` (times real time)")
+                self.pace.set_speed(cmd.speed)
+            else:
+                self._seek(cmd.position_s)
+        return self.status()
+
+    def _seek(self, position_s: float | None) -> None:
+        if position_s is None:
+            raise ConfigError("a seek needs `position_s` (s since the recording's first tick)")
+        length_s = (self.end_ns - self.start_ns) / 1e9
+        if not 0 <= position_s <= length_s + 1e-9:
+            raise ConfigError(f"seek to {position_s} s: the recording lasts {length_s:.1f} s")
+        target = self.start_ns + int(position_s * 1e9)
+        back = self.pace.position_ns >= 0 and target < self.pace.position_ns
+        if back and not self.can_rewind:
+            raise ConfigError("cannot seek back while verifying or writing the re-run (-o)")
+        if self.finished and not back:
+            return  # nothing left ahead
+        self.pace.seek(target, rewind=back)
+        if back:
+            self._rewind.set()
+
+    # -- the engine thread --------------------------------------------------------------
+    def __iter__(self) -> Iterator[Any]:
+        while not self.stopped.is_set():
+            for ev in self._events:
+                yield ev
+                if self.progress is not None and isinstance(ev, Tick):
+                    self.progress(1)
+                if self._rewind.is_set() or self.stopped.is_set():
+                    break
+            else:
+                self.finished = True
+                while self.watching() and not (self._rewind.is_set() or self.stopped.is_set()):
+                    self._rewind.wait(RealTime.IDLE_S)
+                    if self.pace.idle is not None:
+                        self.pace.idle()
+            if not self._rewind.is_set():
+                return
+            yield from self._restart()
+
+    def _restart(self) -> Iterator[Any]:
+        """The recording from its start control again, with a fresh ingest."""
+        start, self._events = recorded_events(open_session(self.src), self.options.overrides)
+        self.session.ingest = Ingest(IngestConfig(signing_key=self.options.signing_key))
+        self.finished = False
+        self._rewind.clear()
+        self.pace.rewound()
+        yield start
 
 
 async def _replay(
@@ -33,9 +165,14 @@ async def _replay(
     result = ReplayResult(out=options.out, truncated=log_.truncated)
     verifier = Verifier(session, result) if options.verify else ignore
     pace = RealTime(options.speed or 1.0)
-    ticker = EngineThread(session, counted(events, progress), pace=pace, observe=verifier)
+    rewind = not options.verify and recorder is None
+    control = ReplayControl(src, options, session, events, pace, rewind, progress)
+    ticker = EngineThread(session, control, pace=pace, observe=verifier)
+    pace.idle = ticker.run_calls
     config = ServiceConfig(port=port, record=False)
     service = assemble(config, session, ticker, LiveLinks((), new_inbox()))
+    service.replay = control
+    control.watching = lambda: bool(service.hub.subscribers)
     stop = asyncio.Event()
     try:
         task = await service.start(stop)
@@ -55,5 +192,6 @@ async def _replay(
 def replay_serving(
     src: Path, options: ReplayOptions, port: int, progress: Callable[[int], None]
 ) -> ReplayResult:
-    """Replay at options.speed (real time if max was asked) while serving on `port`."""
+    """Replay at options.speed (real time if max was asked) while serving on `port`, until
+    the service is stopped (SIGINT/SIGTERM)."""
     return asyncio.run(_replay(src, options, port, progress))

@@ -17,6 +17,7 @@ import logging
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from api.app import create_app
 from api.auth import load_token
@@ -35,6 +36,9 @@ from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.events import Control
+
+if TYPE_CHECKING:
+    from dcl_gcs.app.backend import ReplayPart
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +68,7 @@ class Service:
     started_ns: int = field(default_factory=time.time_ns)
     http: HttpServer | None = None
     publisher: Publisher | None = None
+    replay: ReplayPart | None = None  # a served replay's controls (replay --serve)
 
     def submit(
         self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
@@ -99,7 +104,9 @@ class Service:
             if self.config.record:
                 self.recording.start()
             await self.links.open()
-            app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
+            app = create_app(
+                ServiceBackend(self, self.replay), self.hub, api_security(self.config, self.token)
+            )
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
             settle_garbage_collector()

@@ -17,6 +17,8 @@ from api.views import (
     PlacedRobot,
     Ready,
     RecordingStatus,
+    ReplayCommand,
+    ReplayStatus,
     RobotEstimate,
     RobotView,
     SessionInfoView,
@@ -53,6 +55,7 @@ class FakeBackend:
     )
     iterations_per_tick: int = 20
     calls: list[str] = field(default_factory=list)
+    replaying: ReplayStatus | None = None  # a served replay's status (None: live)
 
     def health(self) -> Health:
         return Health("ok", 1.5, 7, self.recording, TIMING, ())
@@ -148,3 +151,21 @@ class FakeBackend:
     def stop_recording(self) -> RecordingStatus:
         self.recording = replace(self.recording, active=False)
         return self.recording
+
+    def replay(self) -> ReplayStatus | None:
+        return self.replaying
+
+    def replay_command(self, command: ReplayCommand) -> ReplayStatus:
+        if self.replaying is None:
+            raise ConfigError("not a replay")
+        self.calls.append(f"replay {command.action}")
+        playing = {"play": True, "pause": False}.get(command.action, self.replaying.playing)
+        self.replaying = replace(
+            self.replaying,
+            playing=playing,
+            speed=command.speed or self.replaying.speed,
+            position_s=self.replaying.position_s
+            if command.position_s is None
+            else command.position_s,
+        )
+        return self.replaying

@@ -89,6 +89,7 @@ def test_openapi_is_valid_and_declares_the_bearer_scheme(protect_reads: bool) ->
         ("POST", "/api/v1/engine/reset"),
         ("POST", "/api/v1/recording/start"),
         ("POST", "/api/v1/recording/stop"),
+        ("POST", "/api/v1/replay"),  # steering a replay: the token when there is one
     }
     reads = {("GET", p) for p in doc["paths"] if "get" in doc["paths"][p]}
     assert secured == (writes | reads if protect_reads else writes)

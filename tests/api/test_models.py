@@ -33,6 +33,8 @@ PAIRS = [
     (views.EngineSettings, models.EngineSettings),
     (views.SessionInfoView, models.SessionInfo),
     (views.ConfigUpdate, models.ConfigChange),
+    (views.ReplayStatus, models.ReplayStatus),
+    (views.ReplayCommand, models.ReplayCommand),
 ]
 
 
