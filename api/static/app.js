@@ -183,6 +183,12 @@ function robotAt(px, py) {
   }
   return best;
 }
+// Where a robot is drawn (CSS px in the map canvas), or null: for tests and tools.
+S.screenOf = (id) => {
+  if (!S.tick) return null;
+  const [pos] = positions(S.tick), p = pos.get(id), v = lastView;
+  return p ? [map.clientWidth / 2 + (p[0] - v.cx) * v.scale, map.clientHeight / 2 - (p[1] - v.cy) * v.scale] : null;
+};
 let drag = null;
 map.addEventListener("mousedown", (e) => { drag = { x: e.offsetX, y: e.offsetY, moved: false, v: { ...lastView } }; });
 window.addEventListener("mouseup", (e) => {
@@ -252,7 +258,9 @@ function rows() {
     };
   });
 }
+let tableAt = 0;
 function renderTable() {
+  tableAt = performance.now();
   const { key, dir } = S.sort;
   const data = rows().sort((a, b) => {
     const va = a[key], vb = b[key];
@@ -419,6 +427,7 @@ function onTick(msg) {
       S.trails.set(id, tr);
     }
   }
+  if (performance.now() - tableAt > 1000) renderTable(); // positions and degrees, once a second
   schedule();
 }
 let ws = null;

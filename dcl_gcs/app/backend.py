@@ -7,6 +7,7 @@ shape an estimate once for REST, the WebSocket stream and whoever else publishes
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict
@@ -120,10 +121,17 @@ def _kind(rid: int, uav: set[int]) -> Kind:
 STATUSES: frozenset[str] = frozenset(get_args(RobotStatus))
 
 
-def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float]]:
-    """Per-robot status and position std (m), in `est.robot_ids` order; empty where the
-    engine did not assess them (std beyond its robot limit). The one place to read them."""
-    std = () if est.std_m is None else [float(v) for v in np.asarray(est.std_m).ravel()]
+def _finite(v: float) -> float | None:
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float | None]]:
+    """Per-robot status and position std (m; None where unbounded), in `est.robot_ids`
+    order; empty where the engine did not assess them (std beyond its robot limit). The one
+    place to read them."""
+    # a robot the engine cannot place has an infinite std: JSON has no Infinity, so None
+    std = () if est.std_m is None else [_finite(v) for v in np.asarray(est.std_m).ravel()]
     return est.status, std
 
 
@@ -143,7 +151,7 @@ def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -
             kind=_kind(r, uav),
             up=bool(up.get(r, True)),
             status=_robot_status(status[k]) if k < len(status) else None,
-            std_m=float(std[k]) if k < len(std) else None,
+            std_m=std[k] if k < len(std) else None,
         )
         for k, r in enumerate(est.robot_ids)
     )
