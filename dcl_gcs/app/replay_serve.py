@@ -33,6 +33,7 @@ from dcl_gcs.app.replay import (
 )
 from dcl_gcs.app.service import assemble
 from dcl_gcs.app.session import Session
+from dcl_gcs.engine import Localizer, engine_config_from_dict
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Tick
 from logs import schemas
@@ -147,8 +148,11 @@ class ReplayControl:
             yield from self._restart()
 
     def _restart(self) -> Iterator[Any]:
-        """The recording from its start control again, with a fresh ingest."""
+        """The recording from its start control again."""
         start, self._events = recorded_events(open_session(self.src), self.options.overrides)
+        # a fresh engine and ingest, as `replay_session` builds them: the re-run from the
+        # start is the same as the first (tick numbers too)
+        self.session.engine = Localizer(engine_config_from_dict(start.config))
         self.session.ingest = Ingest(IngestConfig(signing_key=self.options.signing_key))
         self.finished = False
         self._rewind.clear()
