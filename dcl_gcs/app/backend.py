@@ -45,6 +45,7 @@ from api.views import (
 from dcl_gcs import __version__
 from dcl_gcs.app.session import check_iterations
 from dcl_gcs.errors import ConfigError
+from dcl_gcs.robust import OUTLIER_WEIGHT
 
 if TYPE_CHECKING:
     from api.hub import Hub
@@ -330,10 +331,14 @@ class ServiceBackend:
         view = self._view
         now = time.time_ns()
         since_s = max(now - view.t_ns, 0) / 1e9  # the view is as old as its tick
+        weights = view.edge_weights
+
+        def weighed(a: int, b: int) -> tuple[float | None, bool | None]:
+            w = weights.get((a, b))
+            return (None, None) if w is None else (w, w < OUTLIER_WEIGHT)
+
         edges = tuple(
-            EdgeView(
-                a=e.a, b=e.b, range_m=e.range_m, std_m=e.std_m, age_s=max(e.age_s + since_s, 0.0)
-            )
+            EdgeView(e.a, e.b, e.range_m, e.std_m, max(e.age_s + since_s, 0.0), *weighed(e.a, e.b))
             for e in view.edges
         )
         return GraphView(t_ns=now, radius_m=view.config.radius_m, edges=edges)

@@ -117,6 +117,8 @@ class SessionView:
     ale_history: tuple[tuple[int, float], ...]
     stats: dict[str, Any]
     vehicles: tuple[dict[str, Any], ...]
+    # the robust loss's weight of each measured edge (ids a < b; empty for a plain loss)
+    edge_weights: Mapping[tuple[int, int], float] = field(default_factory=dict)
 
 
 def control_config(
@@ -327,6 +329,7 @@ class Session:
             ale_history=tuple(self.ale_history),
             stats=stats,
             vehicles=vehicles,
+            edge_weights=eng.edge_weights(),
         )
 
     def metadata(self) -> dict[str, dict[str, Any]]:

@@ -94,7 +94,12 @@ def test_views(parts: FakeParts) -> None:
     assert m.robots == 9 and m.counters.reads == parts.session.counters.frames
     assert m.websocket.published == 0
     g = b.graph()
-    assert all(e.a < e.b and e.age_s >= 0 and e.weight is None for e in g.edges)
+    assert all(e.a < e.b and e.age_s >= 0 for e in g.edges)
+    # dcl-mds solves with the robust loss: each measured edge has its weight; clean ranges
+    # give no outliers
+    weights = [e.weight for e in g.edges if e.weight is not None]
+    assert weights and all(0 < w <= 1 for w in weights)
+    assert not any(e.outlier for e in g.edges)
     est = b.estimates()
     assert est.tick == m.ticks and est.aligned_to_truth is not None
     assert len(est.aligned_to_truth) == 9 and est.ale == m.ale
