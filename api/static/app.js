@@ -43,15 +43,21 @@ async function api(path, opts = {}) {
 }
 const fmt = (v, d) => (v === null || v === undefined || Number.isNaN(v) ? "–" : Number(v).toFixed(d));
 function stateOf(id) {
-  const r = S.robots.get(id), est = S.tick && S.tick.robots.find((e) => e.id === id);
+  const r = S.robots.get(id), est = S.est.get(id);
   const up = r ? r.up : est ? est.up : true;
   if (!up && (r ? r.link : true)) return "down";
   return (est && est.status) || (r && r.status) || "unknown";
 }
+const COLOURS = new Map();
 function colourOf(state) {
-  const css = getComputedStyle(document.documentElement);
-  return css.getPropertyValue("--" + (state === "down" ? "down" : state)).trim() || "#1f77b4";
+  let c = COLOURS.get(state);
+  if (c === undefined) {
+    c = getComputedStyle(document.documentElement).getPropertyValue("--" + state).trim() || "#1f77b4";
+    COLOURS.set(state, c);
+  }
+  return c;
 }
+S.est = new Map(); // id -> the latest tick's RobotEstimate
 
 // -- events log -----------------------------------------------------------------------------
 function logEvent(text) {
@@ -93,6 +99,7 @@ function niceStep(raw) {
   const p = Math.pow(10, Math.floor(Math.log10(raw))), f = raw / p;
   return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
 }
+const LABELS_UP_TO = 80; // robot ids are written on the map up to this many robots
 function drawMap() {
   const msg = S.tick;
   const [w, h, ctx] = sizeCanvas(map);
@@ -103,59 +110,68 @@ function drawMap() {
   const v = S.view || fitView([...pos.values()].concat(truth.map((t) => [t.x_m, t.y_m])), w, h);
   lastView = v;
   const X = (x) => w / 2 + (x - v.cx) * v.scale, Y = (y) => h / 2 - (y - v.cy) * v.scale;
-  const info = new Map(msg.robots.map((r) => [r.id, r]));
+  const info = S.est;
   const isUav = (id) => (info.get(id) || {}).kind === "UAV";
-  // edges (outliers from the graph view, dashed red)
+  // edges: one path per style (outliers, from the graph view, dashed red)
   if ($("show-edges").checked) {
-    ctx.lineWidth = 1;
+    const plain = new Path2D(), uav = new Path2D(), out = new Path2D();
     for (const [a, b] of msg.edges) {
       const pa = pos.get(a), pb = pos.get(b);
       if (!pa || !pb) continue;
-      const out = S.outliers && S.outliers.has(a + ":" + b);
-      ctx.strokeStyle = out ? "#e03131" : isUav(a) || isUav(b) ? "rgba(214,39,40,0.10)" : "#d0d0d0";
-      ctx.setLineDash(out ? [4, 3] : []);
-      ctx.lineWidth = out ? 2 : 1;
-      ctx.beginPath(); ctx.moveTo(X(pa[0]), Y(pa[1])); ctx.lineTo(X(pb[0]), Y(pb[1])); ctx.stroke();
+      const path = S.outliers && S.outliers.has(a + ":" + b) ? out : isUav(a) || isUav(b) ? uav : plain;
+      path.moveTo(X(pa[0]), Y(pa[1])); path.lineTo(X(pb[0]), Y(pb[1]));
     }
+    ctx.lineWidth = 1;
+    ctx.strokeStyle = "#d0d0d0"; ctx.stroke(plain);
+    ctx.strokeStyle = "rgba(214,39,40,0.10)"; ctx.stroke(uav);
+    ctx.strokeStyle = "#e03131"; ctx.lineWidth = 2; ctx.setLineDash([4, 3]); ctx.stroke(out);
     ctx.setLineDash([]); ctx.lineWidth = 1;
   }
-  // trails
+  // trails of the robots that move
   const trailS = Number($("trail-s").value);
   if (trailS > 0) {
-    ctx.strokeStyle = "rgba(31,119,180,0.45)";
-    const span = spanOf(pos);
+    const span = spanOf(pos), path = new Path2D();
     for (const [id, tr] of S.trails) {
       if (tr.length < 2 || !pos.has(id) || !moving(tr, (info.get(id) || {}).std_m, span)) continue;
-      ctx.beginPath();
-      tr.forEach(([, x, y], k) => (k ? ctx.lineTo(X(x), Y(y)) : ctx.moveTo(X(x), Y(y))));
-      ctx.stroke();
+      tr.forEach(([, x, y], k) => (k ? path.lineTo(X(x), Y(y)) : path.moveTo(X(x), Y(y))));
     }
+    ctx.strokeStyle = "rgba(31,119,180,0.45)"; ctx.stroke(path);
   }
-  for (const t of truth) { ctx.strokeStyle = "#555"; ctx.beginPath(); ctx.arc(X(t.x_m), Y(t.y_m), 6, 0, 2 * Math.PI); ctx.stroke(); }
-  // robots, 2-sigma circles (std_m is sqrt of the covariance trace: std_m/sqrt(2) per axis)
+  if (truth.length) {
+    const path = new Path2D();
+    for (const t of truth) { path.moveTo(X(t.x_m) + 6, Y(t.y_m)); path.arc(X(t.x_m), Y(t.y_m), 6, 0, 2 * Math.PI); }
+    ctx.strokeStyle = "#555"; ctx.stroke(path);
+  }
+  // robots and their 2-sigma circles, one path per status (std_m is sqrt of the covariance
+  // trace: std_m/sqrt(2) per axis)
   const showEll = $("show-ellipses").checked;
+  const dots = new Map(), rings = new Map(), uavs = [];
+  const pathOf = (m, key) => { let p = m.get(key); if (!p) { p = new Path2D(); m.set(key, p); } return p; };
   for (const [id, [x, y]] of pos) {
-    const r = info.get(id) || { kind: "UGV", up: true };
-    const st = stateOf(id), col = colourOf(st);
+    const r = info.get(id) || { kind: "UGV" };
+    const st = stateOf(id), px = X(x), py = Y(y);
     if (showEll && r.std_m) {
       const rad = (2 * r.std_m / Math.SQRT2) * v.scale;
-      if (rad > 1 && rad < 4 * Math.max(w, h)) {
-        ctx.strokeStyle = col; ctx.globalAlpha = 0.5;
-        ctx.beginPath(); ctx.arc(X(x), Y(y), rad, 0, 2 * Math.PI); ctx.stroke(); ctx.globalAlpha = 1;
-      }
+      if (rad > 1 && rad < 4 * Math.max(w, h)) { const p = pathOf(rings, st); p.moveTo(px + rad, py); p.arc(px, py, rad, 0, 2 * Math.PI); }
     }
-    ctx.fillStyle = col;
-    ctx.beginPath();
-    if (r.kind === "UAV") { ctx.moveTo(X(x), Y(y) - 9); ctx.lineTo(X(x) - 8, Y(y) + 6); ctx.lineTo(X(x) + 8, Y(y) + 6); ctx.closePath(); }
-    else ctx.arc(X(x), Y(y), 4.5, 0, 2 * Math.PI);
-    ctx.fill();
-    if (r.kind === "UAV") { ctx.strokeStyle = "#7a0c0c"; ctx.stroke(); }
-    ctx.fillStyle = "#555"; ctx.font = "10px sans-serif"; ctx.fillText(String(id), X(x) + 6, Y(y) - 6);
+    if (r.kind === "UAV") { uavs.push([px, py, st]); continue; }
+    const p = pathOf(dots, st); p.moveTo(px + 4.5, py); p.arc(px, py, 4.5, 0, 2 * Math.PI);
   }
+  ctx.globalAlpha = 0.5;
+  for (const [st, p] of rings) { ctx.strokeStyle = colourOf(st); ctx.stroke(p); }
+  ctx.globalAlpha = 1;
+  for (const [st, p] of dots) { ctx.fillStyle = colourOf(st); ctx.fill(p); }
+  for (const [px, py, st] of uavs) {
+    ctx.beginPath(); ctx.moveTo(px, py - 9); ctx.lineTo(px - 8, py + 6); ctx.lineTo(px + 8, py + 6); ctx.closePath();
+    ctx.fillStyle = colourOf(st); ctx.fill(); ctx.strokeStyle = "#7a0c0c"; ctx.stroke();
+  }
+  ctx.fillStyle = "#555"; ctx.font = "10px sans-serif";
+  if (pos.size <= LABELS_UP_TO) for (const [id, [x, y]] of pos) ctx.fillText(String(id), X(x) + 6, Y(y) - 6);
   if (S.selected !== null && pos.has(S.selected)) {
     const [x, y] = pos.get(S.selected);
     ctx.strokeStyle = "#1c7ed6"; ctx.lineWidth = 3;
     ctx.beginPath(); ctx.arc(X(x), Y(y), 12, 0, 2 * Math.PI); ctx.stroke(); ctx.lineWidth = 1;
+    ctx.fillStyle = "#1c7ed6"; ctx.font = "bold 11px sans-serif"; ctx.fillText(String(S.selected), X(x) + 13, Y(y) - 10);
   }
   // the frame's axes at its origin, and a metre scale bar
   const ox = X(0), oy = Y(0);
@@ -245,7 +261,7 @@ function degrees() {
   return d;
 }
 function rows() {
-  const est = new Map(S.tick ? S.tick.robots.map((r) => [r.id, r]) : []);
+  const est = S.est;
   const ids = new Set([...S.robots.keys(), ...est.keys()]);
   const deg = degrees();
   return [...ids].map((id) => {
@@ -333,10 +349,10 @@ function drawChart(id, lines, unit) {
   const all = lines.flatMap((l) => l.data);
   const log = $("log-scale").checked && all.every(([, v]) => v > 0);
   const f = log ? Math.log10 : (v) => v;
-  let lo = Math.min(...all.map(([, v]) => f(v))), hi = Math.max(...all.map(([, v]) => f(v)));
+  let lo = Infinity, hi = -Infinity, t0 = Infinity, t1 = -Infinity;
+  for (const [t, v] of all) { const y = f(v); lo = Math.min(lo, y); hi = Math.max(hi, y); t0 = Math.min(t0, t); t1 = Math.max(t1, t); }
   if (!log) lo = Math.min(lo, 0);
   if (hi - lo < 1e-12) { hi += log ? 0.5 : Math.abs(hi) * 0.1 + 1e-9; lo -= log ? 0.5 : 0; }
-  const t0 = Math.min(...all.map(([t]) => t)), t1 = Math.max(...all.map(([t]) => t));
   const L = 44, R = 8, T = 6, B = 18, pw = w - L - R, ph = h - T - B;
   const px = (t) => L + ((t - t0) / Math.max(t1 - t0, 1e-9)) * pw, py = (v) => T + ph - ((f(v) - lo) / (hi - lo)) * ph;
   ctx.strokeStyle = "#ccc"; ctx.strokeRect(L, T, pw, ph);
@@ -373,10 +389,11 @@ function drawCharts() {
   drawChart("chart-residual", [{ data: s.residual, colour: "#9467bd" }], "m");
   drawChart("chart-tick", [{ data: s.tick, colour: "#ff7f0e" }, { data: s.tickP99, colour: "#d62728", dash: [4, 3] }], "ms");
 }
-$("log-scale").addEventListener("change", schedule);
+$("log-scale").addEventListener("change", () => { chartsAt = -Infinity; schedule(); });
 
 // -- drawing, coalesced to animation frames -------------------------------------------------
-let lastFrame = null;
+let lastFrame = null, chartsAt = -Infinity;
+const CHARTS_EVERY_MS = 400; // the charts move on a scale of seconds: redraw them less often
 function schedule() {
   if (S.dirty) return;
   S.dirty = true;
@@ -384,7 +401,7 @@ function schedule() {
     S.dirty = false;
     const t0 = performance.now();
     drawMap();
-    drawCharts();
+    if (ts - chartsAt > CHARTS_EVERY_MS) { drawCharts(); chartsAt = ts; }
     const ms = performance.now() - t0;
     S.perf.renderMs.push(ms);
     if (lastFrame !== null) S.perf.frames.push(ts - lastFrame);
@@ -392,7 +409,7 @@ function schedule() {
     if (S.perf.renderMs.length > 2000) { S.perf.renderMs.splice(0, 1000); S.perf.frames.splice(0, 1000); }
   });
 }
-window.addEventListener("resize", schedule);
+window.addEventListener("resize", () => { chartsAt = -Infinity; schedule(); });
 
 // -- stream ---------------------------------------------------------------------------------
 function onTick(msg) {
@@ -400,6 +417,7 @@ function onTick(msg) {
   S.prev.method = msg.method;
   if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); logEvent(`ticks restarted at ${msg.tick}`); }
   S.tick = msg;
+  S.est = new Map(msg.robots.map((r) => [r.id, r]));
   $("method").textContent = msg.method;
   $("tick").textContent = msg.tick;
   $("robot-count").textContent = msg.robots.length;
@@ -623,8 +641,9 @@ fetch(API + "/metrics/history", { headers: authHeaders() })
   .then((points) => { if (S.series.ale.length === 0) for (const p of points.slice(-MAX_POINTS)) push(S.series.ale, p.t_ns / 1e9, p.ale); schedule(); })
   .catch(() => {})
   .finally(connect);
-every(1000, pollRobots);
-every(1000, pollHealth);
-every(3000, pollSession);
-every(2000, pollGraph);
+// Each poll costs the service work beside its ticks: as slow as the panels allow.
+every(1500, pollRobots);
+every(2000, pollHealth);
+every(5000, pollSession);
+every(5000, pollGraph);
 pollReplay().then((r) => { if (r === "ok") setInterval(() => guarded(pollReplay), 500); }).catch(() => {});
