@@ -62,6 +62,7 @@ class RealTime:
         self.idle = idle
         self.paused = False
         self.position_ns = -1  # the latest tick let through
+        self.last_wait_s = 0.0
         self._origin: tuple[float, int] | None = None
         self._target_ns: int | None = None
         self._rewinding = False
@@ -109,6 +110,7 @@ class RealTime:
             self._cond.notify_all()
 
     def wait(self, t_ns: int) -> None:
+        began = time.perf_counter()
         with self._cond:
             while not self._closed:
                 target = self._target_ns
@@ -127,6 +129,7 @@ class RealTime:
                     break
                 self._idle_wait(min(delay, self.IDLE_S))
             self.position_ns = t_ns
+        self.last_wait_s = time.perf_counter() - began  # tick timings leave it out
 
     def _idle_wait(self, timeout_s: float) -> None:
         self._cond.wait(timeout_s)

@@ -178,7 +178,8 @@ class EngineThread:
                 continue
             t0 = clock()
             yield ev
-            self._durations.append(clock() - t0)
+            waited = getattr(self.pace, "last_wait_s", 0.0)  # a replay's pacing is no work
+            self._durations.append(max(clock() - t0 - waited, 0.0))
 
     def _run(self) -> None:
         try:

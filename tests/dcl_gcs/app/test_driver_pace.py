@@ -73,3 +73,11 @@ def test_idle_runs_while_paused_and_close_ends_the_wait() -> None:
     pace.close()
     th.join(5)
     assert not th.is_alive()
+
+
+def test_the_pace_reports_how_long_it_waited() -> None:
+    """Tick timings leave the pacing out (a paused replay is not a slow tick)."""
+    pace = RealTime(1.0)
+    pace.wait(0)
+    pace.wait(S // 5)  # due 0.2 s after the first
+    assert 0.1 < pace.last_wait_s < 5.0
