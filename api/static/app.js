@@ -44,7 +44,7 @@ async function api(path, opts = {}) {
 const fmt = (v, d) => (v === null || v === undefined || Number.isNaN(v) ? "–" : Number(v).toFixed(d));
 function stateOf(id) {
   const r = S.robots.get(id), est = S.est.get(id);
-  const up = r ? r.up : est ? est.up : true;
+  const up = est ? est.up : r ? r.up : true; // the stream's is the freshest
   if (!up && (r ? r.link : true)) return "down";
   return (est && est.status) || (r && r.status) || "unknown";
 }
@@ -416,6 +416,11 @@ function onTick(msg) {
   if (S.prev.method !== null && S.prev.method !== msg.method) logEvent(`method changed: ${S.prev.method} → ${msg.method}`);
   S.prev.method = msg.method;
   if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); logEvent(`ticks restarted at ${msg.tick}`); }
+  for (const r of msg.robots) {
+    const was = S.prev.up.get(r.id);
+    if (was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
+    S.prev.up.set(r.id, r.up);
+  }
   S.tick = msg;
   S.est = new Map(msg.robots.map((r) => [r.id, r]));
   $("method").textContent = msg.method;
@@ -463,10 +468,11 @@ let readError = null;
 async function pollRobots() {
   const list = await api("/robots");
   const now = new Map(list.map((r) => [r.id, r]));
-  for (const r of list) {
+  for (const r of list) { // vehicles heard but not (yet) robots of the engine
+    if (!r.link || S.est.has(r.id)) continue;
     const was = S.prev.up.get(r.id);
-    if (r.link && was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
-    if (r.link) S.prev.up.set(r.id, r.up);
+    if (was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
+    S.prev.up.set(r.id, r.up);
   }
   S.robots = now;
   renderTable();
@@ -642,8 +648,10 @@ fetch(API + "/metrics/history", { headers: authHeaders() })
   .catch(() => {})
   .finally(connect);
 // Each poll costs the service work beside its ticks: as slow as the panels allow.
-every(1500, pollRobots);
-every(2000, pollHealth);
+// Positions, statuses and up/down come with every tick; the polls bring link figures, health
+// and outlier edges.
+every(3000, pollRobots);
+every(3000, pollHealth);
 every(5000, pollSession);
-every(5000, pollGraph);
+every(10000, pollGraph);
 pollReplay().then((r) => { if (r === "ok") setInterval(() => guarded(pollReplay), 500); }).catch(() => {});
