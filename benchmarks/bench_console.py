@@ -50,8 +50,8 @@ class Streams:
     """`n` clients that ask of the service what a console page does (the WebSocket stream
     and the page's polls), without a browser: the service's own cost of n pages."""
 
-    POLLS = (("/api/v1/robots", 1.5), ("/api/v1/health", 2.0), ("/api/v1/metrics", 2.0),
-             ("/api/v1/graph", 5.0), ("/api/v1/session", 5.0))  # fmt: skip
+    POLLS = (("/api/v1/robots", 3.0), ("/api/v1/health", 3.0), ("/api/v1/metrics", 3.0),
+             ("/api/v1/graph", 10.0), ("/api/v1/session", 5.0))  # fmt: skip
 
     def __init__(self, base: str, n: int) -> None:
         self.base, self.n = base, n
