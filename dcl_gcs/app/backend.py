@@ -7,6 +7,7 @@ shape an estimate once for REST, the WebSocket stream and whoever else publishes
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict
@@ -28,6 +29,8 @@ from api.views import (
     PlacedRobot,
     Ready,
     RecordingStatus,
+    ReplayCommand,
+    ReplayStatus,
     RobotEstimate,
     RobotStatus,
     RobotView,
@@ -41,6 +44,8 @@ from api.views import (
 )
 from dcl_gcs import __version__
 from dcl_gcs.engine import check_iterations
+from dcl_gcs.errors import ConfigError
+from dcl_gcs.robust import OUTLIER_WEIGHT
 
 if TYPE_CHECKING:
     from api.hub import Hub
@@ -78,6 +83,13 @@ class TickerPart(Protocol):
     def durations_s(self) -> list[float]: ...
 
 
+class ReplayPart(Protocol):
+    """A served replay's controls (`dcl_gcs.app.replay_serve.ReplayControl`)."""
+
+    def status(self) -> ReplayStatus: ...
+    def command(self, command: ReplayCommand) -> ReplayStatus: ...
+
+
 @runtime_checkable
 class ServiceParts(Protocol):
     """The service's pieces the API reads. The session is read only through its `view`
@@ -113,10 +125,17 @@ def _kind(rid: int, uav: set[int]) -> Kind:
 STATUSES: frozenset[str] = frozenset(get_args(RobotStatus))
 
 
-def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float]]:
-    """Per-robot status and position std (m), in `est.robot_ids` order; empty where the
-    engine did not assess them (std beyond its robot limit). The one place to read them."""
-    std = () if est.std_m is None else [float(v) for v in np.asarray(est.std_m).ravel()]
+def _finite(v: float) -> float | None:
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def robot_extras(est: Estimate) -> tuple[Sequence[str], Sequence[float | None]]:
+    """Per-robot status and position std (m; None where unbounded), in `est.robot_ids`
+    order; empty where the engine did not assess them (std beyond its robot limit). The one
+    place to read them."""
+    # a robot the engine cannot place has an infinite std: JSON has no Infinity, so None
+    std = () if est.std_m is None else [_finite(v) for v in np.asarray(est.std_m).ravel()]
     return est.status, std
 
 
@@ -136,7 +155,7 @@ def estimate_view(est: Estimate, score: Scored | None, up: Mapping[int, bool]) -
             kind=_kind(r, uav),
             up=bool(up.get(r, True)),
             status=_robot_status(status[k]) if k < len(status) else None,
-            std_m=float(std[k]) if k < len(std) else None,
+            std_m=std[k] if k < len(std) else None,
         )
         for k, r in enumerate(est.robot_ids)
     )
@@ -247,8 +266,11 @@ def engine_settings(cfg: EngineConfig) -> EngineSettings:
 
 # -- the backend --------------------------------------------------------------------------------
 class ServiceBackend:
-    def __init__(self, parts: ServiceParts) -> None:
+    """replay: the controls of a served replay (None for a live service)."""
+
+    def __init__(self, parts: ServiceParts, replay: ReplayPart | None = None) -> None:
         self.parts = parts
+        self._replay = replay
 
     @property
     def _view(self) -> SessionView:
@@ -308,10 +330,14 @@ class ServiceBackend:
         view = self._view
         now = time.time_ns()
         since_s = max(now - view.t_ns, 0) / 1e9  # the view is as old as its tick
+        weights = view.edge_weights
+
+        def weighed(a: int, b: int) -> tuple[float | None, bool | None]:
+            w = weights.get((a, b))
+            return (None, None) if w is None else (w, w < OUTLIER_WEIGHT)
+
         edges = tuple(
-            EdgeView(
-                a=e.a, b=e.b, range_m=e.range_m, std_m=e.std_m, age_s=max(e.age_s + since_s, 0.0)
-            )
+            EdgeView(e.a, e.b, e.range_m, e.std_m, max(e.age_s + since_s, 0.0), *weighed(e.a, e.b))
             for e in view.edges
         )
         return GraphView(t_ns=now, radius_m=view.config.radius_m, edges=edges)
@@ -392,3 +418,11 @@ class ServiceBackend:
 
     def stop_recording(self) -> RecordingStatus:
         return self.parts.recording.stop()
+
+    def replay(self) -> ReplayStatus | None:
+        return None if self._replay is None else self._replay.status()
+
+    def replay_command(self, command: ReplayCommand) -> ReplayStatus:
+        if self._replay is None:
+            raise ConfigError("not a replay: nothing to play, pause or seek")
+        return self._replay.command(command)

@@ -42,6 +42,7 @@ from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.events import Control
 
 if TYPE_CHECKING:
+    from dcl_gcs.app.backend import ReplayPart
     from logs.foxglove_live import FoxgloveLive
 
 log = logging.getLogger(__name__)
@@ -75,6 +76,7 @@ class Service:
     autopilot: AutopilotStream | None = None
     forwarding: Forwarding | None = None
     foxglove: FoxgloveLive | None = None
+    replay: ReplayPart | None = None  # a served replay's controls (replay --serve)
 
     def submit(
         self, action: str, config: EngineConfig | None, iterations_per_tick: int | None
@@ -121,7 +123,9 @@ class Service:
                 tasks.append(self.autopilot.start())
             if self.config.foxglove_port >= 0:
                 self.foxglove = foxglove_live(self.config, self.session)
-            app = create_app(ServiceBackend(self), self.hub, api_security(self.config, self.token))
+            app = create_app(
+                ServiceBackend(self, self.replay), self.hub, api_security(self.config, self.token)
+            )
             self.http = HttpServer(app, self.config.host, self.config.port)
             await self.http.start()
             settle_process()

@@ -116,6 +116,8 @@ class SessionView:
     divergences: int
     ale_history: tuple[tuple[int, float], ...]
     ingest: IngestReport | None
+    # the robust loss's weight of each measured edge (ids a < b; empty for a plain loss)
+    edge_weights: Mapping[tuple[int, int], float] = field(default_factory=dict)
 
     @property
     def vehicles(self) -> tuple[VehicleReport, ...]:
@@ -366,6 +368,7 @@ class Session:
             divergences=eng.divergences,
             ale_history=tuple(self.ale_history),
             ingest=r[1],
+            edge_weights=eng.edge_weights(),
         )
 
     def metadata(self) -> dict[str, dict[str, Any]]:
