@@ -214,6 +214,30 @@ class Decoder:
         return tuple(t[k] for k in self._index)
 
 
+class ArrayDecoder:
+    """Unpack selected fields of one message type that has array fields: each array field
+    comes back as a tuple of its values, each scalar as its value."""
+
+    def __init__(self, name: str, fields: tuple[str, ...]) -> None:
+        d = dialect()
+        cls: Any = d.mavlink_map[getattr(d, f"MAVLINK_MSG_ID_{name}")]
+        self.msg_id: int = cls.id
+        self._struct: struct.Struct = cls.unpacker
+        self._size: int = cls.unpacker.size
+        spans: dict[str, tuple[int, int]] = {}
+        pos = 0
+        for fname, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+            spans[fname] = (pos, n)
+            pos += max(n, 1)
+        self._spans = tuple(spans[f] for f in fields)
+
+    def __call__(self, payload: bytes) -> tuple[Any, ...]:
+        if len(payload) < self._size:
+            payload = payload + bytes(self._size - len(payload))
+        t = self._struct.unpack_from(payload)
+        return tuple(t[p] if n == 0 else t[p : p + n] for p, n in self._spans)
+
+
 def uav_types() -> frozenset[int]:
     """MAV_TYPE values that fly (fixed wing, rotorcraft, VTOL, balloon, kite, ...)."""
     words = (

@@ -41,7 +41,9 @@ class EmulatorConfig:
     the std each report states). rate_hz: range reports per vehicle per second. loss_pct:
     frames dropped at random (sequence numbers still advance). latency_ms, jitter_ms: delay
     of each datagram, latency + U(0, jitter). motion/speed_m_s: see bridges.motion.
-    report_altitude: False leaves out the UAVs' ALTITUDE (a receiver then sees raw slant)."""
+    report_altitude: False leaves out the UAVs' ALTITUDE (a receiver then sees raw slant).
+    gateways: 0 (every node its own MAVLink system, at most 249) or how many gateways carry
+    the robots' ranges as DCL_RANGE_BATCH with node ids from first_node_id (bridges.gateways)."""
 
     formation: str = "lattice"
     robots: int = 25
@@ -65,6 +67,8 @@ class EmulatorConfig:
     truth_hz: float = 1.0
     first_system_id: int = 1
     max_datagram_bytes: int = 1200
+    gateways: int = 0
+    first_node_id: int = 1000
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "heartbeat_hz", "truth_hz"):
@@ -83,6 +87,8 @@ class EmulatorConfig:
             raise ConfigError(f"a signing key is 32 bytes, got {len(self.signing_key)}")
         if not 1 <= self.first_system_id <= MAX_VEHICLE_ID:
             raise ConfigError(f"first system id must be in 1..{MAX_VEHICLE_ID}")
+        if self.gateways < 0:
+            raise ConfigError(f"number of gateways must be >= 0, got {self.gateways}")
         if self.max_datagram_bytes < 300:
             raise ConfigError("max datagram size must be at least 300 bytes")
 
@@ -327,6 +333,15 @@ class Swarm:
         return dg
 
 
+def make_swarm(config: EmulatorConfig, signing_t0_unix_ns: int = 0) -> Swarm:
+    """A Swarm of MAVLink vehicles, or a GatewaySwarm when config.gateways > 0."""
+    if config.gateways > 0:
+        from bridges.gateways import GatewaySwarm
+
+        return GatewaySwarm(config, signing_t0_unix_ns)
+    return Swarm(config, signing_t0_unix_ns)
+
+
 async def run_emulator(
     config: EmulatorConfig,
     url: str,
@@ -337,7 +352,7 @@ async def run_emulator(
     passes); ends with a goodbye HEARTBEAT per vehicle. Returns what was sent."""
     from bridges.links import open_link
 
-    swarm = Swarm(config, signing_t0_unix_ns=time.time_ns())
+    swarm = make_swarm(config, signing_t0_unix_ns=time.time_ns())
     link = await open_link(url, lambda data, name, peer: None)
     t0 = time.monotonic_ns()
     st = swarm.stats

@@ -10,7 +10,12 @@ use are counted by type name. Deterministic: the same bytes with the same receiv
 the same events and the same stats.
 
 Identity: system ids 0 (broadcast) and 255 (the ground station's own) are refused; ground
-truth is accepted only from `IngestConfig.truth_system_id`.
+truth is accepted only from `IngestConfig.truth_system_id`. The engine's robots are node ids
+(`robot_id`, the one place that maps them): a vehicle's own DCL_RANGE is from node = its
+system id to node = target_system; a gateway's DCL_RANGE_BATCH carries 32-bit node ids (up to
+12 ranges a frame), and its own system id is not a robot. So per-vehicle ranges and gateways
+mix: a vehicle that is also a UWB node uses its system id as node id. Node id 0 is refused.
+A batched range's time is its receive time minus its stated age (`time_offset_usec`).
 
 Routes (for the downlink): the (link, peer) each system id's last accepted frame came from;
 a route lasts while the vehicle is up (down_after_s), and there are at most max_routes.
@@ -30,6 +35,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 from bridges.codec import (
+    ArrayDecoder,
     Decoder,
     Frame,
     ScanCounts,
@@ -67,8 +73,21 @@ _TRUTH = Decoder("DCL_GROUND_TRUTH", ("robot_system", "x", "y"))
 _ALTITUDE = Decoder("ALTITUDE", ("altitude_relative",))
 _LOCAL_NED = Decoder("LOCAL_POSITION_NED", ("z",))
 _GLOBAL_INT = Decoder("GLOBAL_POSITION_INT", ("relative_alt",))
+_BATCH = ArrayDecoder(
+    "DCL_RANGE_BATCH",
+    ("count", "time_offset_usec", "source_node", "target_node", "distance", "distance_std"),
+)
+_TRUTH_BATCH = ArrayDecoder("DCL_NODE_TRUTH_BATCH", ("count", "node", "x", "y"))
+MAX_NODE_ID = 2**32 - 1
 _NAMES: dict[int, str] = {mid: cls.msgname for mid, cls in dialect().mavlink_map.items()}
 _REFUSED_IDS = {0: "broadcast_system_id", GCS_SYSTEM_ID: "gcs_system_id"}
+
+
+def robot_id(node_id: int) -> int:
+    """The engine's robot id of a node (a gateway's node id, or a vehicle's system id):
+    the node id itself, so that a vehicle ranging on its own and through a gateway is one
+    robot. The one place that maps nodes to robots."""
+    return int(node_id)
 
 
 @dataclass(frozen=True)
@@ -294,6 +313,8 @@ class Ingest:
         mid = f.msg_id
         if mid == _RANGE.msg_id:
             self._range(f, v, t_ns, link, ls, out)
+        elif mid == _BATCH.msg_id:
+            self._batch(f, v, t_ns, link, ls, out)
         elif mid == _HEARTBEAT.msg_id:
             (mav_type,) = _HEARTBEAT(f.payload)
             if mav_type not in self._non_vehicle:
@@ -310,6 +331,8 @@ class Ingest:
                 out.append(TruthSample(t_ns, robot, float(x), float(y)))
             else:
                 self._reject(v, ls, "non_finite_truth")
+        elif mid == _TRUTH_BATCH.msg_id:
+            self._truth_batch(f, v, t_ns, ls, out)
         elif mid == _ALTITUDE.msg_id:
             self._altitude(v, ls, _ALTITUDE(f.payload)[0])
         elif mid == _LOCAL_NED.msg_id:
@@ -351,6 +374,53 @@ class Ingest:
             h_m, h_std = horizontal_range(dist, dh, std, self._dh_std_m)
             rep = RangeReport(t_ns, f.system_id, target, h_m, h_std, link)
         out.append(rep)
+
+    def _batch(
+        self, f: Frame, v: VehicleStats, t_ns: int, link: str, ls: LinkStats, out: list[Event]
+    ) -> None:
+        """A gateway's ranges between nodes; each bad entry is counted on its own."""
+        count, age_us, src, dst, dist, std = _BATCH(f.payload)
+        if count > len(src):
+            self._reject(v, ls, "bad_count")
+            return
+        vehicles = self._vehicles
+        dh_std = self._dh_std_m
+        for k in range(count):
+            a, b = robot_id(src[k]), robot_id(dst[k])
+            rep = RangeReport(t_ns - 1000 * age_us[k], a, b, dist[k], std[k], link)
+            why = rep.problem()
+            if why is None and (a == 0 or b == 0):
+                why = "bad_node"
+            if why is not None:
+                self._reject(v, ls, why)
+                continue
+            va, vb = vehicles.get(a), vehicles.get(b)  # nodes that are vehicles too
+            dh = ((va.altitude_m or 0.0) if va is not None else 0.0) - (
+                (vb.altitude_m or 0.0) if vb is not None else 0.0
+            )
+            if dh != 0.0 or dh_std:
+                h_m, h_std = horizontal_range(dist[k], dh, std[k], dh_std)
+                rep = RangeReport(rep.t_ns, a, b, h_m, h_std, link)
+            v.ranges += 1
+            out.append(rep)
+
+    def _truth_batch(
+        self, f: Frame, v: VehicleStats, t_ns: int, ls: LinkStats, out: list[Event]
+    ) -> None:
+        count, nodes, xs, ys = _TRUTH_BATCH(f.payload)
+        if f.system_id != self.config.truth_system_id:
+            self._reject(v, ls, "spoofed_truth")
+            return
+        if count > len(nodes):
+            self._reject(v, ls, "bad_count")
+            return
+        v.sent_truth = True
+        for k in range(count):
+            x, y = xs[k], ys[k]
+            if math.isfinite(x) and math.isfinite(y) and nodes[k]:
+                out.append(TruthSample(t_ns, robot_id(nodes[k]), float(x), float(y)))
+            else:
+                self._reject(v, ls, "non_finite_truth" if nodes[k] else "bad_node")
 
     # -- output -----------------------------------------------------------------------------
     def altitude_m(self, system_id: int) -> float | None:

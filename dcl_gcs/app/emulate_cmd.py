@@ -19,6 +19,10 @@ EXAMPLES = f"""examples:
   dcl-gcs emulate --loss 5 --latency-ms 20 --jitter-ms 10 --motion rotate --speed 0.05
   dcl-gcs emulate --uav-altitude 2 --signing-key-file swarm.key --duration 60
   dcl-gcs emulate --to tcp:127.0.0.1:5760           # or tcpin:HOST:PORT, /dev/ttyUSB0:57600
+  dcl-gcs emulate --robots 10000 --formation random --side 100 --radius 1.5 --rate 1 --gateways 4
+
+Beyond 249 robots, --gateways N sends the robots' ranges through N gateways (DCL_RANGE_BATCH
+with 32-bit node ids from --first-node-id); UAVs stay MAVLink vehicles of their own.
 
 Ground truth goes out as DCL_GROUND_TRUTH from system id 250 (--no-truth to leave it out).
 Ctrl-C stops it and prints what was sent.
@@ -80,6 +84,21 @@ def add_parser(sub: Any, name: str) -> None:
         metavar="VAR",
         help="read the signing key (64 hex digits) from this variable",
     )
+    g.add_argument(
+        "--gateways",
+        type=int,
+        default=0,
+        metavar="N",
+        help="report the robots' ranges through N gateways, by node id (default 0: every "
+        "robot its own MAVLink system, at most 249)",
+    )
+    g.add_argument(
+        "--first-node-id",
+        type=int,
+        default=1000,
+        metavar="ID",
+        help="node id of the first robot behind the gateways (default 1000)",
+    )
     g.add_argument("--no-truth", action="store_true", help="do not send the ground-truth stream")
     g.add_argument(
         "--seed", type=int, default=0, help="random seed (formation, noise, loss; default 0)"
@@ -121,6 +140,8 @@ def config_from(args: argparse.Namespace) -> Any:
         signing_key=key,
         seed=args.seed,
         truth=not args.no_truth,
+        gateways=args.gateways,
+        first_node_id=args.first_node_id,
     )
 
 
@@ -151,8 +172,9 @@ def run(args: argparse.Namespace) -> int:
     parse_url(args.to)
     config = config_from(args)
     swarm_desc = config.scenario().describe()
+    via = f" through {config.gateways} gateways" if config.gateways else ""
     print(
-        f"emulating {swarm_desc['robots']} vehicles ({config.uavs} UAV) to {args.to} at "
+        f"emulating {swarm_desc['robots']} vehicles ({config.uavs} UAV){via} to {args.to} at "
         f"{config.rate_hz:g} Hz; Ctrl-C to stop",
         file=sys.stderr,
     )

@@ -6334,6 +6334,8 @@ MAVLINK_MSG_ID_BAD_DATA = -1
 MAVLINK_MSG_ID_UNKNOWN = -2
 MAVLINK_MSG_ID_DCL_RANGE = 52100
 MAVLINK_MSG_ID_DCL_GROUND_TRUTH = 52101
+MAVLINK_MSG_ID_DCL_RANGE_BATCH = 52102
+MAVLINK_MSG_ID_DCL_NODE_TRUTH_BATCH = 52103
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -6631,6 +6633,100 @@ class MAVLink_dcl_ground_truth_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_dcl_ground_truth_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_dcl_range_batch_message(MAVLink_message):
+    """
+    Up to 12 ranges between nodes (UWB tags or anchors, by 32-bit node
+    id), forwarded by a gateway (its system id is the source, and is
+    not a robot). A node id is the robot's id; a vehicle that is also
+    a MAVLink system uses its system id as node id. Entries past count
+    are ignored (send them as zeros).
+    """
+
+    id = MAVLINK_MSG_ID_DCL_RANGE_BATCH
+    msgname = "DCL_RANGE_BATCH"
+    fieldnames = ["time_usec", "time_offset_usec", "source_node", "target_node", "distance", "distance_std", "count", "sensor_type"]
+    ordered_fieldnames = ["time_usec", "time_offset_usec", "source_node", "target_node", "distance", "distance_std", "count", "sensor_type"]
+    fieldtypes = ["uint64_t", "uint32_t", "uint32_t", "uint32_t", "float", "float", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"sensor_type": "DCL_RANGE_SENSOR"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "time_offset_usec": "us", "distance": "m", "distance_std": "m"}
+    native_format = bytearray(b"<QIIIffBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7]
+    lengths = [1, 12, 12, 12, 12, 12, 1, 1]
+    array_lengths = [0, 12, 12, 12, 12, 12, 0, 0]
+    crc_extra = 171
+    unpacker = struct.Struct("<Q12I12I12I12f12fBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, time_offset_usec: Sequence[int], source_node: Sequence[int], target_node: Sequence[int], distance: Sequence[float], distance_std: Sequence[float], count: int, sensor_type: int):
+        MAVLink_message.__init__(self, MAVLink_dcl_range_batch_message.id, MAVLink_dcl_range_batch_message.msgname)
+        self._fieldnames = MAVLink_dcl_range_batch_message.fieldnames
+        self._instance_field = MAVLink_dcl_range_batch_message.instance_field
+        self._instance_offset = MAVLink_dcl_range_batch_message.instance_offset
+        self.time_usec = time_usec
+        self.time_offset_usec = time_offset_usec
+        self.source_node = source_node
+        self.target_node = target_node
+        self.distance = distance
+        self.distance_std = distance_std
+        self.count = count
+        self.sensor_type = sensor_type
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.time_offset_usec[0], self.time_offset_usec[1], self.time_offset_usec[2], self.time_offset_usec[3], self.time_offset_usec[4], self.time_offset_usec[5], self.time_offset_usec[6], self.time_offset_usec[7], self.time_offset_usec[8], self.time_offset_usec[9], self.time_offset_usec[10], self.time_offset_usec[11], self.source_node[0], self.source_node[1], self.source_node[2], self.source_node[3], self.source_node[4], self.source_node[5], self.source_node[6], self.source_node[7], self.source_node[8], self.source_node[9], self.source_node[10], self.source_node[11], self.target_node[0], self.target_node[1], self.target_node[2], self.target_node[3], self.target_node[4], self.target_node[5], self.target_node[6], self.target_node[7], self.target_node[8], self.target_node[9], self.target_node[10], self.target_node[11], self.distance[0], self.distance[1], self.distance[2], self.distance[3], self.distance[4], self.distance[5], self.distance[6], self.distance[7], self.distance[8], self.distance[9], self.distance[10], self.distance[11], self.distance_std[0], self.distance_std[1], self.distance_std[2], self.distance_std[3], self.distance_std[4], self.distance_std[5], self.distance_std[6], self.distance_std[7], self.distance_std[8], self.distance_std[9], self.distance_std[10], self.distance_std[11], self.count, self.sensor_type), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_dcl_range_batch_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_dcl_node_truth_batch_message(MAVLink_message):
+    """
+    Ground truth of up to 15 nodes by node id, sent only by a
+    simulator (the dcl-gcs emulator) from its own system id, for
+    scoring. Estimators must never read it.
+    """
+
+    id = MAVLINK_MSG_ID_DCL_NODE_TRUTH_BATCH
+    msgname = "DCL_NODE_TRUTH_BATCH"
+    fieldnames = ["time_usec", "node", "x", "y", "z", "count"]
+    ordered_fieldnames = ["time_usec", "node", "x", "y", "z", "count"]
+    fieldtypes = ["uint64_t", "uint32_t", "float", "float", "float", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "x": "m", "y": "m", "z": "m"}
+    native_format = bytearray(b"<QIfffB")
+    orders = [0, 1, 2, 3, 4, 5]
+    lengths = [1, 15, 15, 15, 15, 1]
+    array_lengths = [0, 15, 15, 15, 15, 0]
+    crc_extra = 74
+    unpacker = struct.Struct("<Q15I15f15f15fB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, node: Sequence[int], x: Sequence[float], y: Sequence[float], z: Sequence[float], count: int):
+        MAVLink_message.__init__(self, MAVLink_dcl_node_truth_batch_message.id, MAVLink_dcl_node_truth_batch_message.msgname)
+        self._fieldnames = MAVLink_dcl_node_truth_batch_message.fieldnames
+        self._instance_field = MAVLink_dcl_node_truth_batch_message.instance_field
+        self._instance_offset = MAVLink_dcl_node_truth_batch_message.instance_offset
+        self.time_usec = time_usec
+        self.node = node
+        self.x = x
+        self.y = y
+        self.z = z
+        self.count = count
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.node[0], self.node[1], self.node[2], self.node[3], self.node[4], self.node[5], self.node[6], self.node[7], self.node[8], self.node[9], self.node[10], self.node[11], self.node[12], self.node[13], self.node[14], self.x[0], self.x[1], self.x[2], self.x[3], self.x[4], self.x[5], self.x[6], self.x[7], self.x[8], self.x[9], self.x[10], self.x[11], self.x[12], self.x[13], self.x[14], self.y[0], self.y[1], self.y[2], self.y[3], self.y[4], self.y[5], self.y[6], self.y[7], self.y[8], self.y[9], self.y[10], self.y[11], self.y[12], self.y[13], self.y[14], self.z[0], self.z[1], self.z[2], self.z[3], self.z[4], self.z[5], self.z[6], self.z[7], self.z[8], self.z[9], self.z[10], self.z[11], self.z[12], self.z[13], self.z[14], self.count), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_dcl_node_truth_batch_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -16708,6 +16804,8 @@ setattr(MAVLink_heartbeat_message, "name", mavlink_msg_deprecated_name_property(
 mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_DCL_RANGE: MAVLink_dcl_range_message,
     MAVLINK_MSG_ID_DCL_GROUND_TRUTH: MAVLink_dcl_ground_truth_message,
+    MAVLINK_MSG_ID_DCL_RANGE_BATCH: MAVLink_dcl_range_batch_message,
+    MAVLINK_MSG_ID_DCL_NODE_TRUTH_BATCH: MAVLink_dcl_node_truth_batch_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -17371,6 +17469,78 @@ class MAVLink(object):
 
         """
         self.send(self.dcl_ground_truth_encode(time_usec, x, y, z, robot_system), force_mavlink1=force_mavlink1)
+
+    def dcl_range_batch_encode(self, time_usec: int, time_offset_usec: Sequence[int], source_node: Sequence[int], target_node: Sequence[int], distance: Sequence[float], distance_std: Sequence[float], count: int, sensor_type: int) -> MAVLink_dcl_range_batch_message:
+        """
+        Up to 12 ranges between nodes (UWB tags or anchors, by 32-bit node
+        id), forwarded by a gateway (its system id is the source, and
+        is not a robot). A node id is the robot's id; a vehicle that
+        is also a MAVLink system uses its system id as node id.
+        Entries past count are ignored (send them as zeros).
+
+        time_usec                 : Gateway time the batch was sent (since boot or UNIX epoch). [us] (type:uint64_t)
+        time_offset_usec          : Age of each range at time_usec. [us] (type:uint32_t)
+        source_node               : Node id that measured each range (1 or more). (type:uint32_t)
+        target_node               : Node id each range was measured to (1 or more). (type:uint32_t)
+        distance                  : Measured ranges (slant ranges when altitudes differ). [m] (type:float)
+        distance_std              : 1-sigma uncertainty of each range. [m] (type:float)
+        count                     : Number of valid entries (0 to 12). (type:uint8_t)
+        sensor_type               : Sensor that measured the ranges. (type:uint8_t, values:DCL_RANGE_SENSOR)
+
+        """
+        return MAVLink_dcl_range_batch_message(time_usec, time_offset_usec, source_node, target_node, distance, distance_std, count, sensor_type)
+
+    def dcl_range_batch_send(self, time_usec: int, time_offset_usec: Sequence[int], source_node: Sequence[int], target_node: Sequence[int], distance: Sequence[float], distance_std: Sequence[float], count: int, sensor_type: int, force_mavlink1: bool = False) -> None:
+        """
+        Up to 12 ranges between nodes (UWB tags or anchors, by 32-bit node
+        id), forwarded by a gateway (its system id is the source, and
+        is not a robot). A node id is the robot's id; a vehicle that
+        is also a MAVLink system uses its system id as node id.
+        Entries past count are ignored (send them as zeros).
+
+        time_usec                 : Gateway time the batch was sent (since boot or UNIX epoch). [us] (type:uint64_t)
+        time_offset_usec          : Age of each range at time_usec. [us] (type:uint32_t)
+        source_node               : Node id that measured each range (1 or more). (type:uint32_t)
+        target_node               : Node id each range was measured to (1 or more). (type:uint32_t)
+        distance                  : Measured ranges (slant ranges when altitudes differ). [m] (type:float)
+        distance_std              : 1-sigma uncertainty of each range. [m] (type:float)
+        count                     : Number of valid entries (0 to 12). (type:uint8_t)
+        sensor_type               : Sensor that measured the ranges. (type:uint8_t, values:DCL_RANGE_SENSOR)
+
+        """
+        self.send(self.dcl_range_batch_encode(time_usec, time_offset_usec, source_node, target_node, distance, distance_std, count, sensor_type), force_mavlink1=force_mavlink1)
+
+    def dcl_node_truth_batch_encode(self, time_usec: int, node: Sequence[int], x: Sequence[float], y: Sequence[float], z: Sequence[float], count: int) -> MAVLink_dcl_node_truth_batch_message:
+        """
+        Ground truth of up to 15 nodes by node id, sent only by a simulator
+        (the dcl-gcs emulator) from its own system id, for scoring.
+        Estimators must never read it.
+
+        time_usec                 : Simulator time. [us] (type:uint64_t)
+        node                      : Node id of each robot. (type:uint32_t)
+        x                         : True x of each robot in the simulator's frame. [m] (type:float)
+        y                         : True y of each robot in the simulator's frame. [m] (type:float)
+        z                         : True height of each robot above the ground plane. [m] (type:float)
+        count                     : Number of valid entries (0 to 15). (type:uint8_t)
+
+        """
+        return MAVLink_dcl_node_truth_batch_message(time_usec, node, x, y, z, count)
+
+    def dcl_node_truth_batch_send(self, time_usec: int, node: Sequence[int], x: Sequence[float], y: Sequence[float], z: Sequence[float], count: int, force_mavlink1: bool = False) -> None:
+        """
+        Ground truth of up to 15 nodes by node id, sent only by a simulator
+        (the dcl-gcs emulator) from its own system id, for scoring.
+        Estimators must never read it.
+
+        time_usec                 : Simulator time. [us] (type:uint64_t)
+        node                      : Node id of each robot. (type:uint32_t)
+        x                         : True x of each robot in the simulator's frame. [m] (type:float)
+        y                         : True y of each robot in the simulator's frame. [m] (type:float)
+        z                         : True height of each robot above the ground plane. [m] (type:float)
+        count                     : Number of valid entries (0 to 15). (type:uint8_t)
+
+        """
+        self.send(self.dcl_node_truth_batch_encode(time_usec, node, x, y, z, count), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

@@ -13,6 +13,7 @@ import pytest
 from bridges.ingest import Ingest
 from dcl_gcs.app import main as main_module
 from dcl_gcs.app.main import main
+from dcl_gcs.events import RangeReport
 
 # only this command: other commands may be mid-construction in the same checkout
 ONLY_EMULATE = {"emulate": "emulate_cmd"}
@@ -75,6 +76,31 @@ def test_sends_real_datagrams_and_reports_json(capsys):
     sock.close()
     assert n == summary["datagrams"] > 0
     assert sum(v.ranges for v in ing.vehicles(0)) == summary["ranges"]
+
+
+def test_beyond_249_robots_through_gateways_over_real_udp(capsys):
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(0.0)
+    port = sock.getsockname()[1]
+    args = ["emulate", "--robots", "400", "--formation", "random", "--side", "20"]
+    args += ["--radius", "1.5", "--rate", "2", "--gateways", "2", "--duration", "0.4"]
+    assert main([*args, "--to", f"udpout:127.0.0.1:{port}", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    ing = Ingest()
+    ranges, nodes = 0, set()
+    try:
+        while True:
+            for e in ing.feed(sock.recv(65536), 0, "u").events:
+                if isinstance(e, RangeReport):
+                    ranges += 1
+                    nodes.add(e.source_id)
+    except BlockingIOError:
+        pass
+    sock.close()
+    assert ranges == summary["ranges"] > 0
+    assert max(nodes) > 249 and ing.stats(0).rejected == {}
 
 
 def test_sigint_stops_it_cleanly_with_a_summary():
