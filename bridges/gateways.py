@@ -21,6 +21,7 @@ from bridges.mavlink import MAX_VEHICLE_ID, TRUTH_SYSTEM_ID, dialect, packer
 from bridges.motion import Motion
 from bridges.signing import timestamp_from_unix_ns
 from dcl_gcs.errors import ConfigError
+from dcl_gcs.graph import unit_disk_pairs
 
 RANGES_PER_FRAME = 12
 TRUTH_PER_FRAME = 15
@@ -31,11 +32,9 @@ def neighbour_pairs(pos_m: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.
     """Directed pairs (src, dst) of distinct nodes within radius_m, sorted by (src, dst).
 
     pos_m: (n, 2). Returns two (m,) int64 arrays (both directions of every pair)."""
-    from scipy.spatial import cKDTree
-
-    pairs = cKDTree(pos_m).query_pairs(radius_m, output_type="ndarray").astype(np.int64)
-    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    i, j = unit_disk_pairs(pos_m, radius_m)
+    src = np.concatenate([i, j])
+    dst = np.concatenate([j, i])
     order = np.lexsort((dst, src))
     return src[order], dst[order]
 

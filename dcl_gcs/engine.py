@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from dcl_gcs.edges import MAX_ID, EdgeStore
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
-from dcl_gcs.events import Estimate, RangeReport
+from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeReport
 from dcl_gcs.graph import RangeGraph
 from dcl_gcs.localizability import assess_problem, warm_up
 from dcl_gcs.methods import build_problem, get_method
@@ -87,13 +88,6 @@ def _warm_up(method: str) -> None:
     warm_up()
 
 
-@dataclass
-class _Edge:
-    range_m: float
-    std_m: float
-    t_ns: int
-
-
 @dataclass(frozen=True)
 class EdgeView:
     """An edge as the engine holds it: ids a < b, latest range, its age at `now_ns`."""
@@ -120,7 +114,9 @@ class Localizer:
         self._index: dict[int, int] = {}
         self._uav: set[int] = set()
         self._pos = np.empty((0, 2))
-        self._edges: dict[tuple[int, int], _Edge] = {}
+        self._edges = EdgeStore()
+        self._rows: list[tuple[int, int, int, float, float]] = []
+        self._segments: list[tuple[np.ndarray, np.ndarray]] = []
         self.tick = 0
         self.iterations = 0
         self.divergences = 0
@@ -153,20 +149,70 @@ class Localizer:
         self._pos = np.delete(self._pos, k, axis=0)
         self._index = {rid: i for i, rid in enumerate(self._ids)}
         self._uav.discard(robot_id)
-        self._edges = {key: e for key, e in self._edges.items() if robot_id not in key}
+        self._flush().drop_robot(robot_id)
 
     def add_range(self, report: RangeReport) -> None:
-        """Keep `report` as the latest measurement of its edge (both robots become known)."""
+        """Keep `report` as the latest measurement of its edge (both robots become known).
+        Raises ConfigError if the report is unusable."""
         why = report.problem()
         if why is not None:
             raise ConfigError(f"unusable range report ({why}): {report}")
-        for rid in (report.source_id, report.target_id):
+        a, b = report.source_id, report.target_id
+        if not (0 <= a <= MAX_ID and 0 <= b <= MAX_ID):
+            raise ConfigError(f"robot ids must be in 0..{MAX_ID}: {report}")
+        for rid in (a, b):
             if rid not in self._index:
                 self.add_robot(rid)
-        key = (min(report.source_id, report.target_id), max(report.source_id, report.target_id))
-        old = self._edges.get(key)
-        if old is None or report.t_ns >= old.t_ns:
-            self._edges[key] = _Edge(report.range_m, report.std_m, report.t_ns)
+        self._rows.append((report.t_ns, a, b, report.range_m, report.std_m))
+
+    def add_ranges(self, reports: Sequence[RangeReport]) -> None:
+        """What `add_range` on each report in turn does (unknown robots become known in
+        order), validated in a few array passes. Raises ConfigError, before changing
+        anything, if a report is unusable."""
+        n = len(reports)
+        if n == 0:
+            return
+        cols = np.array([(r.t_ns, r.source_id, r.target_id) for r in reports], dtype=np.int64)
+        vals = np.array([(r.range_m, r.std_m) for r in reports], dtype=float)
+        z, std = vals[:, 0], vals[:, 1]
+        bad = (
+            (cols[:, 1] == cols[:, 2])
+            | ~np.isfinite(z)
+            | (z < 0)
+            | (z > MAX_RANGE_M)
+            | ~(np.isfinite(std) & (std >= 0))
+        )
+        if bad.any():
+            r = reports[int(np.argmax(bad))]
+            raise ConfigError(f"unusable range report ({r.problem()}): {r}")
+        if cols[:, 1:].min() < 0 or cols[:, 1:].max() > MAX_ID:
+            raise ConfigError(f"robot ids must be in 0..{MAX_ID}")
+        index = self._index
+        for rid in cols[:, 1:].ravel().tolist():
+            if rid not in index:
+                self.add_robot(rid)
+        self._seal_rows()
+        self._segments.append((cols, vals))
+
+    def _seal_rows(self) -> None:
+        if self._rows:
+            rows = self._rows
+            cols = np.array([r[:3] for r in rows], dtype=np.int64)
+            vals = np.array([r[3:] for r in rows], dtype=float)
+            self._segments.append((cols, vals))
+            self._rows = []
+
+    def _flush(self) -> EdgeStore:
+        """The edge store with every report added so far (they wait until a read needs
+        them, so a report costs a list append and a tick's reports one array update)."""
+        self._seal_rows()
+        if self._segments:
+            seg = self._segments
+            cols = seg[0][0] if len(seg) == 1 else np.concatenate([c for c, _ in seg])
+            vals = seg[0][1] if len(seg) == 1 else np.concatenate([v for _, v in seg])
+            self._segments = []
+            self._edges.update(cols[:, 1], cols[:, 2], vals[:, 0], vals[:, 1], cols[:, 0])
+        return self._edges
 
     def reconfigure(self, config: EngineConfig) -> None:
         """Change method or gains, keeping robots, edges and estimates (a warm restart)."""
@@ -186,14 +232,23 @@ class Localizer:
         return tuple(r for r in self._ids if r in self._uav)
 
     def edges(self, now_ns: int) -> list[EdgeView]:
+        e = self._flush()
         return [
-            EdgeView(a, b, e.range_m, e.std_m, (now_ns - e.t_ns) / 1e9)
-            for (a, b), e in sorted(self._edges.items())
+            EdgeView(a, b, z, s, (now_ns - t) / 1e9)
+            for a, b, z, s, t in zip(
+                e.a.tolist(),
+                e.b.tolist(),
+                e.range_m.tolist(),
+                e.std_m.tolist(),
+                e.t_ns.tolist(),
+                strict=True,
+            )
         ]
 
     def estimate(self, now_ns: int) -> Estimate:
         """The current estimates, without iterating."""
-        newest = max((e.t_ns for e in self._edges.values()), default=-1)
+        edges = self._flush()
+        newest = int(edges.t_ns.max()) if len(edges) else -1
         return Estimate(
             t_ns=now_ns,
             tick=self.tick,
@@ -202,7 +257,7 @@ class Localizer:
             position_m=self._pos.copy(),
             iterations=self.iterations,
             residual_m=self.residual_m,
-            n_edges=len(self._edges),
+            n_edges=len(edges),
             newest_report_ns=newest,
             uav_ids=self.uav_ids,
             status=self._status if len(self._status) == len(self._ids) else (),
@@ -215,35 +270,40 @@ class Localizer:
     def expire(self, now_ns: int) -> int:
         """Drop edges older than the TTL; returns how many were dropped."""
         cutoff = now_ns - int(self.config.edge_ttl_s * 1e9)
-        stale = [k for k, e in self._edges.items() if e.t_ns < cutoff]
-        for k in stale:
-            del self._edges[k]
-        return len(stale)
+        return self._flush().drop_older(cutoff)
 
     def graph(self) -> RangeGraph:
-        """The held edges as a RangeGraph over the engine's node order."""
-        items = sorted(self._edges.items())
-        n_e = len(items)
-        ei = np.empty(n_e, dtype=np.int64)
-        ej = np.empty(n_e, dtype=np.int64)
-        z = np.empty(n_e)
-        via = np.zeros(n_e, dtype=bool)
-        for k, ((a, b), e) in enumerate(items):
-            ia, ib = self._index[a], self._index[b]
-            ei[k], ej[k] = min(ia, ib), max(ia, ib)
-            z[k] = e.range_m
-            via[k] = (a in self._uav or b in self._uav) and e.range_m > self.config.radius_m
-        return RangeGraph(len(self._ids), ei, ej, z, via)
+        """The held edges as a RangeGraph over the engine's node order (edges by robot ids)."""
+        e = self._flush()
+        a, b = e.a, e.b
+        ids = np.array(self._ids, dtype=np.int64)
+        by_id = np.argsort(ids, kind="stable")
+        ia = by_id[np.searchsorted(ids[by_id], a)]
+        ib = by_id[np.searchsorted(ids[by_id], b)]
+        uav = np.array(sorted(self._uav), dtype=np.int64)
+        via = (np.isin(a, uav) | np.isin(b, uav)) & (e.range_m > self.config.radius_m)
+        return RangeGraph(
+            len(self._ids),
+            np.minimum(ia, ib).astype(np.int64),
+            np.maximum(ia, ib).astype(np.int64),
+            e.range_m.copy(),
+            via,
+        )
 
     def _assess_status(self, problem: Problem) -> None:
         """Each robot's localizability status and std, recomputed only when the graph (edge
         set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests)."""
-        key = (tuple(self._edges), tuple(self._ids), tuple(sorted(self._uav)), self.config.method)
+        key = (
+            self._edges.keys.tobytes(),
+            tuple(self._ids),
+            tuple(sorted(self._uav)),
+            self.config.method,
+        )
         if key == self._status_key and self.tick % STATUS_EVERY:
             return
         uav = next((self._index[u] for u in sorted(self._uav)), None)
-        stds = [e.std_m for e in self._edges.values() if e.std_m > 0]
-        sigma = float(np.median(stds)) if stds else None
+        stds = self._edges.std_m[self._edges.std_m > 0]
+        sigma = float(np.median(stds)) if stds.size else None
         # the tick's cheap tests only: no pair or group flips, no refined flips (tens of ms)
         loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma, refine=False, groups=False)
         self._status = loc.status
@@ -286,7 +346,7 @@ class Localizer:
         cfg = self.config
         method = get_method(cfg.method)
         done = 0
-        if self._edges and k > 0:
+        if len(self._edges) and k > 0:
             size = k if chunk is None else max(1, min(chunk, k))
             solver = replace(cfg.solver, iterations=size)
             problem = build_problem(self.graph(), method, solver, cfg.radius_m)

@@ -184,8 +184,34 @@ class Session:
             self.recorder.raw_frame(t_ns, link, kept)
         self.counters.frames += 1
         self.counters.bytes += len(data)
-        for ev in decoded.events:
-            self.on_event(ev)
+        self.on_events(decoded.events)
+
+    def on_events(self, events: tuple[Event, ...] | list[Event]) -> None:
+        """Decoded events in order, as `on_event` one by one would do, with each run of
+        range reports handed to the engine in one `add_ranges`."""
+        ranges: list[RangeReport] = []
+        engine = self.engine
+        for ev in events:
+            if not isinstance(ev, RangeReport):
+                if ranges:
+                    engine.add_ranges(ranges)
+                    ranges = []
+                self.on_event(ev)
+                continue
+            if self.recorder is not None:
+                self.recorder.event(ev)
+            why = ev.problem()
+            if why is not None:
+                self.counters.rejected[why] += 1
+                continue
+            if self.robots_on_range:
+                for rid in (ev.source_id, ev.target_id):
+                    if not engine.knows(rid):
+                        engine.add_robot(rid, is_uav=self.kinds.get(rid, False))
+            ranges.append(ev)
+            self.counters.ranges += 1
+        if ranges:
+            engine.add_ranges(ranges)
 
     def on_event(self, ev: Event) -> None:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
