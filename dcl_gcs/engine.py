@@ -29,6 +29,7 @@ log = logging.getLogger(__name__)
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
+BATCH_ARRAYS_FROM = 16  # add_ranges checks a batch with arrays from this many reports
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,14 @@ class EdgeView:
     age_s: float
 
 
+def _check(report: RangeReport) -> None:
+    why = report.problem()
+    if why is not None:
+        raise ConfigError(f"unusable range report ({why}): {report}")
+    if not (0 <= report.source_id <= MAX_ID and 0 <= report.target_id <= MAX_ID):
+        raise ConfigError(f"robot ids must be in 0..{MAX_ID}: {report}")
+
+
 class Localizer:
     """Holds robots, the latest measurement per edge, and the current estimates."""
 
@@ -154,12 +163,11 @@ class Localizer:
     def add_range(self, report: RangeReport) -> None:
         """Keep `report` as the latest measurement of its edge (both robots become known).
         Raises ConfigError if the report is unusable."""
-        why = report.problem()
-        if why is not None:
-            raise ConfigError(f"unusable range report ({why}): {report}")
+        _check(report)
+        self._keep(report)
+
+    def _keep(self, report: RangeReport) -> None:
         a, b = report.source_id, report.target_id
-        if not (0 <= a <= MAX_ID and 0 <= b <= MAX_ID):
-            raise ConfigError(f"robot ids must be in 0..{MAX_ID}: {report}")
         for rid in (a, b):
             if rid not in self._index:
                 self.add_robot(rid)
@@ -167,10 +175,14 @@ class Localizer:
 
     def add_ranges(self, reports: Sequence[RangeReport]) -> None:
         """What `add_range` on each report in turn does (unknown robots become known in
-        order), validated in a few array passes. Raises ConfigError, before changing
-        anything, if a report is unusable."""
+        order), a large batch checked in a few array passes. Raises ConfigError, before
+        changing anything, if a report is unusable."""
         n = len(reports)
-        if n == 0:
+        if n < BATCH_ARRAYS_FROM:  # numpy's per-call cost passes a loop's below this
+            for r in reports:
+                _check(r)
+            for r in reports:
+                self._keep(r)
             return
         cols = np.array([(r.t_ns, r.source_id, r.target_id) for r in reports], dtype=np.int64)
         vals = np.array([(r.range_m, r.std_m) for r in reports], dtype=float)

@@ -66,7 +66,7 @@ def _run(feed) -> list:
     out = []
     rng = np.random.default_rng(11)
     for tick in range(6):
-        reps = _reports(rng, 60)
+        reps = _reports(rng, 200, ids=30)
         reps = [
             RangeReport(r.t_ns + tick * 10**8, r.source_id, r.target_id, r.range_m, r.std_m)
             for r in reps
@@ -87,23 +87,26 @@ def test_add_ranges_is_bit_identical_to_add_range_one_by_one():
         loc.add_ranges(reps)
 
     def mixed(loc, reps):
-        loc.add_ranges(reps[:20])
-        for r in reps[20:30]:
+        loc.add_ranges(reps[:100])  # arrays
+        for r in reps[100:110]:
             loc.add_range(r)
-        loc.add_ranges(reps[30:])
+        loc.add_ranges(reps[110:150])  # a loop
+        loc.add_ranges(reps[150:])
 
     ref = _run(one)
     assert _run(batch) == ref
     assert _run(mixed) == ref
 
 
-def test_an_unusable_report_in_a_batch_changes_nothing():
+@pytest.mark.parametrize("size", [2, 100])
+def test_an_unusable_report_in_a_batch_changes_nothing(size):
     loc = Localizer()
     good = RangeReport(0, 1, 2, 0.3, 0.01)
+    many = [good] * (size - 1)
     with pytest.raises(ConfigError, match="negative"):
-        loc.add_ranges([good, RangeReport(0, 3, 4, -1.0)])
+        loc.add_ranges([*many, RangeReport(0, 3, 4, -1.0)])
     with pytest.raises(ConfigError, match="robot ids"):
-        loc.add_ranges([good, RangeReport(0, 3, 2**33, 1.0)])
+        loc.add_ranges([*many, RangeReport(0, 3, 2**33, 1.0)])
     assert loc.robot_ids == () and loc.edges(0) == []
     loc.add_ranges([good, RangeReport(0, 2, 1, 0.5, 0.01)])
     assert [(e.a, e.b, e.range_m) for e in loc.edges(0)] == [(1, 2, 0.5)]
