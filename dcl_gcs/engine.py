@@ -18,7 +18,7 @@ import numpy as np
 from dcl_gcs.edges import MAX_ID, EdgeStore
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeReport
-from dcl_gcs.graph import RangeGraph
+from dcl_gcs.graph import RangeGraph, S1Cache
 from dcl_gcs.localizability import assess_problem, warm_up
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig
@@ -124,6 +124,7 @@ class Localizer:
         self._uav: set[int] = set()
         self._pos = np.empty((0, 2))
         self._edges = EdgeStore()
+        self._s1 = S1Cache()  # S1 edges found again only when the topology changed
         self._rows: list[tuple[int, int, int, float, float]] = []
         self._segments: list[tuple[np.ndarray, np.ndarray]] = []
         self.tick = 0
@@ -361,7 +362,9 @@ class Localizer:
         if len(self._edges) and k > 0:
             size = k if chunk is None else max(1, min(chunk, k))
             solver = replace(cfg.solver, iterations=size)
-            problem = build_problem(self.graph(), method, solver, cfg.radius_m)
+            graph = self.graph()
+            s1 = self._s1.edges(graph) if method.uses_s1 else None
+            problem = build_problem(graph, method, solver, cfg.radius_m, s1)
             t0 = time.perf_counter()
             while done < k:
                 n = min(size, k - done)

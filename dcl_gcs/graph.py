@@ -197,3 +197,105 @@ def s1_edges(graph: RangeGraph) -> S1Edges:
     first = np.ones(key.size, dtype=bool)
     first[1:] = key[1:] != key[:-1]
     return S1Edges(lo_[first], hi_[first], pj[first], pz[first])
+
+
+@dataclass(frozen=True)
+class S1Plan:
+    """What the S1 edges of a ground topology are made of, reusable while it stands.
+
+    edge_i, edge_j: (m,) the ground edges it was made for (the topology's key).
+    hop_a, hop_b: (p,) indices into those edges of the two hops of every two-hop path,
+    paths grouped by S1 pair and by middle node within a pair. via: (p,) each path's middle
+    node. starts: (s,) first path of each pair. pair_i, pair_k: (s,) the pairs, i < k.
+    """
+
+    n_nodes: int
+    edge_i: np.ndarray
+    edge_j: np.ndarray
+    hop_a: np.ndarray
+    hop_b: np.ndarray
+    via: np.ndarray
+    starts: np.ndarray
+    pair_i: np.ndarray
+    pair_k: np.ndarray
+
+    def fits(self, ground: RangeGraph) -> bool:
+        """Whether `ground` has the topology this plan was made for."""
+        return (
+            ground.n_nodes == self.n_nodes
+            and np.array_equal(ground.edge_i, self.edge_i)
+            and np.array_equal(ground.edge_j, self.edge_j)
+        )
+
+
+def s1_plan(graph: RangeGraph) -> S1Plan:
+    """The two-hop paths of `graph`'s ground edges, grouped by S1 pair (see `s1_edges`)."""
+    g = graph.ground()
+    n, m = g.n_nodes, g.n_edges
+    empty = np.empty(0, dtype=np.int64)
+    mid = np.concatenate([g.edge_i, g.edge_j])
+    end = np.concatenate([g.edge_j, g.edge_i])
+    und = np.concatenate([np.arange(m), np.arange(m)])  # each directed edge's ground edge
+    order = np.lexsort((end, mid))
+    mid, end, und = mid[order], end[order], und[order]
+    starts = np.searchsorted(mid, np.arange(n + 1))
+    deg = np.diff(starts)
+    rep = deg[mid]
+    e1 = np.repeat(np.arange(mid.size), rep)
+    e2 = starts[mid[e1]] + (np.arange(e1.size) - np.repeat(np.cumsum(rep) - rep, rep))
+    keep = end[e1] < end[e2]
+    e1, e2 = e1[keep], e2[keep]
+    lo_, hi_, pj = end[e1], end[e2], mid[e1]
+    key = lo_ * n + hi_
+    not_direct = ~np.isin(key, g.edge_i * n + g.edge_j)
+    e1, e2, key, pj = e1[not_direct], e2[not_direct], key[not_direct], pj[not_direct]
+    order = np.lexsort((pj, key))
+    e1, e2, key, pj = e1[order], e2[order], key[order], pj[order]
+    first = np.ones(key.size, dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    group = np.flatnonzero(first)
+    if key.size == 0:
+        group = empty
+    return S1Plan(
+        n_nodes=n,
+        edge_i=g.edge_i.copy(),
+        edge_j=g.edge_j.copy(),
+        hop_a=und[e1],
+        hop_b=und[e2],
+        via=pj,
+        starts=group,
+        pair_i=end[e1][group] if key.size else empty,
+        pair_k=end[e2][group] if key.size else empty,
+    )
+
+
+def s1_from_plan(plan: S1Plan, graph: RangeGraph) -> S1Edges:
+    """The S1 edges of `graph` (whose ground topology `plan` fits), equal to
+    `s1_edges(graph)`: per pair the smallest zhat, ties to the smallest middle node."""
+    z = graph.ground().range_m
+    if plan.starts.size == 0:
+        empty = np.empty(0, dtype=np.int64)
+        return S1Edges(empty, empty, empty, np.empty(0))
+    pz = zhat(z[plan.hop_a], z[plan.hop_b])
+    best = np.minimum.reduceat(pz, plan.starts)
+    sizes = np.diff(np.append(plan.starts, pz.size))
+    # the first path of each pair (smallest middle node) that reaches the pair's minimum
+    cand = np.where(pz == np.repeat(best, sizes), np.arange(pz.size), pz.size)
+    win = np.minimum.reduceat(cand, plan.starts)
+    return S1Edges(plan.pair_i, plan.pair_k, plan.via[win], best)
+
+
+class S1Cache:
+    """S1 edges of a graph whose ground topology rarely changes: the two-hop paths are
+    found again only when it did; otherwise only the zhat and each pair's best path are."""
+
+    def __init__(self) -> None:
+        self._plan: S1Plan | None = None
+        self.rebuilds = 0
+
+    def edges(self, graph: RangeGraph) -> S1Edges:
+        ground = graph.ground()
+        if self._plan is None or not self._plan.fits(ground):
+            self._plan = s1_plan(graph)
+            self.rebuilds += 1
+        return s1_from_plan(self._plan, graph)

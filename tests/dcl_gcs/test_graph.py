@@ -61,3 +61,32 @@ def test_noise_is_shared_and_identical_with_or_without_uav():
 
 def test_ggr_threshold_matches_paper():
     assert ggr_threshold(25) == pytest.approx(0.669, abs=5e-4)
+
+
+def _same_s1(a, b) -> bool:
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f)) and getattr(a, f).dtype == getattr(b, f).dtype
+        for f in ("edge_i", "edge_k", "via", "zhat_m")
+    )
+
+
+@pytest.mark.parametrize("n, radius, step", [(25, 0.4, 0.0), (300, 0.15, 0.05), (5, 0.05, 0.0)])
+def test_s1_cache_gives_what_s1_edges_gives_ties_included(n, radius, step):
+    from dcl_gcs.graph import RangeGraph, S1Cache, measure, s1_edges
+    from dcl_gcs.scenario import make_scenario
+
+    sc = make_scenario("random", n, radius_m=radius, noise_std_m=0.01, seed=3)
+    g = measure(sc, True)
+    cache = S1Cache()
+    rng = np.random.default_rng(8)
+    for _ in range(3):  # same topology, new ranges: the plan is reused
+        z = g.range_m + rng.normal(0, 0.01, g.n_edges)
+        if step:  # many equal zhat: ties go to the smallest middle node
+            z = np.round(z / step) * step
+        g2 = RangeGraph(g.n_nodes, g.edge_i, g.edge_j, np.abs(z), g.via_emitter)
+        assert _same_s1(cache.edges(g2), s1_edges(g2))
+    assert cache.rebuilds == 1
+    keep = np.arange(g.n_edges) % 7 != 0  # some edges expire: found again
+    g3 = RangeGraph(g.n_nodes, g.edge_i[keep], g.edge_j[keep], g.range_m[keep], g.via_emitter[keep])
+    assert _same_s1(cache.edges(g3), s1_edges(g3))
+    assert cache.rebuilds == (1 if keep[~g.via_emitter].all() else 2)  # ground edges only
