@@ -57,7 +57,7 @@ def bench(n: int, ticks: int, method: str) -> dict[str, Any]:
             loc.graph()
             t2 = time.perf_counter()
             if mode == "rebuilt":
-                loc._s1 = S1Cache()  # noqa: SLF001  # the reference: no plan kept
+                loc._s1 = S1Cache()  # the reference: no plan kept
             t3 = time.perf_counter()
             loc.run_tick(20, t_ns, chunk=10)
             t4 = time.perf_counter()

@@ -65,6 +65,9 @@ REPAIR_ROUNDS = 3
 REPAIR_NFEV = 30  # LM evaluations refining each flip
 REPAIR_MIN_GAIN = 1e-9  # relative cost a repair must gain
 _EPS = 1e-12
+LANDMARK_FROM = 1000  # robots from which MDS-MAP is landmark MDS (no n x n distances)
+LANDMARKS = 32  # landmarks of landmark MDS (farthest-point choice over the graph)
+KD_TREE_FROM = 150  # robots from which the close non-neighbours come from a k-d tree
 
 
 def measured_edges(p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,6 +84,34 @@ def non_neighbour_pairs(p: Problem) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     keep = ~np.isin(a * n + b, lo * n + hi)
     return a[keep].astype(np.int64), b[keep].astype(np.int64)
+
+
+def close_non_neighbours(
+    p: Problem, x_m: np.ndarray, within_m: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(a, b), a < b sorted, of the pairs with no measured edge whose estimates x_m (n, 2)
+    are closer than within_m (default R): the only hinges that are not zero there. Found
+    with a k-d tree, so no n x n structure is built; the same pairs `non_neighbour_pairs`
+    filtered by distance gives (falls back to that on a non-finite x_m)."""
+    from scipy.spatial import cKDTree
+
+    r = p.radius_m if within_m is None else within_m
+    x = np.asarray(x_m, dtype=float)
+    if p.n_nodes <= KD_TREE_FROM or not np.isfinite(x).all():
+        a, b = non_neighbour_pairs(p)
+    else:
+        pairs = cKDTree(x).query_pairs(r * (1.0 + 1e-9) + _EPS, output_type="ndarray")
+        pairs = pairs.astype(np.int64)
+        pairs.sort(axis=1)
+        order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+        a, b = pairs[order, 0], pairs[order, 1]
+        n = p.n_nodes
+        i, j, _ = measured_edges(p)
+        keep = ~np.isin(a * n + b, np.minimum(i, j) * n + np.maximum(i, j))
+        a, b = a[keep], b[keep]
+    d = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
+    close = d < r
+    return a[close], b[close]
 
 
 # -- MDS-MAP --------------------------------------------------------------------------------
@@ -153,18 +184,70 @@ def top_eigenvectors(b: np.ndarray, k: int = 2) -> tuple[np.ndarray, np.ndarray]
     return vals[:k], vecs
 
 
+def _adjacency(p: Problem) -> sp.csr_matrix:
+    n = p.n_nodes
+    i, j, z = measured_edges(p)
+    w = np.maximum(z, _EPS)  # csgraph drops explicit zeros
+    return sp.csr_matrix((w, (i, j)), shape=(n, n))
+
+
+def _finite(d: np.ndarray, radius_m: float) -> np.ndarray:
+    """d with the distances between components set to twice the largest finite one."""
+    finite = np.isfinite(d)
+    big = 2.0 * float(d[finite].max()) if finite.any() else 1.0
+    return np.where(finite, d, max(big, radius_m))
+
+
+def landmark_mds(p: Problem, landmarks: int = LANDMARKS) -> np.ndarray:
+    """(n, 2) landmark MDS (de Silva and Tenenbaum 2004) of the shortest-path distances:
+    `landmarks` nodes picked farthest-first over the graph (from node 0), classical MDS of
+    their (l, l) distances, every node placed from its (l,) distances to them. Costs l
+    Dijkstra runs and O(l n) memory instead of n of each and O(n^2)."""
+    n = p.n_nodes
+    adj = _adjacency(p)
+    rows: list[np.ndarray] = []
+    picked: list[int] = []
+    nearest = np.full(n, np.inf)
+    k = 0
+    for _ in range(min(landmarks, n)):
+        picked.append(k)
+        row = shortest_path(adj, method="D", directed=False, indices=[k])[0]
+        rows.append(row)
+        nearest = np.minimum(nearest, np.where(np.isfinite(row), row, -1.0))
+        nearest[picked] = -np.inf
+        k = int(np.argmax(np.where(np.isfinite(nearest), nearest, -np.inf)))
+        if nearest[k] <= 0:  # every node is a landmark or in another component
+            unreached = [v for v in range(n) if v not in set(picked) and nearest[v] < 0]
+            if not unreached:
+                break
+            k = unreached[0]
+    d = _finite(np.array(rows), p.radius_m)  # (l, n)
+    sq = d * d
+    lm = sq[:, picked]  # (l, l)
+    lm = 0.5 * (lm + lm.T)
+    centred = lm - lm.mean(axis=0) - lm.mean(axis=1)[:, None] + lm.mean()
+    vals, vecs = top_eigenvectors(-0.5 * centred, 2)
+    keep = vals > _EPS
+    pinv = np.zeros((2, len(picked)))
+    pinv[keep] = (vecs[:, keep] / np.sqrt(vals[keep])).T
+    mean = lm.mean(axis=1)
+    coords = -0.5 * np.einsum("kl,ln->nk", pinv, sq - mean[:, None])
+    return np.asarray(coords)
+
+
 def mds_map(p: Problem) -> np.ndarray:
-    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances."""
+    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances (landmark MDS
+    from LANDMARK_FROM robots)."""
     n = p.n_nodes
     if n == 0:
         return np.empty((0, 2))
-    i, j, z = measured_edges(p)
-    w = np.maximum(z, _EPS)  # csgraph drops explicit zeros
-    adj = sp.csr_matrix((w, (i, j)), shape=(n, n))
+    if n >= LANDMARK_FROM:
+        return landmark_mds(p)
+    adj = _adjacency(p)
     d = shortest_path(adj, method="D", directed=False)
     finite = np.isfinite(d)
     big = 2.0 * float(d[finite].max()) if finite.any() else 1.0
-    d = np.where(finite, d, max(big, p.radius_m))
+    d = np.where(finite, d, max(big, p.radius_m))  # as _finite, kept inline: same bits
     sq = d * d
     centred = sq - sq.mean(axis=0) - sq.mean(axis=1)[:, None] + sq.mean()
     vals, vecs = top_eigenvectors(-0.5 * centred, 2)
@@ -233,8 +316,9 @@ def _half_sq(r: np.ndarray) -> float:
 
 
 def cost(p: Problem, x_m: np.ndarray, weight: float = HINGE_WEIGHT) -> float:
-    """Half the sum of squared range residuals plus hinge residuals over ALL non-neighbours."""
-    a, b = non_neighbour_pairs(p)
+    """Half the sum of squared range residuals plus hinge residuals over all non-neighbours
+    (those farther apart than R add nothing, so only the close ones are built)."""
+    a, b = close_non_neighbours(p, x_m)
     return _half_sq(_Residuals(p, a, b, weight).fun(np.asarray(x_m, dtype=float).ravel()))
 
 
@@ -243,7 +327,7 @@ def is_settled(p: Problem, x_m: np.ndarray) -> bool:
     non-neighbour pair). MDS-MAP alone, before LM, has a larger cost than a converged
     estimate in every measured cell (docs/METHODS.md)."""
     ei, ej, z = measured_edges(p)
-    a, b = non_neighbour_pairs(p)
+    a, b = close_non_neighbours(p, x_m)  # a pair farther than R cannot unsettle it
     return settle.is_settled(x_m, ei, ej, z, a, b, p.radius_m)
 
 
@@ -336,12 +420,15 @@ def edge_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
 def _lm_round(
     p: Problem,
     x_m: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
+    pairs: tuple[np.ndarray, np.ndarray] | None,
     max_nfev: int,
     edge_weight: np.ndarray | None = None,
 ) -> np.ndarray:
-    ha, hb = _active_hinges(x_m, a, b, p.radius_m)
+    """pairs: the non-neighbour pairs (None: the hinges active at x_m by k-d tree)."""
+    if pairs is None:
+        ha, hb = close_non_neighbours(p, x_m)
+    else:
+        ha, hb = _active_hinges(x_m, pairs[0], pairs[1], p.radius_m)
     res = _Residuals(p, ha, hb, HINGE_WEIGHT, edge_weight)
     if res.i.size == 0:
         return x_m
@@ -356,8 +443,7 @@ def refine(
 ) -> np.ndarray:
     """(n, 2): one plain-loss LM round from x_m (n, 2) as it is (no start logic), with the
     hinges active there; pairs: the non-neighbour pairs if already computed."""
-    a, b = non_neighbour_pairs(p) if pairs is None else pairs
-    return _lm_round(p, np.asarray(x_m, dtype=float), a, b, max_nfev)
+    return _lm_round(p, np.asarray(x_m, dtype=float), pairs, max_nfev)
 
 
 # -- the solve --------------------------------------------------------------------------------
@@ -400,18 +486,17 @@ def solve(
     budget = cfg.iterations if iterations is None else iterations
     if p.n_nodes < 2 or not (~p.gated).any():
         return SolveResult(x, budget, residual_rms(x, p))
-    a, b = non_neighbour_pairs(p)
     prev_w: np.ndarray | None = None
     if iterations is not None:
         for _ in range(TICK_IRLS_ROUNDS if cfg.loss != "plain" and iterations > 0 else 1):
             w = edge_weights(p, x, cfg.loss)
             if iterations <= 0 or _same(w, prev_w):
                 break
-            x, prev_w = _lm_round(p, x, a, b, iterations, w), w
+            x, prev_w = _lm_round(p, x, None, iterations, w), w
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
         for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
-            active = _active_hinges(x, a, b, p.radius_m)
+            active = close_non_neighbours(p, x)
             w = edge_weights(p, x, cfg.loss)
             if (
                 prev is not None
@@ -420,7 +505,7 @@ def solve(
             ):
                 break
             prev, prev_w = active, w
-            x = _lm_round(p, x, a, b, max(cfg.iterations, 1), w)
+            x = _lm_round(p, x, None, max(cfg.iterations, 1), w)
         x = repair_folds(p, x, cfg) if repair else x
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")

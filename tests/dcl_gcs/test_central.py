@@ -111,3 +111,43 @@ def test_fold_repair_finds_the_cheaper_minimum():
         assert central.cost(p, fixed) <= central.cost(p, plain) * (1 + 1e-3)  # robust refit
         worse += rmse(sc.truth_m, fixed) > rmse(sc.truth_m, plain) + 1e-3
     assert worse <= 1
+
+
+def _big_problem(n: int, seed: int = 2) -> tuple[Problem, np.ndarray]:
+    import math
+
+    from dcl_gcs.graph import measure
+
+    sc = make_scenario(
+        "random", n, side_m=math.sqrt(n / 4), radius_m=1.5, noise_std_m=0.01, seed=seed
+    )
+    p = build_problem(measure(sc, True), get_method("central"), SolverConfig(), 1.5)
+    return p, sc.truth_m
+
+
+def test_close_non_neighbours_from_the_k_d_tree_are_the_all_pairs_ones_near_enough():
+    p, truth = _big_problem(400)
+    assert p.n_nodes > central.KD_TREE_FROM
+    x = truth + np.random.default_rng(1).normal(0, 0.5, truth.shape)
+    a, b = central.close_non_neighbours(p, x)
+    ua, ub = central.non_neighbour_pairs(p)
+    near = np.sqrt(np.sum((x[ub] - x[ua]) ** 2, axis=1)) < p.radius_m
+    assert a.size > 0
+    assert np.array_equal(a, ua[near]) and np.array_equal(b, ub[near])
+
+
+def test_landmark_mds_starts_about_as_well_as_full_mds(monkeypatch):
+    from dcl_gcs.metrics import aligned_rmse
+
+    p, truth = _big_problem(600)
+    full = central.mds_map(p)
+    monkeypatch.setattr(central, "LANDMARK_FROM", 100)
+    landmark = central.mds_map(p)
+    assert not np.array_equal(full, landmark)
+    assert aligned_rmse(truth, landmark) < 1.5 * aligned_rmse(truth, full) + 0.05
+
+
+def test_landmark_mds_of_a_small_swarm_is_finite():
+    p, _ = _big_problem(60)
+    x = central.landmark_mds(p, landmarks=8)
+    assert x.shape == (p.n_nodes, 2) and np.isfinite(x).all()
