@@ -49,3 +49,22 @@ def test_bad_input_is_one_clear_line(argv_of, tmp_path, capsys):
 def _write(path, data: bytes):
     path.write_bytes(data)
     return path
+
+
+@pytest.mark.slow
+def test_a_fleet_on_two_local_dask_workers_gives_the_same_report(tmp_path, capsys):
+    files = [str(build_session(tmp_path / f"s{k}.mcap", ticks=10 + k)) for k in range(3)]
+    here, fleet = tmp_path / "here", tmp_path / "fleet"
+    assert main(["analyze", *files, "-o", str(here), "--no-progress"]) == 0
+    one = capsys.readouterr().out
+    assert main(["analyze", *files, "-o", str(fleet), "--no-progress", "--workers", "2"]) == 0
+    assert capsys.readouterr().out == one
+    assert (fleet / "figures.json").read_text() == (here / "figures.json").read_text()
+    assert (fleet / "report.md").read_text() == (here / "report.md").read_text()
+
+
+def test_a_fleet_with_a_missing_file_or_a_bad_scheduler_fails_before_any_cluster(tmp_path, capsys):
+    assert main(["analyze", str(tmp_path / "nope.mcap"), "--workers", "2"]) == 2
+    assert "nope.mcap" in capsys.readouterr().err
+    assert main(["analyze", str(GOLDEN), "--scheduler", "nonsense"]) == 2
+    assert "tcp://HOST:PORT" in capsys.readouterr().err
