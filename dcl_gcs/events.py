@@ -15,7 +15,8 @@ MAX_RANGE_M = 10_000.0
 
 @dataclass(frozen=True)
 class RangeReport:
-    """One range measured by `source_id` to `target_id` (MAVLink system ids).
+    """One range measured by `source_id` to `target_id` (robot ids: a vehicle's MAVLink
+    system id, or a gateway's 32-bit node id; see `bridges.ingest.robot_id`).
 
     t_ns: receive time (ns, the clock of whoever feeds the engine); std_m: 1-sigma.
     """
