@@ -30,6 +30,7 @@ MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of n
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 BATCH_ARRAYS_FROM = 16  # add_ranges checks a batch with arrays from this many reports
+MAX_PENDING_REPORTS = 200_000  # reports waiting for a read are landed beyond this many
 
 
 @dataclass(frozen=True)
@@ -127,6 +128,7 @@ class Localizer:
         self._s1 = S1Cache()  # S1 edges found again only when the topology changed
         self._rows: list[tuple[int, int, int, float, float]] = []
         self._segments: list[tuple[np.ndarray, np.ndarray]] = []
+        self._n_pending = 0
         self.tick = 0
         self.iterations = 0
         self.divergences = 0
@@ -173,6 +175,9 @@ class Localizer:
             if rid not in self._index:
                 self.add_robot(rid)
         self._rows.append((report.t_ns, a, b, report.range_m, report.std_m))
+        self._n_pending += 1
+        if self._n_pending >= MAX_PENDING_REPORTS:  # no read for long: bounded memory
+            self._flush()
 
     def add_ranges(self, reports: Sequence[RangeReport]) -> None:
         """What `add_range` on each report in turn does (unknown robots become known in
@@ -206,6 +211,9 @@ class Localizer:
                 self.add_robot(rid)
         self._seal_rows()
         self._segments.append((cols, vals))
+        self._n_pending += n
+        if self._n_pending >= MAX_PENDING_REPORTS:
+            self._flush()
 
     def _seal_rows(self) -> None:
         if self._rows:
@@ -225,6 +233,7 @@ class Localizer:
             vals = seg[0][1] if len(seg) == 1 else np.concatenate([v for _, v in seg])
             self._segments = []
             self._edges.update(cols[:, 1], cols[:, 2], vals[:, 0], vals[:, 1], cols[:, 0])
+        self._n_pending = 0
         return self._edges
 
     def reconfigure(self, config: EngineConfig) -> None:

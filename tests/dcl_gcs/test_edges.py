@@ -110,3 +110,16 @@ def test_an_unusable_report_in_a_batch_changes_nothing(size):
     assert loc.robot_ids == () and loc.edges(0) == []
     loc.add_ranges([good, RangeReport(0, 2, 1, 0.5, 0.01)])
     assert [(e.a, e.b, e.range_m) for e in loc.edges(0)] == [(1, 2, 0.5)]
+
+
+def test_reports_waiting_for_a_read_are_bounded(monkeypatch):
+    import dcl_gcs.engine as engine
+
+    monkeypatch.setattr(engine, "MAX_PENDING_REPORTS", 10)
+    loc = Localizer()
+    for k in range(25):
+        loc.add_range(RangeReport(k, 1, 2, 0.1 + k / 100, 0.01))
+    assert len(loc._rows) < 10  # landed in the store, not waiting
+    loc.add_ranges([RangeReport(100 + k, 2, 3, 0.2, 0.01) for k in range(20)])
+    assert not loc._segments
+    assert [(e.a, e.b, e.range_m) for e in loc.edges(0)] == [(1, 2, 0.1 + 24 / 100), (2, 3, 0.2)]
