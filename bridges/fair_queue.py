@@ -12,7 +12,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import Counter, deque
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from typing import Generic, TypeVar
 
 from dcl_gcs.errors import ConfigError
@@ -30,9 +30,18 @@ class FairQueue(Generic[T]):
 
     put() never blocks: an item beyond its source's cap (or from a new source beyond
     `max_sources`) is dropped and counted in drops(). get_batch() takes up to max_items,
-    one per source per round, in the order sources first became non-empty."""
+    round-robin over the sources in the order they became non-empty: one item per source per
+    round, or with `cost` (deficit round-robin) items worth up to `quantum` per source per
+    round, so that a source of large datagrams (70 frames each) gets no more decoding time
+    than one of small ones."""
 
-    def __init__(self, per_source_cap: int, max_sources: int = MAX_SOURCES) -> None:
+    def __init__(
+        self,
+        per_source_cap: int,
+        max_sources: int = MAX_SOURCES,
+        cost: Callable[[T], int] | None = None,
+        quantum: int = 1,
+    ) -> None:
         if per_source_cap < 1:
             raise ConfigError(f"per_source_cap must be >= 1, got {per_source_cap}")
         if max_sources < 1:
@@ -40,6 +49,9 @@ class FairQueue(Generic[T]):
         self.per_source_cap = per_source_cap
         self.max_sources = max_sources
         self._queues: dict[Hashable, deque[T]] = {}  # insertion order = round-robin order
+        self._cost = cost
+        self._quantum = max(1, quantum)
+        self._credit: dict[Hashable, int] = {}  # deficit round-robin: what a source may take
         self._drops: Counter[Hashable] = Counter()
         self._depth = 0
         self._ready = threading.Condition(threading.Lock())
@@ -81,11 +93,19 @@ class FairQueue(Generic[T]):
                     return []
                 self._ready.wait(left)
             out: list[T] = []
-            queues = self._queues
+            queues, cost, credit = self._queues, self._cost, self._credit
             while len(out) < max_items and queues:
                 for source in list(queues):
                     q = queues.pop(source)
-                    out.append(q.popleft())
+                    if cost is None:
+                        out.append(q.popleft())
+                    else:
+                        have = credit.pop(source, 0) + self._quantum
+                        while q and len(out) < max_items and cost(q[0]) <= have:
+                            have -= cost(q[0])
+                            out.append(q.popleft())
+                        if q:
+                            credit[source] = have
                     if q:
                         queues[source] = q  # to the back of the round
                     if len(out) >= max_items:

@@ -42,10 +42,17 @@ LATE_FRACTION = 0.25
 
 Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
 INBOX_PER_SOURCE = 4096
+INBOX_QUANTUM_BYTES = 1500  # each sender may have about one full datagram decoded per round
+
+
+def datagram_bytes(frame: RawFrame) -> int:
+    return len(frame.data)
 
 
 def new_inbox() -> Inbox:
-    return FairQueue(INBOX_PER_SOURCE)
+    """Fair by bytes, not datagrams: decoding costs by the frame, and a datagram may hold
+    one frame or seventy."""
+    return FairQueue(INBOX_PER_SOURCE, cost=datagram_bytes, quantum=INBOX_QUANTUM_BYTES)
 
 
 class LiveClock:
