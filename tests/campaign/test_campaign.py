@@ -54,8 +54,8 @@ def test_a_case_that_cannot_measure_or_crashes_is_a_failed_row(
 # report their figures; they are not yet required to hold.
 OPEN_DEFECTS = {
     "valid_flood": "issue 11: at ~95 Mbit/s of valid frames from one source the vehicles lose "
-    "0% on a quiet machine but 18-30% on a loaded one, in the kernel's receive buffer (the "
-    "event loop drains the socket too slowly beside the engine thread's decoding)",
+    "0% in some runs and 18-30% in others, in the kernel's receive buffer (the event loop "
+    "drains the socket too slowly beside the engine thread's decoding)",
 }
 
 
