@@ -171,24 +171,10 @@ class Downlink:
         return out
 
 
-class DownlinkEncoder:
-    """Packs estimates from the GCS, one sequence counter per encoder (optionally signed).
-
-    It does not route: prefer `Downlink`, which sends each vehicle only its own estimate."""
-
-    def __init__(self, signing_key: bytes | None = None, signing_timestamp: int = 0) -> None:
-        self._mav = packer(GCS_SYSTEM_ID, VIO_COMPONENT_ID, signing_key, 0, signing_timestamp)
-
-    def encode_estimate(self, robot_id: int, x_m: float, y_m: float, t_ns: int) -> bytes:
-        """One VISION_POSITION_ESTIMATE frame: x_m -> x (north), y_m -> y (east), z 0.
-
-        robot_id is the vehicle it is meant for (the caller routes the frame to it).
-        """
-        del robot_id  # no target field in the message: routing is the caller's
-        return _vision_position(self._mav, x_m, y_m, 0.0, t_ns)
-
-
-def encode_estimate(robot_id: int, x_m: float, y_m: float, t_ns: int) -> bytes:
-    """A single VISION_POSITION_ESTIMATE for `robot_id` (sequence 0; use DownlinkEncoder
-    for a stream)."""
-    return DownlinkEncoder().encode_estimate(robot_id, x_m, y_m, t_ns)
+def encode_estimate(x_m: float, y_m: float, t_ns: int) -> bytes:
+    """One unsigned VISION_POSITION_ESTIMATE from the GCS (x north, y east, z 0; sequence 0):
+    what a vehicle receives, without routing (tests, frame sizes). Live frames come from
+    `Downlink`, which routes and signs them."""
+    return _vision_position(
+        packer(GCS_SYSTEM_ID, VIO_COMPONENT_ID, None, 0, 0), x_m, y_m, 0.0, t_ns
+    )

@@ -391,9 +391,9 @@ async def _slow_reader(sizes: Sizes) -> dict[str, Any]:
 
 
 def _vpe_bytes() -> int:
-    from bridges.downlink import DownlinkEncoder
+    from bridges.downlink import encode_estimate
 
-    return len(DownlinkEncoder().encode_estimate(1, 0.5, 0.5, 1))
+    return len(encode_estimate(0.5, 0.5, 1))
 
 
 @case("attacks")

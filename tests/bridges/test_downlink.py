@@ -8,7 +8,7 @@ import socket
 import numpy as np
 from pymavlink.dialects.v20 import common
 
-from bridges.downlink import Downlink, DownlinkEncoder, encode_estimate
+from bridges.downlink import Downlink, encode_estimate
 from bridges.ingest import Ingest, IngestConfig
 from bridges.links import open_link
 from bridges.mavlink import packer
@@ -16,18 +16,11 @@ from bridges.mavlink import packer
 
 def test_estimate_frame_decodes_with_stock_pymavlink():
     mav = common.MAVLink(None, 1, 1)
-    msg = mav.parse_buffer(encode_estimate(7, 1.5, -2.25, 3_000_000_000))[0]
+    msg = mav.parse_buffer(encode_estimate(1.5, -2.25, 3_000_000_000))[0]
     assert msg.get_type() == "VISION_POSITION_ESTIMATE"
     assert (msg.x, msg.y, msg.z, msg.usec) == (1.5, -2.25, 0.0, 3_000_000)
     assert math.isnan(msg.covariance[0])
     assert msg.get_srcSystem() == 255
-
-
-def test_an_encoder_advances_its_sequence():
-    enc = DownlinkEncoder()
-    mav = common.MAVLink(None, 1, 1)
-    seqs = [mav.parse_buffer(enc.encode_estimate(2, 0.0, 0.0, k))[0].get_seq() for k in range(3)]
-    assert seqs == [0, 1, 2]
 
 
 # -- routing: each vehicle its own estimate, where it was heard (issue 11) -----------------
@@ -113,7 +106,7 @@ def test_signed_downlink_frames_pass_a_receiver_checking_signatures():
             got += rx.parse_buffer(frame) or []
     assert [m.get_type() for m in got] == ["VISION_POSITION_ESTIMATE"] * 10
     assert rx.signing.badsig_count == 0 and rx.signing.goodsig_count == 10
-    unsigned = DownlinkEncoder().encode_estimate(2, 0.0, 0.0, 0)
+    unsigned = encode_estimate(0.0, 0.0, 0)
     assert rx.parse_buffer(unsigned)[0].get_type() == "BAD_DATA"
 
 
