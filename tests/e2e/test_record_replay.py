@@ -4,7 +4,6 @@ and a recording service killed with SIGKILL, then salvaged."""
 from __future__ import annotations
 
 import asyncio
-import socket
 from pathlib import Path
 
 import pytest
@@ -20,14 +19,9 @@ from dcl_gcs.app.service import live_service
 from logs.reader import open_session
 from logs.replay_source import iter_session_events
 from logs.salvage import recover
+from tests.e2e.conftest import free_udp_port
 
 pytestmark = pytest.mark.slow
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 async def live_session(tmp: Path, seconds: float, noise: float = 0.01) -> Path:

@@ -15,12 +15,7 @@ from bridges.emulator import EmulatorConfig, Swarm
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import live_service
 from dcl_gcs.errors import ConfigError
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from tests.e2e.conftest import free_udp_port
 
 
 def test_serves_reads_udp_and_stops(tmp_path: Path) -> None:
