@@ -65,8 +65,7 @@ def forwarding(
         frame = SwarmFrame(config.frame_spec())
 
         def on_tick(est: Estimate, score: object) -> None:
-            alt = getattr(session.ingest, "altitude_m", None)
-            heights = {r: a for r in est.robot_ids if alt and (a := alt(r)) is not None}
+            heights = session.altitudes_m(est.robot_ids)
             framed = frame.update(est, heights, session.epoch)
             if framed is not None:
                 fixes = fixes_of(framed, framed.ned_m)

@@ -24,7 +24,7 @@ from concurrent.futures import Future
 from typing import Any, TypeVar
 
 from bridges.fair_queue import FairQueue
-from dcl_gcs.app.driver import Pace, drive
+from dcl_gcs.app.driver import RealTime, drive
 from dcl_gcs.app.session import Session
 from dcl_gcs.events import RawFrame, Tick
 
@@ -91,19 +91,20 @@ class EngineThread:
     """Drives `session` from `source` on its own thread, running `call`ed work between
     events, and timing every tick.
 
-    source: any iterable of session events (a LiveClock, a recording); pace/observe: as
-    `drive`.
+    source: any iterable of session events (a LiveClock, whose counts it reports and which
+    it stops, or a recording); pace (a recording's) and observe: as `drive`.
     """
 
     def __init__(
         self,
         session: Session,
         source: Iterable[Any],
-        pace: Pace | None = None,
+        pace: RealTime | None = None,
         observe: Callable[[object], None] | None = None,
     ) -> None:
         self.session = session
         self.source = source
+        self.clock = source if isinstance(source, LiveClock) else None  # live: the tick clock
         self.pace = pace
         self.observe = observe
         self._calls: deque[tuple[Callable[[], Any], Future[Any]]] = deque()
@@ -116,11 +117,11 @@ class EngineThread:
     # -- from any thread ----------------------------------------------------------------
     @property
     def late_ticks(self) -> int:
-        return int(getattr(self.source, "late_ticks", 0))
+        return 0 if self.clock is None else self.clock.late_ticks
 
     @property
     def skipped_ticks(self) -> int:
-        return int(getattr(self.source, "skipped_ticks", 0))
+        return 0 if self.clock is None else self.clock.skipped_ticks
 
     @property
     def overrun_ticks(self) -> int:
@@ -148,12 +149,10 @@ class EngineThread:
     def stop(self, timeout_s: float = 2.0) -> bool:
         """Stop after the current event; True if the thread ended within timeout_s."""
         self._stop.set()
-        close = getattr(self.pace, "close", None)  # a paused replay's pace waits for this
-        if close is not None:
-            close()
-        stopped = getattr(self.source, "stopped", None)
-        if stopped is not None:
-            stopped.set()
+        if self.pace is not None:
+            self.pace.close()  # a paused replay's pace waits for this
+        if self.clock is not None:
+            self.clock.stopped.set()
         self._wake()
         if self._thread is None:
             return True
@@ -164,9 +163,8 @@ class EngineThread:
         return True
 
     def _wake(self) -> None:
-        inbox = getattr(self.source, "inbox", None)
-        if inbox is not None:
-            inbox.wake()
+        if self.clock is not None:
+            self.clock.inbox.wake()
 
     # -- on the engine thread -----------------------------------------------------------
     def run_calls(self) -> None:
@@ -185,7 +183,7 @@ class EngineThread:
                 continue
             t0 = clock()
             yield ev
-            waited = getattr(self.pace, "last_wait_s", 0.0)  # a replay's pacing is no work
+            waited = 0.0 if self.pace is None else self.pace.last_wait_s  # pacing is no work
             self._durations.append(max(clock() - t0 - waited, 0.0))
 
     def _run(self) -> None:

@@ -62,14 +62,10 @@ class Publisher:
 
     def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
         ingest = self.session.ingest
-        routes = getattr(ingest, "routes", None)
-        alt = getattr(ingest, "altitude_m", None)
-        altitude = {}
-        if alt is not None:
-            altitude = {rid: a for rid in est.robot_ids if (a := alt(rid)) is not None}
-        live = routes(est.t_ns) if routes is not None else {}
+        live = ingest.routes(est.t_ns) if ingest is not None else {}
         reported = {}
-        local = getattr(ingest, "local_position_m", None)
-        if self.frame_from_uav and local is not None:
+        if self.frame_from_uav and ingest is not None:
+            local = ingest.local_position_m
             reported = {u: ne for u in est.uav_ids if (ne := local(u)) is not None}
+        altitude = self.session.altitudes_m(est.robot_ids)
         stream.on_tick(est, altitude, live, self.session.epoch, reported)

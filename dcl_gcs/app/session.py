@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 from collections import Counter, deque
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -42,7 +42,7 @@ from dcl_gcs.events import (
 from dcl_gcs.metrics import ale, align_rigid, aligned_rmse
 
 if TYPE_CHECKING:
-    from bridges.ingest import Decoded
+    from bridges.ingest import Decoded, Route
     from bridges.stats import IngestReport, VehicleReport
 
 log = logging.getLogger(__name__)
@@ -57,6 +57,10 @@ class IngestLike(Protocol):
     def feed_stream(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
     def stats(self, now_ns: int) -> IngestReport: ...
     def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]: ...
+    def altitude_m(self, system_id: int) -> float | None: ...
+    def local_position_m(self, system_id: int) -> tuple[float, float] | None: ...
+    def routes(self, now_ns: int) -> Mapping[int, Route]: ...
+    def forget(self, link: str, peer: Hashable = None) -> None: ...
 
 
 class RecorderLike(Protocol):
@@ -365,6 +369,13 @@ class Session:
             aligned_m={r: (float(x), float(y)) for r, (x, y) in zip(ids, aligned, strict=True)},
             truth_m=truth,
         )
+
+    def altitudes_m(self, robot_ids: Iterable[int]) -> dict[int, float]:
+        """The altitude each of robot_ids reports (those that report one), m."""
+        if self.ingest is None:
+            return {}
+        alt = self.ingest.altitude_m
+        return {r: a for r in robot_ids if (a := alt(r)) is not None}
 
     def report(self, now_ns: int) -> IngestReport | None:
         """What the bridge counted (vehicles, links, rejects), None without an ingest."""
