@@ -206,7 +206,7 @@ S.screenOf = (id) => {
   return p ? [map.clientWidth / 2 + (p[0] - v.cx) * v.scale, map.clientHeight / 2 - (p[1] - v.cy) * v.scale] : null;
 };
 let drag = null;
-map.addEventListener("mousedown", (e) => { drag = { x: e.offsetX, y: e.offsetY, moved: false, v: { ...lastView } }; });
+map.addEventListener("mousedown", (e) => { drag = { x: e.offsetX, y: e.offsetY, moved: false, v: currentView() }; });
 window.addEventListener("mouseup", (e) => {
   if (drag && !drag.moved && e.target === map) select(robotAt(e.offsetX, e.offsetY), true);
   drag = null;
@@ -221,8 +221,11 @@ map.addEventListener("wheel", (e) => {
   e.preventDefault();
   zoomAt(e.offsetX, e.offsetY, Math.exp(-e.deltaY * 0.0015));
 }, { passive: false });
+// The view the user sees now: theirs, or the last fitted one (events may outpace frames, so
+// lastView, set when drawn, may lag a zoom or pan not yet drawn).
+const currentView = () => ({ ...(S.view || lastView) });
 function zoomAt(px, py, f) {
-  const v = { ...lastView }, w = map.clientWidth, h = map.clientHeight;
+  const v = currentView(), w = map.clientWidth, h = map.clientHeight;
   const wx = v.cx + (px - w / 2) / v.scale, wy = v.cy - (py - h / 2) / v.scale;
   const scale = v.scale * f;
   S.view = { scale, cx: wx - (px - w / 2) / scale, cy: wy + (py - h / 2) / scale };
@@ -230,7 +233,7 @@ function zoomAt(px, py, f) {
 }
 map.addEventListener("dblclick", () => { S.view = null; schedule(); });
 map.addEventListener("keydown", (e) => {
-  const v = { ...lastView }, k = 40 / v.scale, w = map.clientWidth, h = map.clientHeight;
+  const v = currentView(), k = 40 / v.scale, w = map.clientWidth, h = map.clientHeight;
   const moves = { ArrowLeft: [-k, 0], ArrowRight: [k, 0], ArrowUp: [0, k], ArrowDown: [0, -k] };
   if (moves[e.key]) { S.view = { ...v, cx: v.cx + moves[e.key][0], cy: v.cy + moves[e.key][1] }; }
   else if (e.key === "+" || e.key === "=") zoomAt(w / 2, h / 2, 1.25);

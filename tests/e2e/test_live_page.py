@@ -180,14 +180,22 @@ def test_map_pans_zooms_and_keeps_a_scale_bar(page: Any) -> None:
     page.wait_for_function("Number(document.getElementById('map').dataset.robots) >= 25")
     bar_1 = float(page.get_attribute("#map", "data-scale-bar-m"))
     page.focus("#map")
-    for _ in range(4):
+    page.keyboard.press("+")
+    scale_1 = page.evaluate("window.dclConsole.view.scale")
+    for _ in range(3):  # pressed faster than frames are drawn: none of them is lost
         page.keyboard.press("+")
-    page.wait_for_timeout(200)
-    bar_2 = float(page.get_attribute("#map", "data-scale-bar-m"))
-    assert bar_2 < bar_1, (bar_1, bar_2)  # zoomed in: a shorter bar
-    page.keyboard.press("0")  # fit again
-    page.wait_for_timeout(200)
-    assert float(page.get_attribute("#map", "data-scale-bar-m")) == bar_1
+    assert page.evaluate("window.dclConsole.view.scale") == pytest.approx(scale_1 * 1.25**3)
+    # zoomed in 2.4x: the view is the user's, and once drawn the bar is shorter (the page
+    # draws on the next animation frame: wait for it, a loaded CI machine may be slow)
+    assert page.evaluate("window.dclConsole.view !== null")
+    page.wait_for_function(
+        f"Number(document.getElementById('map').dataset.scaleBarM) < {bar_1}", timeout=10_000
+    )
+    page.keyboard.press("0")  # fit again: back to the fitted view and its bar
+    assert page.evaluate("window.dclConsole.view === null")
+    page.wait_for_function(
+        f"Number(document.getElementById('map').dataset.scaleBarM) === {bar_1}", timeout=10_000
+    )
 
 
 def test_a_silent_robot_turns_down(page: Any, console: tuple[LiveService, Group]) -> None:
