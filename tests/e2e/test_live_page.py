@@ -149,7 +149,7 @@ def test_clicking_a_row_highlights_the_robot_on_the_map_and_back(page: Any) -> N
     page.click('#vehicles tbody tr[data-id="7"]')
     page.wait_for_function("document.getElementById('map').dataset.selected === '7'")
     assert page.get_attribute('#vehicles tbody tr[data-id="7"]', "class") == "selected"
-    page.wait_for_timeout(300)  # the next frame draws the ring
+    # the frame that set data-selected drew the ring
     assert painted_pixels(page, "map", HIGHLIGHT) > 100
     # the ring is drawn where robot 7 is
     x, y = page.evaluate("window.dclConsole.screenOf(7)")
@@ -296,8 +296,11 @@ def test_charts_have_time_axes_and_move(page: Any) -> None:
     page.wait_for_function("Number(document.getElementById('chart-ale').dataset.points) >= 5")
     page.wait_for_function("Number(document.getElementById('chart-tick').dataset.points) >= 2")
     before = page.evaluate("document.getElementById('chart-residual').toDataURL()")
-    page.wait_for_timeout(1000)
-    assert page.evaluate("document.getElementById('chart-residual').toDataURL()") != before
+    page.wait_for_function(  # the charts move with the stream
+        "(before) => document.getElementById('chart-residual').toDataURL() !== before",
+        arg=before,
+        timeout=10_000,
+    )
     for cid in ("chart-ale", "chart-rmse", "chart-residual", "chart-tick"):
         assert painted_pixels(page, cid) > 500, cid
     assert "m" in page.text_content(".charts figcaption")
