@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from bridges.errors import LinkError
+from bridges.udp_batch import BatchReceiver
 
 log = logging.getLogger(__name__)
 
@@ -128,66 +129,86 @@ class Link:
         raise NotImplementedError
 
 
-class _Udp(Link, asyncio.DatagramProtocol):
-    def __init__(self, name: str, on_data: OnData, remote: tuple[str, int] | None) -> None:
+class _Udp(Link):
+    """A UDP socket the link owns: read in batches on the loop (BatchReceiver), written with
+    non-blocking sendto (what the kernel's send buffer cannot take is dropped, counted)."""
+
+    def __init__(self, name: str, on_data: OnData, sock: socket.socket, connected: bool) -> None:
         Link.__init__(self, name, datagram=True)
         self._on_data = on_data
-        self._remote = remote
-        self.transport: asyncio.DatagramTransport | None = None
+        self.sock = sock
+        self._connected = connected  # udpout: the socket reaches its one remote only
+        self._receiver = BatchReceiver(sock, self._received)
+        self._loop = asyncio.get_running_loop()
+        self._loop.add_reader(sock.fileno(), self._receiver.drain)
+        with contextlib.suppress(OSError):  # the default ~200 KiB: ~0.1 s of a 200-robot swarm
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECV_BUFFER_BYTES)
 
-    def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        self.transport = transport  # type: ignore[assignment]  # asyncio passes the base type; a datagram endpoint gets a DatagramTransport
-        sock = transport.get_extra_info("socket")
-        if sock is not None:  # the default ~200 KiB holds only ~0.1 s of a 200-robot swarm
-            with contextlib.suppress(OSError):
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECV_BUFFER_BYTES)
+    @classmethod
+    async def open(cls, name: str, on_data: OnData, spec: LinkSpec) -> _Udp:
+        loop = asyncio.get_running_loop()
+        infos = await loop.getaddrinfo(spec.host, spec.port, type=socket.SOCK_DGRAM)
+        family, kind, proto, _, address = infos[0]
+        sock = socket.socket(family, kind, proto)
+        try:
+            sock.setblocking(False)
+            if spec.kind == "udpin":
+                sock.bind(address)
+            else:
+                sock.connect(address)
+        except OSError:
+            sock.close()
+            raise
+        return cls(name, on_data, sock, connected=spec.kind == "udpout")
 
-    def datagram_received(self, data: bytes, addr: Any) -> None:
+    def _received(self, data: bytes, addr: Any) -> None:
         self._on_data(data, self.name, addr)
 
-    def error_received(self, exc: Exception) -> None:
-        log.debug("%s: %s", self.name, exc)
-        self.send_errors += 1
+    @property
+    def receive_errors(self) -> int:
+        """Socket errors while reading (ICMP port unreachable on udpout, and the like)."""
+        return self._receiver.errors
 
-    def _writable(self, data: bytes) -> asyncio.DatagramTransport | None:
-        t = self.transport
-        if t is None or t.is_closing():
+    def _sendto(self, data: bytes, peer: Any = None) -> None:
+        if self.sock.fileno() < 0:
             self.send_errors += 1
-            return None
-        queued: int = getattr(t, "get_write_buffer_size", lambda: 0)()  # selector transports
-        if queued + len(data) > WRITE_BUFFER_CAP_BYTES:
+            return
+        try:
+            if peer is None:
+                self.sock.send(data)
+            else:
+                self.sock.sendto(data, peer)
+        except BlockingIOError:  # the kernel's send buffer is full: drop, never queue
             self._drop(data)
-            return None
-        return t
+        except OSError as exc:
+            log.debug("%s: %s", self.name, exc)
+            self.send_errors += 1
 
     def send(self, data: bytes) -> None:
-        if self._remote is None:  # udpin: no one remote; never every source heard
+        if not self._connected:  # udpin: no one remote; never every source heard
             self._drop(data)
             return
-        t = self._writable(data)
-        if t is not None:
-            t.sendto(data)  # a connected socket: its one remote
+        self._sendto(data)
 
     def send_to(self, data: bytes, peer: Peer) -> None:
-        if self._remote is not None:  # a connected socket reaches its remote only
+        if self._connected:  # a connected socket reaches its remote only
             self.send(data)
             return
         if not (isinstance(peer, tuple) and len(peer) >= 2):
             self.send_errors += 1
             return
-        t = self._writable(data)
-        if t is not None:
-            t.sendto(data, peer)
+        self._sendto(data, peer)
 
     async def close(self) -> None:
-        if self.transport is not None:
-            self.transport.close()
+        if self.sock.fileno() >= 0:
+            self._loop.remove_reader(self.sock.fileno())
+            self.sock.close()
 
     @property
     def local_address(self) -> tuple[str, int]:
-        if self.transport is None:
+        if self.sock.fileno() < 0:
             raise LinkError(f"{self.name} is not open")
-        addr: tuple[str, int] = self.transport.get_extra_info("sockname")[:2]
+        addr: tuple[str, int] = self.sock.getsockname()[:2]
         return addr
 
 
@@ -365,15 +386,9 @@ async def open_link(url: str, on_data: OnData, on_close: OnClose | None = None) 
     on_close(link_name, peer): a TCP connection ended (drop what was kept for that peer)."""
     spec = parse_url(url)
     name = url.strip()
-    loop = asyncio.get_running_loop()
     try:
         if spec.kind in ("udpin", "udpout"):
-            remote = (spec.host, spec.port) if spec.kind == "udpout" else None
-            proto = _Udp(name, on_data, remote)
-            local = (spec.host, spec.port) if spec.kind == "udpin" else None
-            kwargs: dict[str, Any] = {"local_addr": local} if local else {"remote_addr": remote}
-            await loop.create_datagram_endpoint(lambda: proto, **kwargs)
-            return proto
+            return await _Udp.open(name, on_data, spec)
         if spec.kind == "tcp":
             reader, writer = await asyncio.open_connection(spec.host, spec.port)
             link = _Stream(name, on_data, on_close)

@@ -272,6 +272,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
     stop.set()
     await task
     downlink = need(service.autopilot, "no downlink").downlink
+    link_drops = sum(link.dropped_frames for link in service.links.links.values())
     # compare up to 0.5 s before the vehicles stopped listening (frames still in flight)
     last_us = max((t for est in got["estimates"].values() for t, _, _ in est), default=0)
     cut_us = last_us - 500_000
@@ -305,6 +306,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
         "misrouted": misrouted,
         "other_frames_to_vehicles": sum(got["other_frames"].values()),
         "downlink_sent": downlink.sent if isinstance(downlink, Downlink) else None,
+        "downlink_dropped_full_socket": link_drops,
         "routes": int(ingest_stats(service).get("routes", 0)),
         "ticks": service.session.counters.ticks,
         "seconds": sizes.attack_s,
@@ -547,7 +549,19 @@ def junk_disk(sizes: Sizes) -> Row:
 
 
 # -- fake frame headers from one source --------------------------------------------------------
+def kernel_udp_drops() -> int:
+    """The kernel's count of UDP datagrams dropped on full receive buffers, machine-wide
+    (Linux `/proc/net/snmp` RcvbufErrors; -1 where there is none)."""
+    try:
+        with open("/proc/net/snmp") as f:
+            head, values = [line.split() for line in f if line.startswith("Udp:")][:2]
+        return int(values[head.index("RcvbufErrors")])
+    except (OSError, ValueError):
+        return -1
+
+
 async def _scanner(sizes: Sizes, kind: str = "fake_headers") -> dict[str, Any]:
+    kernel_drops_0 = kernel_udp_drops()
     udp = free_udp_port()
     cfg = ServiceConfig(links=(f"udpin:127.0.0.1:{udp}",), port=0, record=False)
     service, stop, task = await started_service(cfg)
@@ -580,6 +594,7 @@ async def _scanner(sizes: Sizes, kind: str = "fake_headers") -> dict[str, Any]:
         "vehicle_loss_pct": round(100 * lost / max(packets + lost, 1), 3),
         "cut_short": int(st.get("cut_short", 0)),
         "inbox_drops": drops,
+        "kernel_drops": kernel_udp_drops() - kernel_drops_0 if kernel_drops_0 >= 0 else -1,
         "ranges_in": service.session.counters.ranges,
     }
 
@@ -625,13 +640,17 @@ def valid_flood(sizes: Sizes) -> Row:
         "attacks",
         "25 emulated vehicles (one process) and one source (system 99, another process) "
         "flooding datagrams of 70 CRC-valid HEARTBEATs into the service; loss from the "
-        "vehicles' sequence numbers. Before: a flood of valid frames from one source "
-        "(731k frames/s) cost the others 79% of their packets (issue 11)",
+        "vehicles' sequence numbers, the kernel's drops from /proc/net/snmp (machine-wide). "
+        "Before: a flood of valid frames from one source (731k frames/s) cost the others "
+        "79% of their packets; then, with the fair inbox, 0% in most runs and 18-30% in "
+        "some, lost in the kernel's receive buffer while the loop read one datagram per "
+        "system call (issue 11)",
         f"{f['seconds']:g} s, {f['flood_datagrams']} flood datagrams at {f['flood_mbit_s']} "
         f"Mbit/s ({f['flood_frames_per_s']} frames/s), {f['vehicle_frames_sent']} vehicle "
         "frames",
         f"{f['vehicle_lost']} vehicle frames by sequence ({f['vehicle_loss_pct']}%); the "
-        f"flood: {f['inbox_drops']} datagrams dropped in its own inbox queue",
+        f"flood: {f['inbox_drops']} datagrams dropped in its own inbox queue; "
+        f"{f['kernel_drops']} datagrams dropped by the kernel on a full receive buffer",
         failed,
         f,
         sizes.long,

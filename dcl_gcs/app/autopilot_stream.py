@@ -80,19 +80,23 @@ class AutopilotStream:
         reported_ne: what vehicles report of their own position (anchors of this tick)."""
         framed = self.frame.update(est, altitude_m, epoch, reported_ne)
         with self._lock:
-            self._routes = dict(routes)
+            self._routes = routes = dict(routes)
             if framed is None:
                 return
             self._prev, self._cur = self._cur, framed
-        if self.rate_hz == 0:
-            self.loop.call_soon_threadsafe(self._send_at, est.t_ns, False)
+        if self.rate_hz == 0:  # this tick's frame, even if the next tick lands before it is sent
+            self.loop.call_soon_threadsafe(self._send, framed, framed.ned_m, est.t_ns, routes)
 
-    def _send_at(self, t_ns: int, extrapolated: bool) -> None:
+    def _send_at(self, t_ns: int) -> None:
+        """Extrapolated to t_ns from the last two ticks (rate_hz > 0)."""
         with self._lock:
             prev, cur, routes = self._prev, self._cur, self._routes
-        if cur is None:
-            return
-        ned = extrapolate(prev, cur, t_ns, self.max_ahead_ns) if extrapolated else cur.ned_m
+        if cur is not None:
+            self._send(cur, extrapolate(prev, cur, t_ns, self.max_ahead_ns), t_ns, routes)
+
+    def _send(
+        self, cur: FramedEstimate, ned: np.ndarray, t_ns: int, routes: Mapping[int, RouteLike]
+    ) -> None:
         frames = self.downlink.fixes(fixes_of(cur, ned), t_ns, routes)
         if t_ns - self._last_heartbeat_ns >= HEARTBEAT_EVERY_NS:
             frames += self.downlink.heartbeats(t_ns, routes)
@@ -111,7 +115,7 @@ class AutopilotStream:
                 nxt = time.monotonic()
             now = time.time_ns()
             if self.rate_hz > 0:
-                self._send_at(now, True)
+                self._send_at(now)
             elif now - self._last_heartbeat_ns >= HEARTBEAT_EVERY_NS:
                 with self._lock:
                     routes = self._routes

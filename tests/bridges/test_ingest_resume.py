@@ -49,7 +49,7 @@ def test_a_udp_link_asks_for_a_large_receive_buffer() -> None:
 
     async def rcvbuf() -> int:
         link = await open_link("udpin:127.0.0.1:0", lambda data, name, peer: None)
-        sock = link.transport.get_extra_info("socket")  # type: ignore[attr-defined]
+        sock = link.sock  # type: ignore[attr-defined]
         n = int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
         await link.close()
         return n

@@ -52,11 +52,7 @@ def test_a_case_that_cannot_measure_or_crashes_is_a_failed_row(
 
 # Cases that measure a defect still open, with where it is tracked: they must run and
 # report their figures; they are not yet required to hold.
-OPEN_DEFECTS = {
-    "valid_flood": "issue 11: at ~95 Mbit/s of valid frames from one source the vehicles lose "
-    "0% in some runs and 18-30% in others, in the kernel's receive buffer (the event loop "
-    "drains the socket too slowly beside the engine thread's decoding)",
-}
+OPEN_DEFECTS: dict[str, str] = {}
 
 
 @pytest.mark.slow
