@@ -165,18 +165,26 @@ def drive(
 ) -> DriveResult:
     """Feed `events` to `session` in order; ticks wait for `pace` when given."""
     result = DriveResult()
+    counts = result.counts
+    first = last = -1
+    on_data, tick = session.on_data, session.tick
     t0 = time.perf_counter()
     try:
-        for ev in events:
-            result.counts[type(ev).__name__] += 1
+        for ev in events:  # `dispatch`, with the bulk of every source (frames, ticks) inlined
+            counts[ev.__class__.__name__] += 1
             t = getattr(ev, "t_ns", -1)
             if t >= 0:
-                if result.first_t_ns < 0:
-                    result.first_t_ns = t
-                result.last_t_ns = max(result.last_t_ns, t)
-            if isinstance(ev, SESSION_EVENTS):
-                if pace is not None and isinstance(ev, Tick):
+                if first < 0:
+                    first = t
+                if t > last:
+                    last = t
+            if isinstance(ev, RawFrame):
+                on_data(ev.data, ev.t_ns, ev.link, ev.peer)
+            elif isinstance(ev, Tick):
+                if pace is not None:
                     pace.wait(ev.t_ns)
+                tick(ev.t_ns, ev.iterations, ev.budget_s)
+            elif isinstance(ev, SESSION_EVENTS):
                 dispatch(session, ev)
             elif observe is not None:
                 observe(ev)
@@ -184,4 +192,5 @@ def drive(
                 raise ConfigError(f"not a session event: {type(ev).__name__}")
     finally:
         result.wall_s = time.perf_counter() - t0
+        result.first_t_ns, result.last_t_ns = first, last
     return result

@@ -115,10 +115,15 @@ def ignore(ev: object) -> None:
     """An observer for re-runs: recorded estimates are not compared."""
 
 
-def counted(events: Iterable[Any], progress: Callable[[int], None] | None) -> Iterator[Any]:
+def counted(events: Iterable[Any], progress: Callable[[int], None] | None) -> Iterable[Any]:
+    """`events`, calling progress(1) after each Tick (`events` itself without progress)."""
+    return events if progress is None else _counted(events, progress)
+
+
+def _counted(events: Iterable[Any], progress: Callable[[int], None]) -> Iterator[Any]:
     for ev in events:
         yield ev
-        if progress is not None and isinstance(ev, Tick):
+        if isinstance(ev, Tick):
             progress(1)
 
 

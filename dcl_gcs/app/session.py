@@ -39,7 +39,8 @@ from dcl_gcs.events import (
     TruthSample,
     VehicleSeen,
 )
-from dcl_gcs.metrics import ale, align_rigid, aligned_rmse
+from dcl_gcs.scoring import Scored, TruthTrack
+from dcl_gcs.scoring import score as score_of
 
 if TYPE_CHECKING:
     from bridges.ingest import Decoded, Route
@@ -49,7 +50,6 @@ log = logging.getLogger(__name__)
 
 REPORTS_EVERY_NS = 500_000_000
 DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve unless more are asked
-TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
 
 
 class IngestLike(Protocol):
@@ -71,18 +71,6 @@ class RecorderLike(Protocol):
     def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None: ...
     def stats(self, t_ns: int, stats: dict[str, Any]) -> None: ...
     def close(self) -> None: ...
-
-
-@dataclass(frozen=True)
-class Scored:
-    """Accuracy of one tick's estimate against the truth the source gave (None without)."""
-
-    t_ns: int
-    tick: int
-    ale: float
-    rmse_m: float
-    aligned_m: dict[int, tuple[float, float]]
-    truth_m: dict[int, tuple[float, float]]
 
 
 @dataclass
@@ -175,8 +163,7 @@ class Session:
         self.robots_on_range = True
         self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
-        self.truth: dict[int, tuple[float, float]] = {}
-        self._truth_track: dict[int, deque[tuple[int, float, float]]] = {}
+        self.truth = TruthTrack()  # scores the estimates; the engine never sees it
         self.latest: Estimate | None = None
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
@@ -185,6 +172,7 @@ class Session:
         self.listeners: list[Callable[[Event], None]] = []  # decoded events, as recorded
         self.epoch = 0  # bumped when the estimate's frame must jump (start, reset, method)
         self._reports: tuple[int, IngestReport | None] | None = None
+        self._stream_links: dict[str, bool] = {}
         self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
@@ -192,7 +180,9 @@ class Session:
         """Bytes as received on `link` at `t_ns` (a datagram, or a chunk of a stream)."""
         if self.ingest is None:
             raise ConfigError("this session has no MAVLink ingest")
-        stream = is_stream_link(link)
+        stream = self._stream_links.get(link)
+        if stream is None:  # parsed once per link name, not per datagram
+            stream = self._stream_links[link] = is_stream_link(link)
         decoded = (self.ingest.feed_stream if stream else self.ingest.feed)(data, t_ns, link, peer)
         # Only what holds a valid frame is recorded (junk must not fill the disk): a datagram
         # whole, a stream's complete frames. Replay decodes them to the same events.
@@ -211,8 +201,9 @@ class Session:
         range reports handed to the engine in one `add_ranges`."""
         ranges: list[RangeReport] = []
         engine = self.engine
+        knows, kinds = engine.knows, self.kinds
         for ev in events:
-            if not isinstance(ev, RangeReport):
+            if ev.__class__ is not RangeReport:
                 if ranges:
                     engine.add_ranges(ranges)
                     ranges = []
@@ -225,9 +216,11 @@ class Session:
                 self.counters.rejected[why] += 1
                 continue
             if self.robots_on_range:
-                for rid in (ev.source_id, ev.target_id):
-                    if not engine.knows(rid):
-                        engine.add_robot(rid, is_uav=self.kinds.get(rid, False))
+                a, b = ev.source_id, ev.target_id
+                if not knows(a):
+                    engine.add_robot(a, is_uav=kinds.get(a, False))
+                if not knows(b):
+                    engine.add_robot(b, is_uav=kinds.get(b, False))
             ranges.append(ev)
             self.counters.ranges += 1
         if ranges:
@@ -256,9 +249,7 @@ class Session:
                 self.engine.add_robot(ev.robot_id, is_uav=ev.is_uav)
             self.counters.vehicles_seen += 1
         elif isinstance(ev, TruthSample):
-            self.truth[ev.robot_id] = (ev.x_m, ev.y_m)
-            track = self._truth_track.setdefault(ev.robot_id, deque(maxlen=TRUTH_TRACK))
-            track.append((ev.t_ns, ev.x_m, ev.y_m))
+            self.truth.add(ev)
             self.counters.truth_samples += 1
 
     def tick(
@@ -273,7 +264,7 @@ class Session:
         if self.recorder is not None:
             self.recorder.tick(t_ns, done)
         self.counters.ticks += 1
-        score = self.score(est)
+        score = score_of(est, self.truth)
         self.latest, self.latest_score = est, score
         if score is not None:
             self.ale_history.append((t_ns, score.ale))
@@ -312,7 +303,6 @@ class Session:
         if ev.action == "start":
             self.counters = Counters()
             self.truth.clear()
-            self._truth_track.clear()
             self.kinds.clear()
         if self.views:
             self.view = self.snapshot(ev.t_ns)
@@ -329,47 +319,7 @@ class Session:
         """The Control that starts a session like this one (the head of a recording)."""
         return Control(t_ns, "start", self.control_config())
 
-    # -- scoring and views ------------------------------------------------------------------
-    def truth_at(self, robot_id: int, t_ns: int) -> tuple[float, float]:
-        """A robot's truth at `t_ns`, interpolated between the samples around it (the
-        nearest end sample outside them): a held 1 Hz sample overstates a mover's error."""
-        track = self._truth_track.get(robot_id)
-        if not track:
-            return self.truth[robot_id]
-        before = after = None
-        for sample in track:
-            if sample[0] <= t_ns:
-                before = sample
-            elif after is None:
-                after = sample
-        if before is None or after is None:
-            end = before if before is not None else after
-            return (end[1], end[2]) if end is not None else self.truth[robot_id]
-        w = (t_ns - before[0]) / (after[0] - before[0])
-        return (before[1] + w * (after[1] - before[1]), before[2] + w * (after[2] - before[2]))
-
-    def score(self, est: Estimate) -> Scored | None:
-        """ALE and aligned RMSE over the robots that have both an estimate and a truth; the
-        truth taken when the tick's newest range was received (the estimate's epoch),
-        interpolated between truth samples."""
-        ids = [r for r in est.robot_ids if r in self.truth]
-        if len(ids) < 3:
-            return None
-        t_ref = est.newest_report_ns if est.newest_report_ns >= 0 else est.t_ns
-        index = {r: k for k, r in enumerate(est.robot_ids)}
-        e = est.position_m[[index[r] for r in ids]]
-        truth = {r: self.truth_at(r, t_ref) for r in ids}
-        t = np.array([truth[r] for r in ids])
-        aligned = align_rigid(t, e)
-        return Scored(
-            t_ns=est.t_ns,
-            tick=est.tick,
-            ale=ale(t, e),
-            rmse_m=aligned_rmse(t, e),
-            aligned_m={r: (float(x), float(y)) for r, (x, y) in zip(ids, aligned, strict=True)},
-            truth_m=truth,
-        )
-
+    # -- views ------------------------------------------------------------------------------
     def altitudes_m(self, robot_ids: Iterable[int]) -> dict[int, float]:
         """The altitude each of robot_ids reports (those that report one), m."""
         if self.ingest is None:

@@ -58,9 +58,10 @@ def with_overrides(events: Iterable[Any], overrides: Mapping[str, Any]) -> Itera
     """A recorded stream re-run with other engine settings: every Control's config gets
     `overrides` (method, alpha, beta, radius_m, edge_ttl_s, seed, iterations_per_tick), and
     with iterations_per_tick overridden the ticks run the session's count."""
-    if not overrides:
-        yield from events
-        return
+    return _overridden(events, overrides) if overrides else iter(events)
+
+
+def _overridden(events: Iterable[Any], overrides: Mapping[str, Any]) -> Iterator[Any]:
     ipt = overrides.get("iterations_per_tick")
     for ev in events:
         if isinstance(ev, Control) and ev.action != "reset":

@@ -23,18 +23,3 @@ def test_a_recording_from_before_keeps_its_heartbeat_robots() -> None:
     s.control(Control(0, "start", legacy))
     s.on_event(VehicleSeen(1, 7, is_uav=False))
     assert s.engine.robot_ids == (7,)  # as that session ran, so it replays bit for bit
-
-
-def test_scoring_interpolates_truth_at_the_newest_range_time():
-    """A robot moving at 1 m/s with 1 Hz truth: the score takes its truth where it was
-    when the ranges were taken, not the last sample held (which overstates its error)."""
-    from dcl_gcs.app.session import Session as _Session
-    from dcl_gcs.engine import Localizer as _Localizer
-    from dcl_gcs.events import TruthSample as _Truth
-
-    s = _Session(_Localizer())
-    for t_s in (0, 1, 2):
-        s.on_event(_Truth(t_s * 10**9, 1, float(t_s), 0.0))
-    assert s.truth_at(1, 1_500_000_000) == (1.5, 0.0)
-    assert s.truth_at(1, 5 * 10**9) == (2.0, 0.0)  # beyond the samples: the nearest
-    assert s.truth_at(1, -1) == (0.0, 0.0)
