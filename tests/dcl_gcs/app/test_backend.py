@@ -11,8 +11,9 @@ import pytest
 
 from api.hub import Hub
 from api.models import TickMessage as TickMessageModel
+from api.shaping import tick_message
 from api.views import ConfigUpdate, RecordingStatus
-from dcl_gcs.app.backend import ServiceBackend, ServiceParts, problems, tick_message, up_by_id
+from dcl_gcs.app.backend import ServiceBackend, ServiceParts, up_by_id
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig
@@ -179,15 +180,3 @@ def test_the_real_service_parts(fed_service: Any) -> None:
     assert fed_service.session.iterations_per_tick == 3
     stopped = b.stop_recording()
     assert stopped.path == started.path and stopped.ok and not stopped.active
-
-
-def test_robots_not_localized_degrade_health() -> None:
-    from api.views import RobotView, TickTiming
-
-    robots = [
-        RobotView(1, "UGV", True, 0.1, status="localized"),
-        RobotView(2, "UGV", True, 0.1, status="ambiguous"),
-        RobotView(3, "UGV", True, 0.1),
-    ]
-    found = problems(RecordingStatus(active=False), TickTiming(budget_s=0.1), 0, robots)
-    assert found == ("1 robot(s) not localized: 2",)
