@@ -10,13 +10,12 @@ import time
 from typing import TYPE_CHECKING
 
 from bridges.autopilot import GeoOrigin
+from bridges.autopilot_stream import AutopilotStream, SendFrames, fixes_of
 from bridges.downlink import Downlink
 from bridges.forward import MapPositions
+from bridges.forwarding import Forwarding
 from bridges.ingest import Ingest
-from dcl_gcs.app.autopilot_stream import AutopilotStream, fixes_of
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.forwarding import Forwarding
-from dcl_gcs.app.live_links import SendFrames
 from dcl_gcs.app.session import Session
 from dcl_gcs.events import Estimate, RangeReport, TruthSample
 from dcl_gcs.frame import SwarmFrame

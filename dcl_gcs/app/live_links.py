@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 
 from bridges.links import Link, OnClose, Peer, open_link
 from dcl_gcs.app.engine_thread import Inbox
@@ -52,6 +52,3 @@ class LiveLinks:
         for link in self.links.values():
             await link.close()
         self.links.clear()
-
-
-SendFrames = Callable[[list[tuple[str, Peer, bytes]]], None]

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from api.hub import Hub
 from api.shaping import tick_message
 from api.views import TickMessage
-from dcl_gcs.app.autopilot_stream import AutopilotStream
+from bridges.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import up_by_id
 from dcl_gcs.app.session import Session
 from dcl_gcs.events import Estimate

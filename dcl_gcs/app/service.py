@@ -26,14 +26,14 @@ from api.auth import load_token
 from api.hub import Hub
 from api.security import ApiSecurity, default_allowed_hosts
 from api.server import HttpServer
+from bridges.autopilot_stream import AutopilotStream
+from bridges.forwarding import Forwarding
 from bridges.ingest import Ingest, IngestConfig
 from bridges.links import Peer
 from bridges.signing import load_key
-from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.consumers import autopilot_stream, forwarding, foxglove_live
 from dcl_gcs.app.engine_thread import EngineThread, LiveClock, new_inbox
-from dcl_gcs.app.forwarding import Forwarding
 from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.publish import Publisher
 from dcl_gcs.app.recording import Recording

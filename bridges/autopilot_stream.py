@@ -13,19 +13,22 @@ import asyncio
 import contextlib
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
 from bridges.autopilot import Fix
 from bridges.downlink import Downlink, RouteLike
-from dcl_gcs.app.live_links import SendFrames
+from bridges.links import Peer
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Estimate
 from dcl_gcs.frame import FramedEstimate, SwarmFrame, extrapolate
 
 MAX_RATE_HZ = 50.0
 HEARTBEAT_EVERY_NS = 1_000_000_000
+
+# sends each (link name, peer, frame) to its peer (the service's links, on the event loop)
+SendFrames = Callable[[list[tuple[str, Peer, bytes]]], None]
 
 
 def fixes_of(framed: FramedEstimate, ned_m: np.ndarray) -> dict[int, Fix]:
