@@ -14,11 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from bridges.ingest import Ingest, IngestConfig
-from dcl_gcs.app.driver import RealTime, drive
+from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session, session_for
 from dcl_gcs.app.sources import with_overrides
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Control, RawFrame, Tick
+from dcl_gcs.pace import RealTime
 from logs import schemas
 from logs.reader import SessionLog, open_session
 from logs.recorder import Recorder

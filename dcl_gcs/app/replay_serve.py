@@ -20,7 +20,6 @@ from typing import Any
 from api.views import ReplayCommand, ReplayStatus
 from bridges.ingest import Ingest, IngestConfig
 from dcl_gcs.app.config import ServiceConfig
-from dcl_gcs.app.driver import RealTime
 from dcl_gcs.app.engine_thread import EngineThread, new_inbox
 from dcl_gcs.app.live_links import LiveLinks
 from dcl_gcs.app.replay import (
@@ -36,6 +35,7 @@ from dcl_gcs.app.session import Session
 from dcl_gcs.engine import Localizer, engine_config_from_dict
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Tick
+from dcl_gcs.pace import RealTime
 from logs import schemas
 from logs.reader import open_session
 from logs.recorder import Recorder

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import threading
 
-from dcl_gcs.app.driver import RealTime
+from dcl_gcs.pace import RealTime
 
 S = 1_000_000_000
 
