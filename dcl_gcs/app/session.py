@@ -202,25 +202,27 @@ class Session:
         ranges: list[RangeReport] = []
         engine = self.engine
         knows, kinds = engine.knows, self.kinds
+        known: set[int] = set()  # robots the engine was seen to know in this call
+        rejected = self.counters.rejected
         for ev in events:
             if ev.__class__ is not RangeReport:
                 if ranges:
                     engine.add_ranges(ranges)
                     ranges = []
-                self.on_event(ev)
+                self.on_event(ev)  # a vehicle or a truth sample: the engine forgets no robot
                 continue
             if self.recorder is not None:
                 self.recorder.event(ev)
             why = ev.problem()
             if why is not None:
-                self.counters.rejected[why] += 1
+                rejected[why] += 1
                 continue
             if self.robots_on_range:
-                a, b = ev.source_id, ev.target_id
-                if not knows(a):
-                    engine.add_robot(a, is_uav=kinds.get(a, False))
-                if not knows(b):
-                    engine.add_robot(b, is_uav=kinds.get(b, False))
+                for rid in (ev.source_id, ev.target_id):
+                    if rid not in known:
+                        if not knows(rid):
+                            engine.add_robot(rid, is_uav=kinds.get(rid, False))
+                        known.add(rid)
             ranges.append(ev)
             self.counters.ranges += 1
         if ranges:
