@@ -14,9 +14,9 @@ from bridges.emulator import EmulatorConfig
 from bridges.ingest import Ingest, IngestConfig
 from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session
-from dcl_gcs.app.sources import with_ticks
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.events import RawFrame
+from dcl_gcs.timeline import with_ticks
 
 NS = 1_000_000_000
 T0_NS = 1_700_000_000_000_000_000

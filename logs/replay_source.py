@@ -9,14 +9,16 @@ and the engine: RawFrame (MAVLink bytes as received), Tick, Control, and Recorde
 from __future__ import annotations
 
 import binascii
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Control, Estimate, RangeReport, RawFrame, Tick, TruthSample, VehicleSeen
+from dcl_gcs.timeline import with_overrides
 from logs import schemas as s
 from logs.errors import LogError
 from logs.reader import LogMessage, SessionLog, open_session
@@ -171,3 +173,35 @@ def read_truth(path: str | Path | SessionLog) -> list[TruthSample]:
         for e in decode_events(t, seq, p)
         if isinstance(e, TruthSample)
     ]
+
+
+def recorded_events(
+    log_: SessionLog, overrides: Mapping[str, Any]
+) -> tuple[Control, Iterator[Any]]:
+    """The recording's first Control (its start) and everything after it, overridden. A
+    recording without raw frames (made from domain events, as the golden sessions are)
+    replays its recorded events instead."""
+    events_only = log_.complete and log_.summary_counts.get(s.RAW, 0) == 0
+    events = with_overrides(iter_session_events(log_, include_events=events_only), overrides)
+    for ev in events:
+        if isinstance(ev, Control):
+            return ev, events
+        if isinstance(ev, RawFrame | Tick):
+            break
+    raise ConfigError("the recording has no start record (control 'start'): it cannot be replayed")
+
+
+def tick_count(path: str | Path) -> int | None:
+    """Ticks in a finished recording (from its summary), None if unknown."""
+    counts = open_session(path).summary_counts
+    return counts.get(s.TICKS)
+
+
+def tick_span_ns(src: str | Path) -> tuple[int, int]:
+    """The first and last tick times of a recording (ns; (0, 0) without ticks)."""
+    first = last = -1
+    for _topic, _log_ns, _seq, p in open_session(src).payloads([s.TICKS]):
+        t = int(p["t_ns"])
+        first = t if first < 0 else min(first, t)
+        last = max(last, t)
+    return (first, last) if first >= 0 else (0, 0)

@@ -16,14 +16,12 @@ from typing import Any
 from bridges.ingest import Ingest, IngestConfig
 from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session, session_for
-from dcl_gcs.app.sources import with_overrides
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import Control, RawFrame, Tick
+from dcl_gcs.events import Control, Tick
 from dcl_gcs.pace import RealTime
-from logs import schemas
 from logs.reader import SessionLog, open_session
 from logs.recorder import Recorder
-from logs.replay_source import RecordedEstimate, iter_session_events
+from logs.replay_source import RecordedEstimate, recorded_events
 
 log = logging.getLogger(__name__)
 
@@ -82,20 +80,6 @@ class Verifier:
             r.mismatches += 1
             if r.first_mismatch is None:
                 r.first_mismatch = f"tick {ev.tick} (t_ns {ev.t_ns}): {', '.join(diff)} differ"
-
-
-def recorded_events(log_: SessionLog, overrides: dict[str, Any]) -> tuple[Control, Iterator[Any]]:
-    """The recording's first Control (its start) and everything after it, overridden. A
-    recording without raw frames (made from domain events, as the golden sessions are)
-    replays its recorded events instead."""
-    events_only = log_.complete and log_.summary_counts.get(schemas.RAW, 0) == 0
-    events = with_overrides(iter_session_events(log_, include_events=events_only), overrides)
-    for ev in events:
-        if isinstance(ev, Control):
-            return ev, events
-        if isinstance(ev, RawFrame | Tick):
-            break
-    raise ConfigError("the recording has no start record (control 'start'): it cannot be replayed")
 
 
 def replay_session(
@@ -160,9 +144,3 @@ def replay_file(
     if session.latest_score is not None:
         result.final_ale = session.latest_score.ale
     return result
-
-
-def tick_count(path: str | Path) -> int | None:
-    """Ticks in a finished recording (from its summary), None if unknown."""
-    counts = open_session(path).summary_counts
-    return counts.get(schemas.TICKS)

@@ -83,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from bridges.signing import load_key
-    from dcl_gcs.app.replay import ReplayOptions, replay_file, tick_count
+    from dcl_gcs.app.replay import ReplayOptions, replay_file
+    from logs.replay_source import tick_count
 
     src = Path(args.file)
     if not src.is_file():
@@ -163,9 +164,9 @@ def run_csv(args: argparse.Namespace, src: Path) -> int:
 
     from dcl_gcs.app.driver import drive
     from dcl_gcs.app.session import Session
-    from dcl_gcs.app.sources import with_ticks
     from dcl_gcs.engine import EngineConfig, Localizer
     from dcl_gcs.solver import SolverConfig
+    from dcl_gcs.timeline import with_ticks
     from logs.csv_ranges import csv_ranges
     from logs.recorder import Recorder
 

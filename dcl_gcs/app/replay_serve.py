@@ -27,7 +27,6 @@ from dcl_gcs.app.replay import (
     ReplayResult,
     Verifier,
     ignore,
-    recorded_events,
     replay_session,
 )
 from dcl_gcs.app.service import assemble
@@ -36,19 +35,9 @@ from dcl_gcs.engine import Localizer, engine_config_from_dict
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Tick
 from dcl_gcs.pace import RealTime
-from logs import schemas
 from logs.reader import open_session
 from logs.recorder import Recorder
-
-
-def tick_span_ns(src: Path) -> tuple[int, int]:
-    """The first and last tick times of a recording (ns; (0, 0) without ticks)."""
-    first = last = -1
-    for _topic, _log_ns, _seq, p in open_session(src).payloads([schemas.TICKS]):
-        t = int(p["t_ns"])
-        first = t if first < 0 else min(first, t)
-        last = max(last, t)
-    return (first, last) if first >= 0 else (0, 0)
+from logs.replay_source import recorded_events, tick_span_ns
 
 
 class ReplayControl:
