@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
-
-import numpy as np
 
 from dcl_gcs.error_models import ErrorModel, make_error_model
 from dcl_gcs.errors import ConfigError
@@ -127,32 +124,10 @@ def error_model_from(args: argparse.Namespace) -> ErrorModel | None:
     if spec == "gaussian":
         return None
     if spec.startswith("empirical:"):
+        from logs.calibration_csv import load_calibration_csv  # `--help` loads no reader
+
         return make_error_model("empirical", calibration=load_calibration_csv(spec[10:]))
     return make_error_model(spec)
-
-
-def load_calibration_csv(path: str) -> tuple[np.ndarray, np.ndarray]:
-    """(true_m, err_m) arrays from a CSV with columns true_m,err_m (header row required)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"calibration file not found: {p}")
-    try:
-        lines = [ln for ln in p.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a text CSV") from None
-    if not lines:
-        raise ConfigError(f"{p}: empty calibration file")
-    head = [h.strip() for h in lines[0].split(",")]
-    if "true_m" not in head or "err_m" not in head:
-        raise ConfigError(f"{p}: the header must name columns true_m and err_m, got {lines[0]!r}")
-    it, ie = head.index("true_m"), head.index("err_m")
-    try:
-        rows = [ln.split(",") for ln in lines[1:]]
-        true_m = np.array([float(r[it]) for r in rows])
-        err_m = np.array([float(r[ie]) for r in rows])
-    except (ValueError, IndexError) as exc:
-        raise ConfigError(f"{p}: not a CSV of true_m,err_m numbers ({exc})") from None
-    return true_m, err_m
 
 
 def solver_from(args: argparse.Namespace) -> SolverConfig:
