@@ -1,10 +1,18 @@
 """Replay speed of a recorded 25-robot + UAV, 10 Hz session (target >= 20x real time), and
 what recording costs the live path (target <= 20%), measured in the same run.
 
-    .venv/bin/python benchmarks/bench_replay.py [--seconds 60]
+    .venv/bin/python benchmarks/bench_replay.py [--seconds 60] [--repeat 3]
+
+The replay runs as `dcl-gcs replay --verify` does (one BLAS thread, as `dcl_gcs.app.main`
+sets); its speed is the best of --repeat runs, by wall clock and by the process's CPU time
+(the CPU figure holds on a machine others load: compare code with it).
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the CLI: before numpy loads
 
 import argparse
 import tempfile
@@ -23,6 +31,7 @@ def main() -> None:
     ap.add_argument(
         "--seconds", type=float, default=60.0, help="length of the session (default 60)"
     )
+    ap.add_argument("--repeat", type=int, default=3, help="replays, the best kept (default 3)")
     args = ap.parse_args()
     emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -34,9 +43,12 @@ def main() -> None:
         session = run_synthetic(emu, args.seconds, record_to=path)
         live_rec = time.perf_counter() - t0
         size_mb = path.stat().st_size / 1e6
-        t0 = time.perf_counter()
-        result = replay_file(path, ReplayOptions(verify=True))
-        wall = time.perf_counter() - t0
+        wall = cpu = float("inf")
+        for _ in range(max(1, args.repeat)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            result = replay_file(path, ReplayOptions(verify=True))
+            wall = min(wall, time.perf_counter() - t0)
+            cpu = min(cpu, time.process_time() - c0)
     print(
         f"session: {args.seconds:.0f} s, 25 robots + UAV, 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB"
     )
@@ -50,6 +62,7 @@ def main() -> None:
         f"replay --verify: {wall:.2f} s for {args.seconds:.0f} s recorded = {speed:.1f}x real time "
         f"[{'PASS' if speed >= 20 else 'FAIL'} >= 20x]; {result.compared} estimates compared, {result.mismatches} differ"
     )
+    print(f"replay --verify CPU time: {cpu:.2f} s = {args.seconds / cpu:.1f}x real time")
 
 
 if __name__ == "__main__":
