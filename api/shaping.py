@@ -13,8 +13,10 @@ from typing import TYPE_CHECKING, Protocol, cast, get_args
 import numpy as np
 
 from api.views import (
+    EdgeView,
     EngineSettings,
     EstimateView,
+    GraphView,
     Kind,
     PlacedRobot,
     RecordingStatus,
@@ -25,6 +27,7 @@ from api.views import (
     TickMessage,
     TickTiming,
 )
+from dcl_gcs.robust import OUTLIER_WEIGHT
 
 if TYPE_CHECKING:
     from dcl_gcs.engine import EdgeView as EngineEdge
@@ -111,6 +114,28 @@ def tick_message(
     ids = set(est.robot_ids)
     pairs = tuple((e.a, e.b) for e in edges if e.a in ids and e.b in ids)
     return TickMessage.of(estimate_view(est, score, up), pairs)
+
+
+def graph_view(
+    edges: Iterable[EngineEdge],
+    weights: Mapping[tuple[int, int], float],
+    radius_m: float,
+    edges_t_ns: int,
+    now_ns: int,
+) -> GraphView:
+    """The sensing graph at now_ns: the edges' ages (given at edges_t_ns) brought forward,
+    each with its robust weight and whether that marks an outlier (None for a plain loss)."""
+    since_s = max(now_ns - edges_t_ns, 0) / 1e9
+
+    def weighed(a: int, b: int) -> tuple[float | None, bool | None]:
+        w = weights.get((a, b))
+        return (None, None) if w is None else (w, w < OUTLIER_WEIGHT)
+
+    views = tuple(
+        EdgeView(e.a, e.b, e.range_m, e.std_m, max(e.age_s + since_s, 0.0), *weighed(e.a, e.b))
+        for e in edges
+    )
+    return GraphView(t_ns=now_ns, radius_m=radius_m, edges=views)
 
 
 def tick_timing(ticker: TickerPart, tick_hz: float) -> TickTiming:

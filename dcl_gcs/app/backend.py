@@ -12,11 +12,17 @@ from collections.abc import Iterable
 from dataclasses import asdict
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from api.shaping import TickerPart, engine_settings, estimate_view, problems, tick_timing
+from api.shaping import (
+    TickerPart,
+    engine_settings,
+    estimate_view,
+    graph_view,
+    problems,
+    tick_timing,
+)
 from api.views import (
     AlePoint,
     ConfigUpdate,
-    EdgeView,
     EstimateView,
     GraphView,
     Health,
@@ -36,7 +42,6 @@ from api.views import (
 from dcl_gcs import __version__
 from dcl_gcs.engine import check_iterations
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.robust import OUTLIER_WEIGHT
 
 if TYPE_CHECKING:
     from api.hub import Hub
@@ -186,18 +191,7 @@ class ServiceBackend:
     def graph(self) -> GraphView:
         view = self._view
         now = time.time_ns()
-        since_s = max(now - view.t_ns, 0) / 1e9  # the view is as old as its tick
-        weights = view.edge_weights
-
-        def weighed(a: int, b: int) -> tuple[float | None, bool | None]:
-            w = weights.get((a, b))
-            return (None, None) if w is None else (w, w < OUTLIER_WEIGHT)
-
-        edges = tuple(
-            EdgeView(e.a, e.b, e.range_m, e.std_m, max(e.age_s + since_s, 0.0), *weighed(e.a, e.b))
-            for e in view.edges
-        )
-        return GraphView(t_ns=now, radius_m=view.config.radius_m, edges=edges)
+        return graph_view(view.edges, view.edge_weights, view.config.radius_m, view.t_ns, now)
 
     def estimates(self) -> EstimateView:
         view = self._view

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from api.shaping import estimate_view, problems, tick_timing
+from api.shaping import estimate_view, graph_view, problems, tick_timing
 from api.views import RecordingStatus, RobotView, TickTiming
 from dcl_gcs.events import Estimate
 
@@ -55,3 +55,15 @@ def test_robots_not_localized_degrade_health() -> None:
     ]
     found = problems(RecordingStatus(active=False), TickTiming(budget_s=0.1), 0, robots)
     assert found == ("1 robot(s) not localized: 2",)
+
+
+def test_the_graph_ages_its_edges_to_now_and_marks_outliers() -> None:
+    from dcl_gcs.engine import EdgeView as EngineEdge
+    from dcl_gcs.robust import OUTLIER_WEIGHT
+
+    edges = [EngineEdge(1, 2, 0.4, 0.01, 0.5), EngineEdge(2, 3, 0.3, 0.01, 0.0)]
+    weights = {(1, 2): 1.0, (2, 3): OUTLIER_WEIGHT / 2}
+    g = graph_view(edges, weights, 0.6, edges_t_ns=10**9, now_ns=2 * 10**9)
+    assert g.t_ns == 2 * 10**9 and g.radius_m == 0.6
+    assert [(e.age_s, e.outlier) for e in g.edges] == [(1.5, False), (1.0, True)]
+    assert graph_view(edges, {}, 0.6, 0, 0).edges[0].weight is None
