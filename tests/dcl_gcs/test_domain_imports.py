@@ -5,6 +5,8 @@
   matplotlib and tqdm, never bridges/, logs/, api/ or the composition root (`dcl_gcs.app`);
   dask and matplotlib only inside the functions that use them, so importing it stays cheap.
 - No installed package imports the dev tooling (`campaign/`, `benchmarks/`, `tests/`).
+- No room imports upward: the domain imports no other room, and no room but the
+  composition root's own imports `dcl_gcs.app`.
 """
 
 import ast
@@ -112,3 +114,29 @@ def test_the_method_registry_and_the_engine_import_without_scipy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+ROOMS_BELOW_APP = ("bridges", "logs", "api", "experiments")
+
+
+def test_no_room_imports_upward() -> None:
+    """The domain imports none of the rooms (type-only imports included); bridges/, logs/,
+    api/ and experiments/ import the domain, never the composition root (`dcl_gcs.app`)."""
+    root = Path(dcl_gcs.__path__[0]).parent
+    bad = []
+    domain = [
+        p
+        for p in sorted((root / "dcl_gcs").rglob("*.py"))
+        if p.relative_to(root / "dcl_gcs").parts[0] != "app"
+    ]
+    assert any(p.name == "engine.py" for p in domain)
+    for path in domain:
+        for line, name in _imports(path):
+            if name.split(".")[0] in ROOMS_BELOW_APP or name.startswith("dcl_gcs.app"):
+                bad.append(f"{path.relative_to(root)}:{line} imports {name}")
+    for package in ROOMS_BELOW_APP:
+        for path in sorted((root / package).rglob("*.py")):
+            for line, name in _imports(path):
+                if name.startswith("dcl_gcs.app"):
+                    bad.append(f"{path.relative_to(root)}:{line} imports {name}")
+    assert bad == []
