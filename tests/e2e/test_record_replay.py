@@ -17,7 +17,7 @@ from dcl_gcs.app.main import main
 from dcl_gcs.app.replay import ReplayOptions, ReplayResult, Verifier, replay_file, replay_session
 from dcl_gcs.app.service import live_service
 from logs.reader import open_session
-from logs.replay_source import iter_session_events
+from logs.replay_source import iter_session_events, read_estimates
 from logs.salvage import recover
 from tests.e2e.conftest import free_udp_port
 
@@ -75,7 +75,10 @@ def test_verify_notices_a_different_engine(recording: Path) -> None:
     )
     result = ReplayResult()
     drive(session, events, observe=Verifier(session, result))
-    assert result.compared > 0 and result.mismatches == result.compared
+    # every estimate that places a robot differs (its random start is the seed's); a tick
+    # before the first range places none, the same under any seed
+    placed = sum(1 for e in read_estimates(recording) if e.robot_ids)
+    assert placed > 0 and result.mismatches >= placed
 
 
 def test_replay_cli_verify_and_rerun(
