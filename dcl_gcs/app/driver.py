@@ -19,7 +19,6 @@ from dcl_gcs.app.session import Session
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Control, RangeReport, RawFrame, Tick, TruthSample, VehicleSeen
 from dcl_gcs.pace import Pace
-from dcl_gcs.pace import RealTime as RealTime  # the pace of live and served replays
 
 SESSION_EVENTS = (RawFrame, Tick, Control, RangeReport, VehicleSeen, TruthSample)
 

@@ -24,9 +24,10 @@ from concurrent.futures import Future
 from typing import Any, TypeVar
 
 from bridges.fair_queue import FairQueue
-from dcl_gcs.app.driver import RealTime, drive
+from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session
 from dcl_gcs.events import RawFrame, Tick
+from dcl_gcs.pace import RealTime
 
 T = TypeVar("T")
 
