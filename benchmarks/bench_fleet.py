@@ -27,7 +27,7 @@ def _summary(files: list) -> list[tuple[str, str, float, float]]:
 
 
 def main() -> None:
-    from dcl_gcs.app.analyze_cmd import analyze_on
+    from cli.analyze import analyze_on
     from experiments.runner import dask_client
     from logs.analysis import AnalysisOptions, analyze
     from tests.logs.make_golden import build_session

@@ -3,7 +3,7 @@ what recording costs the live path (target <= 20%), measured in the same run.
 
     .venv/bin/python benchmarks/bench_replay.py [--seconds 60] [--repeat 3]
 
-The replay runs as `dcl-gcs replay --verify` does (one BLAS thread, as `dcl_gcs.app.main`
+The replay runs as `dcl-gcs replay --verify` does (one BLAS thread, as `cli.main`
 sets); its speed is the best of --repeat runs, by wall clock and by the process's CPU time
 (the CPU figure holds on a machine others load: compare code with it).
 """

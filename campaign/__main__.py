@@ -3,6 +3,6 @@ checkout: the same as `dcl-gcs campaign` (its options, its one-line errors, its 
 
 import sys
 
-from dcl_gcs.app.main import main
+from cli.main import main
 
 sys.exit(main(["campaign", *sys.argv[1:]]))

@@ -1,6 +1,6 @@
 """What `python -m campaign` and `dcl-gcs campaign` run: the cases, then their table.
 
-The options are defined once, by the command (`dcl_gcs/app/campaign_cmd.py`), so that
+The options are defined once, by the command (`cli/campaign.py`), so that
 `dcl-gcs campaign --help` answers in a runtime install too.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 from campaign import run_campaign
 from campaign.report import Row, render_report
 from campaign.sizes import CI, LONG
-from dcl_gcs.app.campaign_cmd import NOT_HERE, DevToolingMissing
+from cli.campaign import NOT_HERE, DevToolingMissing
 
 DEV_EXTRAS = ("hypothesis", "schemathesis", "httpx")
 

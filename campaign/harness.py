@@ -23,7 +23,7 @@ T0_NS = 1_700_000_000_000_000_000
 LINK = "udpin:127.0.0.1:14550"
 KEY = bytes(range(32))
 EMU = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
-CLI = [sys.executable, "-m", "dcl_gcs.app.main"]
+CLI = [sys.executable, "-m", "cli.main"]
 
 
 def frames(data: bytes) -> list[Any]:

@@ -109,7 +109,7 @@ def peak():
         out.write(kb)
 atexit.register(peak)
 sys.argv = ["dcl-gcs", *sys.argv[1:]]
-from dcl_gcs.app.main import main
+from cli.main import main
 sys.exit(main())
 """
 

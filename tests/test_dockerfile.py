@@ -4,8 +4,8 @@ import re
 import shlex
 from pathlib import Path
 
+from cli.main import build_parser
 from dcl_gcs.app.config import DEFAULT_HTTP_PORT, DEFAULT_LINK, DEFAULT_MAVLINK_PORT
-from dcl_gcs.app.main import build_parser
 
 DOCKERFILE = Path(__file__).resolve().parents[1] / "Dockerfile"
 
@@ -47,7 +47,7 @@ def test_slim_base_non_root_user_and_healthcheck_on_the_health_route():
 
 
 def _image_config(env: dict[str, str]):
-    from dcl_gcs.app.serve_cmd import config_from
+    from cli.serve import config_from
 
     cmd = instructions()["CMD"][-1]
     argv = [a.strip('"') for a in re.findall(r'"[^"]*"', cmd)]

@@ -168,7 +168,7 @@ def settle_process() -> None:
     - keep what start-up built out of every later collection, and collect the young
       generation less often (full collections over the service's long-lived objects took
       about 90 ms every second at 200 robots, each one a late tick);
-    - one BLAS thread (see dcl_gcs.app.main; for services started in-process);
+    - one BLAS thread (see cli.main; for services started in-process);
     - hand the GIL over every 1 ms, so the event loop is not kept waiting behind the engine."""
     threadpool_limits(1, user_api="blas")
     gc.collect()

@@ -10,7 +10,7 @@ from campaign.errors import need
 from campaign.registry import Case
 from campaign.report import Row, render_report, row
 from campaign.sizes import TINY, Sizes
-from dcl_gcs.app.main import main
+from cli.main import main
 from dcl_gcs.errors import ConfigError
 
 

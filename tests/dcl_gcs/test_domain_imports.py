@@ -5,8 +5,9 @@
   matplotlib and tqdm, never bridges/, logs/, api/ or the composition root (`dcl_gcs.app`);
   dask and matplotlib only inside the functions that use them, so importing it stays cheap.
 - No installed package imports the dev tooling (`campaign/`, `benchmarks/`, `tests/`).
-- No room imports upward: the domain imports no other room, and no room but the
-  composition root's own imports `dcl_gcs.app`.
+- No room imports upward: the domain imports no other room, no room but the composition
+  root's own imports `dcl_gcs.app`, and only the dev tooling imports the command line (`cli/`,
+  the top of the house: it parses arguments into the composition root's configs).
 """
 
 import ast
@@ -97,7 +98,7 @@ def test_importing_the_experiments_loads_no_plotting_or_dask():
 def test_no_installed_package_imports_the_dev_tooling():
     root = Path(dcl_gcs.__path__[0]).parent
     bad = []
-    for package in ("dcl_gcs", "bridges", "logs", "api", "experiments"):
+    for package in ("dcl_gcs", "bridges", "logs", "api", "experiments", "cli"):
         for path in sorted((root / package).rglob("*.py")):
             for line, name in _imports(path):
                 if name.split(".")[0] in DEV_TOOLING:
@@ -109,7 +110,7 @@ def test_the_method_registry_and_the_engine_import_without_scipy():
     """`dcl-gcs --help` builds every parser: the registry must not pull in scipy."""
     code = (
         "import sys\n"
-        "import dcl_gcs.methods, dcl_gcs.engine, dcl_gcs.app.options\n"
+        "import dcl_gcs.methods, dcl_gcs.engine, cli.options\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -138,5 +139,16 @@ def test_no_room_imports_upward() -> None:
         for path in sorted((root / package).rglob("*.py")):
             for line, name in _imports(path):
                 if name.startswith("dcl_gcs.app"):
+                    bad.append(f"{path.relative_to(root)}:{line} imports {name}")
+    assert bad == []
+
+
+def test_only_the_dev_tooling_imports_the_command_line() -> None:
+    root = Path(dcl_gcs.__path__[0]).parent
+    bad = []
+    for package in ("dcl_gcs", *ROOMS_BELOW_APP):
+        for path in sorted((root / package).rglob("*.py")):
+            for line, name in _imports(path):
+                if name.split(".")[0] == "cli":
                     bad.append(f"{path.relative_to(root)}:{line} imports {name}")
     assert bad == []

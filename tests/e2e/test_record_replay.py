@@ -11,9 +11,9 @@ from mcap.reader import make_reader
 
 from bridges.emulator import EmulatorConfig, run_emulator
 from campaign.faults import record_then_kill
+from cli.main import main
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.driver import drive
-from dcl_gcs.app.main import main
 from dcl_gcs.app.replay import ReplayOptions, ReplayResult, Verifier, replay_file, replay_session
 from dcl_gcs.app.service import live_service
 from logs.reader import open_session

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from cli.main import main
 from dcl_gcs.app.config import ServiceConfig, from_env, from_toml, load_config
-from dcl_gcs.app.main import main
 from dcl_gcs.errors import ConfigError
 
 GOOD_TOML = """

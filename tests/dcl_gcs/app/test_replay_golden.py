@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 from tests.logs.make_golden import GOLDEN
 
 

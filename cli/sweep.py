@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dcl_gcs.app.options import add_method_option, methods_from
+from cli.options import add_method_option, methods_from
 
 EXPERIMENT_HELP = """experiments (one per figure of the paper):
   beta           ALE against the S1 gain beta, 25 and 49 robots, Theorem 1's bounds drawn

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 
 
 def test_json_contract(capsys):

@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from dcl_gcs.app.options import (
+from cli.options import (
     add_method_option,
     add_scenario_options,
     add_solver_options,

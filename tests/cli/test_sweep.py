@@ -5,7 +5,7 @@ import socket
 import numpy as np
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 from dcl_gcs.methods import METHODS
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import run_batch

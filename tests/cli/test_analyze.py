@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 from tests.logs.make_golden import GOLDEN, build_session
 
 

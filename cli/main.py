@@ -21,18 +21,18 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from dcl_gcs import __version__
 from dcl_gcs.errors import DclError
 
-# command name -> module under dcl_gcs.app (imported lazily so `--help` stays instant)
-COMMANDS: dict[str, str] = {
-    "demo": "demo_cmd",
-    "serve": "serve_cmd",
-    "emulate": "emulate_cmd",
-    "simulate": "simulate_cmd",
-    "replay": "replay_cmd",
-    "logs": "logs_cmd",
-    "analyze": "analyze_cmd",
-    "sweep": "sweep_cmd",
-    "campaign": "campaign_cmd",
-}
+# each command is the module of its name under cli/ (imported lazily: `--help` stays instant)
+COMMANDS = (
+    "demo",
+    "serve",
+    "emulate",
+    "simulate",
+    "replay",
+    "logs",
+    "analyze",
+    "sweep",
+    "campaign",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,8 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, module in COMMANDS.items():
-        importlib.import_module(f"dcl_gcs.app.{module}").add_parser(sub, name)
+    for name in COMMANDS:
+        importlib.import_module(f"cli.{name}").add_parser(sub, name)
     return parser
 
 

@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from dcl_gcs.app.options import add_scenario_options
+from cli.options import add_scenario_options
 from dcl_gcs.errors import ConfigError
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 from logs.reader import open_session
 from tests.logs.conftest import record_small_session
 from tests.logs.make_golden import GOLDEN

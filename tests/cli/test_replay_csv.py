@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dcl_gcs.app.main import main
+from cli.main import main
 from dcl_gcs.metrics import aligned_rmse
 from logs.replay_source import read_estimates
 

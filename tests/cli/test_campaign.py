@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from dcl_gcs.app import campaign_cmd
-from dcl_gcs.app.main import main
+from cli import campaign as campaign_cmd
+from cli.main import main
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 LINE = (
     "dcl-gcs campaign: error: campaign is dev tooling: run it from a source checkout with "
     "the dev extras: make setup"
@@ -24,7 +24,7 @@ def test_a_runtime_install_holds_the_experiments_but_not_the_campaign():
     include = pyproject["tool"]["setuptools"]["packages"]["find"]["include"]
     tops = [d.name for d in ROOT.iterdir() if (d / "__init__.py").is_file()]
     installed = {t for t in tops if any(fnmatch(t, pattern) for pattern in include)}
-    assert {"dcl_gcs", "experiments"} <= installed  # `dcl-gcs sweep` is a runtime command
+    assert {"dcl_gcs", "cli", "experiments"} <= installed  # `dcl-gcs sweep` is a runtime command
     assert {"campaign", "tests"} <= set(tops) - installed
 
 
@@ -44,7 +44,7 @@ def test_without_the_dev_extras_the_command_names_them(monkeypatch, capsys):
 
 def test_the_campaign_runs_from_the_source_checkout_outside_it(tmp_path):
     """From another directory `campaign` is not on sys.path: the command finds the checkout."""
-    cmd = [sys.executable, "-m", "dcl_gcs.app.main", "campaign", "--only", "nope"]
+    cmd = [sys.executable, "-m", "cli.main", "campaign", "--only", "nope"]
     r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stderr.strip().startswith("dcl-gcs campaign: error: unknown case(s) nope; cases: soak")

@@ -11,12 +11,12 @@ import time
 import pytest
 
 from bridges.ingest import Ingest
-from dcl_gcs.app import main as main_module
-from dcl_gcs.app.main import main
+from cli import main as main_module
+from cli.main import main
 from dcl_gcs.events import RangeReport
 
 # only this command: other commands may be mid-construction in the same checkout
-ONLY_EMULATE = {"emulate": "emulate_cmd"}
+ONLY_EMULATE = ("emulate",)
 
 
 @pytest.fixture(autouse=True)
@@ -109,7 +109,7 @@ def test_sigint_stops_it_cleanly_with_a_summary():
         [
             sys.executable,
             "-c",
-            "import sys, dcl_gcs.app.main as m; "
+            "import sys, cli.main as m; "
             f"m.COMMANDS = {ONLY_EMULATE!r}; "
             "sys.exit(m.main(['emulate', '--to', 'udpout:127.0.0.1:9']))",
         ],

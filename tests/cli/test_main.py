@@ -9,7 +9,7 @@ HEAVY = ("scipy", "fastapi", "uvicorn", "mcap", "pymavlink", "matplotlib", "dask
 def test_building_the_parser_loads_no_heavy_library():
     code = (
         "import sys\n"
-        "from dcl_gcs.app.main import build_parser\n"
+        "from cli.main import build_parser\n"
         "build_parser()\n"
         f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n"
     )
