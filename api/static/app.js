@@ -81,15 +81,20 @@ function sizeCanvas(c) {
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   return [w, h, ctx];
 }
+// id -> [x, y] of the tick (aligned to truth when shown), built once per tick and mode.
+let posCache = { msg: null, truth: false, out: null };
 function positions(msg) {
   const useTruth = $("show-truth").checked && msg.aligned && msg.aligned.length > 0;
+  if (posCache.msg === msg && posCache.truth === useTruth) return posCache.out;
   const pos = new Map();
   for (const r of useTruth ? msg.aligned : msg.robots) pos.set(r.id, [r.x_m, r.y_m]);
-  return [pos, useTruth];
+  posCache = { msg, truth: useTruth, out: [pos, useTruth] };
+  return posCache.out;
 }
-function fitView(pts, w, h) {
+function fitView(pos, truth, w, h) {
   let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
-  for (const [x, y] of pts) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  for (const [x, y] of pos.values()) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  for (const t of truth) { x0 = Math.min(x0, t.x_m); y0 = Math.min(y0, t.y_m); x1 = Math.max(x1, t.x_m); y1 = Math.max(y1, t.y_m); }
   if (!Number.isFinite(x0)) return { cx: 0, cy: 0, scale: 100 };
   const span = Math.max(x1 - x0, y1 - y0, 1e-6), pad = 30;
   return { cx: (x0 + x1) / 2, cy: (y0 + y1) / 2, scale: (Math.min(w, h) - 2 * pad) / span };
@@ -107,7 +112,7 @@ function drawMap() {
   if (!msg) return;
   const [pos, useTruth] = positions(msg);
   const truth = useTruth && msg.truth ? msg.truth : [];
-  const v = S.view || fitView([...pos.values()].concat(truth.map((t) => [t.x_m, t.y_m])), w, h);
+  const v = S.view || fitView(pos, truth, w, h);
   lastView = v;
   const X = (x) => w / 2 + (x - v.cx) * v.scale, Y = (y) => h / 2 - (y - v.cy) * v.scale;
   const info = S.est;
@@ -187,7 +192,7 @@ function drawMap() {
   map.dataset.robots = String(pos.size);
   map.dataset.selected = S.selected === null ? "" : String(S.selected);
   map.dataset.scaleBarM = String(step);
-  $("map-title").textContent = useTruth ? "Estimates aligned to truth (rings: truth)" : "Estimated positions (swarm frame)";
+  setText($("map-title"), useTruth ? "Estimates aligned to truth (rings: truth)" : "Estimated positions (swarm frame)");
 }
 function robotAt(px, py) {
   if (!S.tick) return null;
@@ -277,9 +282,37 @@ function rows() {
     };
   });
 }
-let tableAt = 0;
+// The table is updated in place: one kept row per robot, only the cells whose text changed
+// are written, and rows move only when the order changed. What the stream and the polls bring
+// shows at most every TABLE_EVERY_MS (a sort or a selection shows at once).
+const TABLE_EVERY_MS = 500;
+const rowEls = new Map(); // id -> <tr>
+let tableAt = -Infinity, tableTimer = null;
+function scheduleTable() {
+  if (tableTimer !== null) return;
+  const wait = Math.max(0, TABLE_EVERY_MS - (performance.now() - tableAt));
+  tableTimer = setTimeout(renderTable, wait);
+}
+function rowEl(id) {
+  let tr = rowEls.get(id);
+  if (tr === undefined) {
+    tr = document.createElement("tr");
+    tr.dataset.id = String(id);
+    tr.tabIndex = 0;
+    for (let k = 0; k < 12; k++) tr.appendChild(document.createElement("td"));
+    rowEls.set(id, tr);
+  }
+  return tr;
+}
+function setText(el, text) { if (el.textContent !== text) el.textContent = text; }
+function markSelected(tr, on) {
+  if (on === tr.classList.contains("selected")) return;
+  if (on) { tr.className = "selected"; tr.setAttribute("aria-selected", "true"); }
+  else { tr.removeAttribute("class"); tr.removeAttribute("aria-selected"); }
+}
 function renderTable() {
   tableAt = performance.now();
+  if (tableTimer !== null) { clearTimeout(tableTimer); tableTimer = null; }
   const { key, dir } = S.sort;
   const data = rows().sort((a, b) => {
     const va = a[key], vb = b[key];
@@ -289,19 +322,33 @@ function renderTable() {
     return (va < vb ? -1 : 1) * dir;
   });
   const tb = $("vehicles").tBodies[0];
-  const html = data.map((r) =>
-    `<tr data-id="${r.id}" tabindex="0"${r.id === S.selected ? ' class="selected" aria-selected="true"' : ""}>` +
-    `<td>${r.id}</td><td>${r.kind}</td><td class="st ${r.state}">${r.state}</td>` +
-    `<td>${fmt(r.x, 2)}</td><td>${fmt(r.y, 2)}</td><td>${fmt(r.std, 3)}</td><td>${r.degree}</td>` +
-    `<td>${r.packets ?? "–"}</td><td>${fmt(r.loss, 1)}</td><td>${fmt(r.rate, 1)}</td>` +
-    `<td>${fmt(r.seen, 1)}</td><td>${r.signing}</td></tr>`).join("");
-  const focused = document.activeElement && document.activeElement.closest && document.activeElement.closest("#vehicles tbody tr");
-  const focusId = focused ? focused.dataset.id : null;
-  tb.innerHTML = html;
-  if (focusId !== null) { const row = tb.querySelector(`tr[data-id="${focusId}"]`); if (row) row.focus(); }
-  $("table-note").textContent = `${data.length} robots, ${data.filter((r) => r.state === "down").length} down`;
+  const keep = new Set();
+  let down = 0;
+  for (const r of data) {
+    const tr = rowEl(r.id), c = tr.cells;
+    keep.add(r.id);
+    if (r.state === "down") down++;
+    setText(c[0], String(r.id)); setText(c[1], r.kind); setText(c[2], r.state);
+    setText(c[3], fmt(r.x, 2)); setText(c[4], fmt(r.y, 2)); setText(c[5], fmt(r.std, 3));
+    setText(c[6], String(r.degree)); setText(c[7], r.packets == null ? "–" : String(r.packets));
+    setText(c[8], fmt(r.loss, 1)); setText(c[9], fmt(r.rate, 1)); setText(c[10], fmt(r.seen, 1));
+    setText(c[11], r.signing);
+    const st = "st " + r.state;
+    if (c[2].className !== st) c[2].className = st;
+    markSelected(tr, r.id === S.selected);
+  }
+  for (const [id, tr] of rowEls) if (!keep.has(id)) { tr.remove(); rowEls.delete(id); }
+  let same = tb.children.length === data.length;
+  for (let k = 0; same && k < data.length; k++) same = tb.children[k] === rowEls.get(data[k].id);
+  if (!same) {
+    const focused = document.activeElement && document.activeElement.closest && document.activeElement.closest("#vehicles tbody tr");
+    tb.replaceChildren(...data.map((r) => rowEls.get(r.id)));
+    if (focused && document.activeElement !== focused && focused.isConnected) focused.focus({ preventScroll: true });
+  }
+  setText($("table-note"), `${data.length} robots, ${down} down`);
   for (const th of $("vehicles").tHead.rows[0].cells) {
-    th.setAttribute("aria-sort", th.dataset.key === key ? (dir > 0 ? "ascending" : "descending") : "none");
+    const sort = th.dataset.key === key ? (dir > 0 ? "ascending" : "descending") : "none";
+    if (th.getAttribute("aria-sort") !== sort) th.setAttribute("aria-sort", sort);
   }
 }
 for (const th of $("vehicles").tHead.rows[0].cells) {
@@ -336,7 +383,7 @@ $("vehicles").tBodies[0].addEventListener("keydown", (e) => {
 function push(series, t, v) {
   if (v === null || v === undefined || !Number.isFinite(v)) return;
   series.push([t, v]);
-  if (series.length > MAX_POINTS) series.splice(0, series.length - MAX_POINTS);
+  if (series.length > MAX_POINTS + 100) series.splice(0, series.length - MAX_POINTS); // in batches
 }
 function clock(t_s) {
   const d = new Date(t_s * 1000);
@@ -349,11 +396,10 @@ function drawChart(id, lines, unit) {
   c.dataset.points = String(main.length);
   ctx.font = "10px sans-serif"; ctx.fillStyle = "#666";
   if (main.length < 2) { ctx.fillText("no data yet", 10, h / 2); return; }
-  const all = lines.flatMap((l) => l.data);
-  const log = $("log-scale").checked && all.every(([, v]) => v > 0);
+  const log = $("log-scale").checked && lines.every((l) => l.data.every(([, v]) => v > 0));
   const f = log ? Math.log10 : (v) => v;
   let lo = Infinity, hi = -Infinity, t0 = Infinity, t1 = -Infinity;
-  for (const [t, v] of all) { const y = f(v); lo = Math.min(lo, y); hi = Math.max(hi, y); t0 = Math.min(t0, t); t1 = Math.max(t1, t); }
+  for (const l of lines) for (const [t, v] of l.data) { const y = f(v); lo = Math.min(lo, y); hi = Math.max(hi, y); t0 = Math.min(t0, t); t1 = Math.max(t1, t); }
   if (!log) lo = Math.min(lo, 0);
   if (hi - lo < 1e-12) { hi += log ? 0.5 : Math.abs(hi) * 0.1 + 1e-9; lo -= log ? 0.5 : 0; }
   const L = 44, R = 8, T = 6, B = 18, pw = w - L - R, ph = h - T - B;
@@ -453,7 +499,7 @@ function onTick(msg) {
       S.trails.set(id, tr);
     }
   }
-  if (performance.now() - tableAt > 1000) renderTable(); // positions and degrees, once a second
+  scheduleTable(); // positions, states and degrees: at most every TABLE_EVERY_MS
   schedule();
 }
 let ws = null;
@@ -478,7 +524,7 @@ async function pollRobots() {
     S.prev.up.set(r.id, r.up);
   }
   S.robots = now;
-  renderTable();
+  scheduleTable();
   renderLinks(list);
   schedule();
 }
