@@ -1,15 +1,30 @@
-"""Cost of the console page: the service's tick time with 5 pages open at 200 robots, against
-no page, measured in the same run (alternating rounds); and the page's own frame times.
+"""Cost of the console page at 200 robots: the service's tick with pages open against no page,
+measured in the same run (alternating rounds), and the page's own frame times.
 
-The swarm runs in its own process (as other machines would); the pages are tabs of one
-headless Chromium (Debian's, driven by Playwright). Figures:
-- tick p99 (engine time per tick) and late ticks, pages vs none: the ratio is the cost;
-- the same with n headless clients that stream and poll as a page does (no browser): the
-  service's own cost, apart from a browser's CPU on the same cores;
-- in the page: the time to draw a tick (map + charts, p50/p99/max), and the gaps between
-  animation frames of a probe loop (p99/max: what a user feels as jank).
+The swarm (emulator) runs in its own process, as other machines would. The pages are tabs of
+one headless Chromium (Debian's, driven by Playwright); "headless clients" are a separate
+process that streams and polls as n pages do, without a browser (the service's own cost).
 
-    .venv/bin/python benchmarks/bench_console.py [--robots 200] [--pages 5] [--seconds 15]
+On this 2-core machine the browser competes with the service for the same cores, which an
+operator's laptop does not: so each configuration runs twice,
+- unpinned: everything shares both cores (what this machine gives; a browser's CPU lands on
+  the service's cores);
+- pinned: the service (its engine thread and event loop) and the emulator on CPU 0, Chromium
+  (every process and thread of it) and the headless clients on CPU 1 (`sched_setaffinity`):
+  the browser on another machine, as in real use.
+Other jobs on the machine still share both cores, so rounds alternate and medians are kept.
+
+Figures, per mode:
+- tick p99 wall time (the ticker's, what `/health` reports), pages or clients vs none;
+- engine CPU per tick (`time.thread_time` around `Session.tick`, publishing included): the
+  work a tick does, apart from waiting for a core or the GIL; and the publishing part alone
+  (the WebSocket message built and handed to the event loop, once per tick for all clients);
+- the event loop thread's CPU per second (`/proc`): sending to clients, their polls;
+- in the page: the time to draw a frame (map + charts, `S.perf.renderMs`, p50/p99/max) and the
+  gaps between animation frames of a probe loop (p50/p99: what a user feels as jank), with 1
+  page and with n pages.
+
+    .venv/bin/python benchmarks/bench_console.py [--robots 200] [--pages 5] [--seconds 10]
 """
 
 from __future__ import annotations
@@ -17,11 +32,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import sys
 import threading
 import time
 import urllib.request
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -33,192 +51,391 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _service_run import emulate  # noqa: E402
 
-from bridges.emulator import EmulatorConfig  # noqa: E402
+from bridges.emulator import EmulatorConfig, EmulatorStats  # noqa: E402
 from tests.e2e.browser import ARGS, CHROMIUM  # noqa: E402
 from tests.e2e.conftest import LiveService, live_config  # noqa: E402
 
+SERVICE_CPUS = {0}
+CLIENT_CPUS = {1}
+CLK_TCK = os.sysconf("SC_CLK_TCK")
 PROBE = """(() => { const gaps = []; let last = performance.now();
   function f(t) { gaps.push(t - last); last = t; requestAnimationFrame(f); }
   requestAnimationFrame(f); window.__gaps = gaps; })()"""
+
+
+RESET = """(() => { const p = window.dclConsole.perf;
+  for (const k of ["renderMs", "tickMs", "tableMs"]) p[k].length = 0; })()"""
 
 
 def q(values: list[float], p: float) -> float | None:
     return float(np.quantile(np.asarray(values), p)) if values else None
 
 
-class Streams:
+def med(values: list[Any]) -> float | None:
+    xs = [v for v in values if v is not None]
+    return float(np.median(xs)) if xs else None
+
+
+@contextmanager
+def on_cpus(cpus: set[int]) -> Iterator[None]:
+    """Run the calling thread (and what it starts: threads, processes) on `cpus`."""
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cpus)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+def thread_cpu_s(tid: int) -> float:
+    """User + system CPU seconds of one thread of this process."""
+    fields = Path(f"/proc/self/task/{tid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def process_cpu_s(pids: list[int]) -> float:
+    """User + system CPU seconds of the processes `pids` (those that still run)."""
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / CLK_TCK
+    return total
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process under `pid` (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(d.name))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def pin_browser(cpus: set[int], skip: set[int]) -> int:
+    """Pin every thread of every process under this one but `skip` (the browser and its
+    driver) to `cpus`; the number of threads that now run only there."""
+    pinned = 0
+    for pid in descendants(os.getpid()):
+        if pid in skip:
+            continue
+        for task in Path(f"/proc/{pid}/task").glob("*"):
+            try:
+                os.sched_setaffinity(int(task.name), cpus)
+                pinned += os.sched_getaffinity(int(task.name)) == cpus
+            except (OSError, ValueError):
+                pass  # the thread ended meanwhile
+    return pinned
+
+
+def emulate_on(cpus: set[int], emu: EmulatorConfig, link: str, seconds: float) -> EmulatorStats:
+    os.sched_setaffinity(0, cpus)
+    return emulate(emu, link, seconds)
+
+
+POLLS = (("/api/v1/robots", 3.0), ("/api/v1/health", 3.0), ("/api/v1/metrics", 3.0),
+         ("/api/v1/graph", 10.0), ("/api/v1/session", 5.0))  # fmt: skip
+
+
+def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
     """`n` clients that ask of the service what a console page does (the WebSocket stream
-    and the page's polls), without a browser: the service's own cost of n pages."""
+    and the page's polls), without a browser, for `seconds`; the messages received."""
+    os.sched_setaffinity(0, cpus)
+    import websockets
 
-    POLLS = (("/api/v1/robots", 3.0), ("/api/v1/health", 3.0), ("/api/v1/metrics", 3.0),
-             ("/api/v1/graph", 10.0), ("/api/v1/session", 5.0))  # fmt: skip
+    received = 0
 
-    def __init__(self, base: str, n: int) -> None:
-        self.base, self.n = base, n
-        self.received = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
-        self._thread.start()
-
-    async def _main(self) -> None:
-        import websockets
+    async def main() -> None:
+        stop = asyncio.get_running_loop().time() + seconds
 
         async def stream() -> None:
-            async with websockets.connect(self.base.replace("http", "ws") + "/api/v1/stream") as ws:
-                while not self._stop.is_set():
+            nonlocal received
+            url = base.replace("http", "ws") + "/api/v1/stream"
+            async with websockets.connect(url, max_size=None) as ws:
+                while asyncio.get_running_loop().time() < stop:
                     try:
                         await asyncio.wait_for(ws.recv(), 0.5)
-                        self.received += 1
+                        received += 1
                     except TimeoutError:
                         pass
 
         async def poll(path: str, every_s: float) -> None:
-            while not self._stop.is_set():
-                await asyncio.to_thread(lambda: urllib.request.urlopen(self.base + path).read())
+            while asyncio.get_running_loop().time() < stop:
+                await asyncio.to_thread(lambda: urllib.request.urlopen(base + path).read())
                 await asyncio.sleep(every_s)
 
-        jobs = [stream() for _ in range(self.n)]
-        jobs += [poll(path, every) for _ in range(self.n) for path, every in self.POLLS]
+        jobs = [stream() for _ in range(n)]
+        jobs += [poll(path, every) for _ in range(n) for path, every in POLLS]
         await asyncio.gather(*jobs)
 
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(10)
+    asyncio.run(main())
+    return received
 
 
-def one_streams_round(emu: EmulatorConfig, n: int, seconds: float, warm_s: float) -> dict[str, Any]:
-    cfg = live_config("/tmp", radius_m=emu.radius_m)
-    svc = LiveService(cfg, None).start()
-    link = cfg.links[0].replace("udpin:", "udpout:")
-    try:
-        with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
-            job = pool.submit(emulate, emu, link, warm_s + seconds + 1.0)
-            clients = Streams(svc.url, n)
-            time.sleep(warm_s)
-            start = len(svc.service.ticker.durations_s())
-            late0 = svc.service.ticker.late_ticks
-            time.sleep(seconds)
-            ticks = svc.service.ticker.durations_s()[start:]
-            late = svc.service.ticker.late_ticks - late0
-            clients.stop()
-            job.result()
-    finally:
-        svc.stop()
-    ms = [t * 1e3 for t in ticks]
-    return {"pages": 0, "headless_clients": n, "ticks": len(ms), "tick_ms_p50": q(ms, 0.5),
-            "tick_ms_p99": q(ms, 0.99), "late_ticks": late, "messages": clients.received}  # fmt: skip
+class TickProbe:
+    """Engine CPU of each tick (on the engine thread, around `Session.tick`), the event
+    loop's CPU to build and encode each WebSocket message (`Publisher._send`), and each
+    message's size. The test harness's own tick listener (which decodes every message) is
+    removed: without a page the service builds no message, as in production."""
+
+    def __init__(self, svc: LiveService) -> None:
+        self.tick_cpu_ms: list[float] = []
+        self.build_cpu_ms: list[float] = []
+        self.message_bytes: list[int] = []
+        self.on = False
+        service = svc.service
+        session, publisher, hub = service.session, service.publisher, service.hub
+        assert publisher is not None
+        publisher.on_tick.clear()
+        tick, send, publish = session.tick, publisher._send, hub.publish
+
+        def timed_tick(*a: Any, **kw: Any) -> Any:
+            c0 = time.thread_time()
+            est = tick(*a, **kw)
+            if self.on:
+                self.tick_cpu_ms.append((time.thread_time() - c0) * 1e3)
+            return est
+
+        def timed_send(*a: Any) -> None:
+            c0 = time.thread_time()
+            send(*a)
+            if self.on:
+                self.build_cpu_ms.append((time.thread_time() - c0) * 1e3)
+
+        def sized(text: str) -> None:
+            if self.on:
+                self.message_bytes.append(len(text))
+            publish(text)
+
+        session.tick = timed_tick  # type: ignore[method-assign]
+        publisher._send = timed_send  # type: ignore[method-assign]
+        hub.publish = sized  # type: ignore[method-assign]
 
 
-def one_round(emu: EmulatorConfig, pages: int, seconds: float, warm_s: float) -> dict[str, Any]:
-    cfg = live_config("/tmp", radius_m=emu.radius_m)
-    svc = LiveService(cfg, None).start()
-    url = svc.url + "/"
-    link = cfg.links[0].replace("udpin:", "udpout:")
-    page_figures: dict[str, Any] = {}
-    try:
-        with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
-            job = pool.submit(emulate, emu, link, warm_s + seconds + 1.0)
-            if pages:
-                from playwright.sync_api import sync_playwright
+def engine_tid() -> int:
+    for t in threading.enumerate():
+        if t.name == "dcl-engine" and t.native_id is not None:
+            return t.native_id
+    raise RuntimeError("no engine thread")
 
-                with sync_playwright() as p:
-                    browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-                    tabs = [
-                        browser.new_page(viewport={"width": 1280, "height": 800})
-                        for _ in range(pages)
-                    ]
-                    for tab in tabs:
-                        tab.goto(url)
-                    tabs[0].wait_for_function(
-                        "document.getElementById('conn').textContent === 'live'", timeout=20_000
-                    )
-                    time.sleep(warm_s)
-                    for tab in tabs:
-                        tab.evaluate("window.dclConsole.perf.renderMs.length = 0")
-                        tab.evaluate(PROBE)
-                    start = len(svc.service.ticker.durations_s())
-                    late0 = svc.service.ticker.late_ticks
-                    time.sleep(seconds)
-                    ticks = svc.service.ticker.durations_s()[start:]
-                    late = svc.service.ticker.late_ticks - late0
-                    render: list[float] = []
-                    gaps: list[float] = []
-                    for tab in tabs:
-                        render += tab.evaluate("window.dclConsole.perf.renderMs.slice()")
-                        gaps += tab.evaluate("window.__gaps.slice(1)")
-                    robots = int(tabs[0].get_attribute("#map", "data-robots"))
-                    browser.close()
-                page_figures = {
-                    "robots_drawn": robots,
-                    "draw_ms_p50": q(render, 0.5),
-                    "draw_ms_p99": q(render, 0.99),
-                    "draw_ms_max": max(render) if render else None,
-                    "frame_gap_ms_p50": q(gaps, 0.5),
-                    "frame_gap_ms_p99": q(gaps, 0.99),
-                    "frame_gap_ms_max": max(gaps) if gaps else None,
-                }
-            else:
-                time.sleep(warm_s)
-                start = len(svc.service.ticker.durations_s())
-                late0 = svc.service.ticker.late_ticks
-                time.sleep(seconds)
-                ticks = svc.service.ticker.durations_s()[start:]
-                late = svc.service.ticker.late_ticks - late0
-            job.result()
-    finally:
-        svc.stop()
-    ms = [t * 1e3 for t in ticks]
+
+def measure(svc: LiveService, probe: TickProbe, seconds: float) -> dict[str, Any]:
+    """Tick figures over the next `seconds` (the caller's clients keep running)."""
+    ticker = svc.service.ticker
+    loop_tid, eng_tid = svc._thread.native_id, engine_tid()
+    assert loop_tid is not None
+    start, late0 = len(ticker.durations_s()), ticker.late_ticks
+    ranges0 = svc.service.session.counters.ranges
+    cpu0 = thread_cpu_s(loop_tid), thread_cpu_s(eng_tid)
+    t0 = time.perf_counter()
+    probe.on = True
+    time.sleep(seconds)
+    probe.on = False
+    wall = time.perf_counter() - t0
+    ms = [t * 1e3 for t in ticker.durations_s()[start:]]
     return {
-        "pages": pages,
         "ticks": len(ms),
         "tick_ms_p50": q(ms, 0.5),
         "tick_ms_p99": q(ms, 0.99),
-        "late_ticks": late,
-        "ws_clients_seen": pages,
-        **page_figures,
+        "late_ticks": ticker.late_ticks - late0,
+        "tick_cpu_ms_p50": q(probe.tick_cpu_ms, 0.5),
+        "tick_cpu_ms_p99": q(probe.tick_cpu_ms, 0.99),
+        "build_cpu_ms_p50": q(probe.build_cpu_ms, 0.5),
+        "build_cpu_ms_p99": q(probe.build_cpu_ms, 0.99),
+        "message_kb": q([b / 1e3 for b in probe.message_bytes], 0.5),
+        "engine_cpu_per_s": (thread_cpu_s(eng_tid) - cpu0[1]) / wall,
+        "loop_cpu_per_s": (thread_cpu_s(loop_tid) - cpu0[0]) / wall,
+        "ranges_per_s": (svc.service.session.counters.ranges - ranges0) / wall,
+        "ws_dropped": sum(s.dropped for s in svc.service.hub.subscribers),
     }
+
+
+def open_pages(
+    url: str, pages: int, pinned: bool, work: Callable[[list[Any], list[int]], dict[str, Any]]
+) -> dict[str, Any]:
+    from playwright.sync_api import sync_playwright
+
+    keep = set(descendants(os.getpid()))  # the emulator's processes: not the browser's
+    with on_cpus(CLIENT_CPUS if pinned else os.sched_getaffinity(0)):
+        pw = sync_playwright().start()
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+    try:
+        tabs = [browser.new_page(viewport={"width": 1280, "height": 800}) for _ in range(pages)]
+        for tab in tabs:
+            tab.goto(url)
+        for tab in tabs:
+            tab.wait_for_function(
+                "document.getElementById('conn').textContent === 'live'", timeout=20_000
+            )
+        pinned_threads = pin_browser(CLIENT_CPUS, keep) if pinned else 0
+        procs = [pid for pid in descendants(os.getpid()) if pid not in keep]
+        return {"browser_threads_pinned": pinned_threads, **work(tabs, procs)}
+    finally:
+        browser.close()
+        pw.stop()
+
+
+def page_figures(tabs: list[Any]) -> dict[str, Any]:
+    render: list[float] = []
+    gaps: list[float] = []
+    message: list[float] = []
+    table: list[float] = []
+    for tab in tabs:
+        render += tab.evaluate("window.dclConsole.perf.renderMs.slice()")
+        message += tab.evaluate("window.dclConsole.perf.tickMs.slice()")
+        table += tab.evaluate("window.dclConsole.perf.tableMs.slice()")
+        gaps += tab.evaluate("window.__gaps.slice(1)")
+    return {
+        "robots_drawn": int(tabs[0].get_attribute("#map", "data-robots")),
+        "rows_in_table": int(
+            tabs[0].evaluate("document.querySelectorAll('#vehicles tbody tr').length")
+        ),
+        "frames_drawn": len(render),
+        "draw_ms_p50": q(render, 0.5),
+        "draw_ms_p99": q(render, 0.99),
+        "draw_ms_max": max(render) if render else None,
+        "message_ms_p99": q(message, 0.99),
+        "table_ms_p99": q(table, 0.99),
+        "visible_tabs": sum(t.evaluate("document.visibilityState") == "visible" for t in tabs),
+        "frame_gap_ms_p50": q(gaps, 0.5),
+        "frame_gap_ms_p99": q(gaps, 0.99),
+        "frame_gap_ms_max": max(gaps) if gaps else None,
+    }
+
+
+def steady(svc: LiveService, timeout_s: float = 60.0) -> None:
+    """Wait until the swarm's ranges arrive at a steady rate (its process takes a while)."""
+    counters = svc.service.session.counters
+    deadline = time.monotonic() + timeout_s
+    last = -1.0
+    while time.monotonic() < deadline:
+        n0 = counters.ranges
+        time.sleep(1.0)
+        rate = counters.ranges - n0
+        if rate > 0 and abs(rate - last) < 0.1 * rate:
+            return
+        last = rate
+
+
+def one_round(
+    emu: EmulatorConfig, kind: str, n: int, pinned: bool, seconds: float, warm_s: float
+) -> dict[str, Any]:
+    """kind: "none", "pages" (n Chromium tabs) or "headless" (n clients without a browser)."""
+    service_cpus = SERVICE_CPUS if pinned else os.sched_getaffinity(0)
+    client_cpus = CLIENT_CPUS if pinned else os.sched_getaffinity(0)
+    cfg = live_config("/tmp", radius_m=emu.radius_m)
+    link = cfg.links[0].replace("udpin:", "udpout:")
+    with on_cpus(service_cpus):
+        svc = LiveService(cfg, None).start()
+    probe = TickProbe(svc)
+    run_s = warm_s + seconds + 1.0  # headless clients
+    out: dict[str, Any] = {"mode": "pinned" if pinned else "unpinned", "kind": kind, "n": n}
+    ctx = get_context("spawn")
+    # the swarm runs until the round ends (a browser's start takes a while)
+    swarm = ctx.Process(target=emulate_on, args=(service_cpus, emu, link, 3600.0), daemon=True)
+    swarm.start()
+    try:
+        steady(svc)
+        with ProcessPoolExecutor(1, mp_context=ctx) as pool:
+            clients: Future[int] | None = None
+            if kind == "headless":
+                clients = pool.submit(stream_as_pages, client_cpus, svc.url, n, run_s)
+            if kind == "pages":
+
+                def work(tabs: list[Any], browser: list[int]) -> dict[str, Any]:
+                    time.sleep(warm_s)
+                    for tab in tabs:
+                        tab.evaluate(RESET)
+                        tab.evaluate(PROBE)
+                    c0, t0 = process_cpu_s(browser), time.perf_counter()
+                    ticks = measure(svc, probe, seconds)
+                    cpu = (process_cpu_s(browser) - c0) / (time.perf_counter() - t0)
+                    return {**ticks, "browser_cpu_per_s": cpu, **page_figures(tabs)}
+
+                out |= open_pages(svc.url + "/", n, pinned, work)
+            else:
+                time.sleep(warm_s)
+                out |= measure(svc, probe, seconds)
+            if clients is not None:
+                out["messages_received"] = clients.result()
+    finally:
+        swarm.terminate()
+        swarm.join(10)
+        svc.stop()
+    return out
+
+
+def summary(rounds: list[dict[str, Any]], mode: str, pages: int) -> dict[str, Any]:
+    def of(kind: str, n: int, key: str) -> float | None:
+        return med(
+            [r.get(key) for r in rounds if r["mode"] == mode and r["kind"] == kind and r["n"] == n]
+        )
+
+    def ratio(a: float | None, b: float | None) -> float | None:
+        return None if a is None or not b else a / b
+
+    out: dict[str, Any] = {}
+    for key in ("tick_ms_p99", "tick_cpu_ms_p99"):
+        none = of("none", 0, key)
+        out[f"{key}_no_page"] = none
+        for kind, n in (("pages", pages), ("pages", 1), ("headless", pages)):
+            label = f"{n}_{'pages' if kind == 'pages' else 'headless_clients'}"
+            out[f"{key}_{label}"] = of(kind, n, key)
+            out[f"{key}_ratio_{label}"] = ratio(of(kind, n, key), none)
+    out["build_cpu_ms_p50"] = of("pages", pages, "build_cpu_ms_p50")
+    out["message_kb"] = of("pages", pages, "message_kb")
+    out["loop_cpu_per_s_no_page"] = of("none", 0, "loop_cpu_per_s")
+    out[f"loop_cpu_per_s_{pages}_pages"] = of("pages", pages, "loop_cpu_per_s")
+    for n in (1, pages):
+        for key in ("draw_ms_p50", "draw_ms_p99", "frame_gap_ms_p50", "frame_gap_ms_p99"):
+            out[f"{key}_{n}_pages"] = of("pages", n, key)
+    return out
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--robots", type=int, default=200)
     p.add_argument("--pages", type=int, default=5)
-    p.add_argument("--seconds", type=float, default=15.0)
-    p.add_argument("--warm", type=float, default=5.0, help="seconds before measuring")
-    p.add_argument("--rounds", type=int, default=2, help="rounds of (no page, pages)")
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--warm", type=float, default=4.0, help="seconds before measuring")
+    p.add_argument("--rounds", type=int, default=2, help="rounds of every configuration")
     p.add_argument("--radius", type=float, default=0.15, help="sensing radius, m (1 m square)")
+    p.add_argument("--modes", default="unpinned,pinned")
+    p.add_argument("--kinds", default="none,pages,headless,page", help="page: one page")
     a = p.parse_args()
     if not CHROMIUM.exists():
         sys.exit(f"{CHROMIUM} is missing (apt-get install -y chromium)")
+    if not {0, 1} <= os.sched_getaffinity(0):
+        sys.exit("needs CPUs 0 and 1")
     emu = EmulatorConfig(
         formation="random", robots=a.robots, radius_m=a.radius, noise_std_m=0.01, seed=0
     )
+    modes = a.modes.split(",")
+    every = {"none": ("none", 0), "pages": ("pages", a.pages), "headless": ("headless", a.pages),
+             "page": ("pages", 1)}  # fmt: skip
+    configs = [every[k] for k in a.kinds.split(",")]
     rounds = []
     for _ in range(a.rounds):
-        for pages in (0, a.pages):
-            rounds.append(one_round(emu, pages, a.seconds, a.warm))
-            print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
-        rounds.append(one_streams_round(emu, a.pages, a.seconds, a.warm))
-        print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
-    headless = [r for r in rounds if r.get("headless_clients")]
-    none = [r for r in rounds if r["pages"] == 0 and not r.get("headless_clients")]
-    some = [r for r in rounds if r["pages"] > 0]
-    p99_none = float(np.median([r["tick_ms_p99"] for r in none]))
-    p99_some = float(np.median([r["tick_ms_p99"] for r in some]))
+        for mode in modes:
+            for kind, n in configs:
+                rounds.append(one_round(emu, kind, n, mode == "pinned", a.seconds, a.warm))
+                print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
     out = {
         "robots": a.robots,
         "pages": a.pages,
         "seconds_per_round": a.seconds,
-        "tick_ms_p99_no_page": p99_none,
-        f"tick_ms_p99_{a.pages}_pages": p99_some,
-        "tick_p99_ratio": p99_some / p99_none,
-        f"tick_ms_p99_{a.pages}_headless_clients": float(
-            np.median([r["tick_ms_p99"] for r in headless])
-        ),
-        "tick_p99_ratio_headless": float(np.median([r["tick_ms_p99"] for r in headless]))
-        / p99_none,
-        "draw_ms_p99": max(r["draw_ms_p99"] for r in some),
-        "frame_gap_ms_p99": max(r["frame_gap_ms_p99"] for r in some),
+        **{mode: summary(rounds, mode, a.pages) for mode in modes},
         "rounds": rounds,
     }
     print(json.dumps(out, indent=1))

@@ -18,7 +18,7 @@ const S = {
   prev: { up: new Map(), method: null, recPath: undefined, problems: new Set() },
   replay: null,
   dirty: false,
-  perf: { frames: [], renderMs: [] },
+  perf: { frames: [], renderMs: [], tickMs: [], tableMs: [] }, // ms: frame gaps, draws, messages, table updates
 };
 window.dclConsole = S; // for tests and the benchmark (frame times)
 
@@ -312,6 +312,13 @@ function markSelected(tr, on) {
 }
 function renderTable() {
   tableAt = performance.now();
+  try { updateTable(); } finally { keepPerf(S.perf.tableMs, performance.now() - tableAt); }
+}
+function keepPerf(list, ms) {
+  list.push(ms);
+  if (list.length > 2000) list.splice(0, 1000);
+}
+function updateTable() {
   if (tableTimer !== null) { clearTimeout(tableTimer); tableTimer = null; }
   const { key, dir } = S.sort;
   const data = rows().sort((a, b) => {
@@ -451,11 +458,9 @@ function schedule() {
     const t0 = performance.now();
     drawMap();
     if (ts - chartsAt > CHARTS_EVERY_MS) { drawCharts(); chartsAt = ts; }
-    const ms = performance.now() - t0;
-    S.perf.renderMs.push(ms);
-    if (lastFrame !== null) S.perf.frames.push(ts - lastFrame);
+    keepPerf(S.perf.renderMs, performance.now() - t0);
+    if (lastFrame !== null) keepPerf(S.perf.frames, ts - lastFrame);
     lastFrame = ts;
-    if (S.perf.renderMs.length > 2000) { S.perf.renderMs.splice(0, 1000); S.perf.frames.splice(0, 1000); }
   });
 }
 window.addEventListener("resize", () => { chartsAt = -Infinity; schedule(); });
@@ -508,7 +513,11 @@ function connect() {
   const t = token();
   ws = new WebSocket(`${proto}://${location.host}${API}/stream${t ? "?token=" + encodeURIComponent(t) : ""}`);
   ws.onopen = () => { $("conn").textContent = "live"; $("conn").className = "ok"; };
-  ws.onmessage = (ev) => onTick(JSON.parse(ev.data));
+  ws.onmessage = (ev) => {
+    const t0 = performance.now();
+    onTick(JSON.parse(ev.data));
+    keepPerf(S.perf.tickMs, performance.now() - t0);
+  };
   ws.onclose = () => { $("conn").textContent = "reconnecting…"; $("conn").className = "bad"; setTimeout(connect, 1000); };
 }
 

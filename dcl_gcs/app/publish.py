@@ -1,16 +1,18 @@
-"""What each tick sends out, built on the engine thread and handed to the event loop:
-the WebSocket message, the downlink frames, the periodic link statistics record."""
+"""What each tick sends out: the WebSocket message (built and encoded on the event loop, once
+per tick for every client, so that the tick does not wait for it), the downlink frames and
+the periodic link statistics record (taken on the engine thread)."""
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from api.hub import Hub
 from api.views import TickMessage
 from dcl_gcs.app.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import tick_message, up_by_id
 from dcl_gcs.app.session import Scored, Session
+from dcl_gcs.engine import EdgeView
 from dcl_gcs.events import Estimate
 
 
@@ -19,7 +21,8 @@ class Publisher:
 
     autopilot: the downlink (each vehicle its own estimate in the anchored NED frame, sent
     on the event loop at its own rate; None: no downlink); frame_from_uav: the UAVs' own
-    LOCAL_POSITION_NED reports anchor that frame.
+    LOCAL_POSITION_NED reports anchor that frame. on_tick: called with each tick's message
+    on the event loop.
     """
 
     def __init__(
@@ -44,11 +47,9 @@ class Publisher:
     def __call__(self, est: Estimate, score: Scored | None) -> None:
         view = self.session.view
         if self.hub.subscribers or self.on_tick:  # nobody listening: nothing to build
-            msg = tick_message(est, score, up_by_id(view.vehicles), view.edges)
-            if self.hub.subscribers:
-                self.hub.publish_from_thread(self.loop, msg.to_json())
-            for fn in self.on_tick:
-                fn(msg)
+            # the estimate, its score and the view are immutable: safe to read on the loop
+            up = up_by_id(view.vehicles)
+            self.loop.call_soon_threadsafe(self._send, est, score, up, view.edges)
         if self.autopilot is not None:
             self._to_autopilots(self.autopilot, est)
         rec = self.session.recorder
@@ -59,6 +60,20 @@ class Publisher:
         ):
             rec.stats(est.t_ns, view.ingest.as_dict())
             self._last_stats_ns = est.t_ns
+
+    def _send(
+        self,
+        est: Estimate,
+        score: Scored | None,
+        up: Mapping[int, bool],
+        edges: tuple[EdgeView, ...],
+    ) -> None:
+        """On the event loop: one message, encoded once, queued for every client."""
+        msg = tick_message(est, score, up, edges)
+        if self.hub.subscribers:
+            self.hub.publish(msg.to_json())
+        for fn in self.on_tick:
+            fn(msg)
 
     def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
         ingest = self.session.ingest
