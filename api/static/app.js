@@ -10,6 +10,7 @@ const TOKEN_KEY = "dcl-gcs-token";
 const S = {
   tick: null,            // latest TickMessage
   robots: new Map(),     // id -> RobotView (REST)
+  robotsAt: 0,           // performance.now() of that poll
   selected: null,        // robot id
   sort: { key: "id", dir: 1 },
   trails: new Map(),     // id -> [[t_s, x, y], ...]
@@ -275,10 +276,13 @@ function rows() {
   return [...ids].map((id) => {
     const r = S.robots.get(id) || {}, e = est.get(id) || {}, l = r.link || {};
     const signing = !r.link ? "–" : l.signing_rejected ? `rej ${l.signing_rejected}` : l.signing_accepted ? "yes" : "no";
+    const state = stateOf(id);
+    let seen = r.last_seen_s;  // s ago at the poll: a silent robot's grows until the next one
+    if (seen !== undefined && seen !== null && state === "down") seen += (performance.now() - S.robotsAt) / 1e3;
     return {
-      id, kind: r.kind || e.kind || "UGV", state: stateOf(id), x: e.x_m, y: e.y_m,
+      id, kind: r.kind || e.kind || "UGV", state, x: e.x_m, y: e.y_m,
       std: e.std_m ?? r.std_m, degree: deg.get(id) || 0, packets: l.packets, loss: l.loss_pct,
-      rate: l.rate_hz, seen: r.last_seen_s, signing,
+      rate: l.rate_hz, seen, signing,
     };
   });
 }
@@ -533,6 +537,7 @@ async function pollRobots() {
     S.prev.up.set(r.id, r.up);
   }
   S.robots = now;
+  S.robotsAt = performance.now();
   scheduleTable();
   renderLinks(list);
   schedule();

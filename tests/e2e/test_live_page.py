@@ -215,6 +215,15 @@ def test_a_silent_robot_turns_down(page: Any, console: tuple[LiveService, Group]
     )
     shown = row(page, rid)
     assert float(shown["seen"]) >= DOWN_AFTER_S  # down because silent that long
+    # and its age keeps counting in the row, between the polls too (the same row, updated)
+    page.evaluate(
+        f"""document.querySelector('#vehicles tbody tr[data-id="{rid}"]').dataset.mark = '1'"""
+    )
+    page.wait_for_function(
+        f"""(() => {{ const tr = document.querySelector('#vehicles tbody tr[data-id="{rid}"]');
+            return tr.dataset.mark === '1' && Number(tr.cells[10].textContent) >= {float(shown["seen"]) + 1}; }})()""",
+        timeout=10_000,
+    )
     page.wait_for_function(
         f"document.getElementById('events').textContent.includes('vehicle {rid} down')"
     )
