@@ -39,6 +39,10 @@ class HttpServer:
                 port=port,
                 log_level="warning",
                 ws="websockets-sansio",
+                # every client gets the same bytes of a tick's message: per-message deflate
+                # would compress it again for each client (1.5 ms of CPU per client per
+                # tick at 200 robots), for a third of the bytes
+                ws_per_message_deflate=False,
                 lifespan="off",
                 timeout_graceful_shutdown=2,
             )

@@ -69,6 +69,8 @@ class Publisher:
         edges: tuple[EdgeView, ...],
     ) -> None:
         """On the event loop: one message, encoded once, queued for every client."""
+        if not (self.hub.subscribers or self.on_tick):  # the last one left meanwhile
+            return
         msg = tick_message(est, score, up, edges)
         if self.hub.subscribers:
             self.hub.publish(msg.to_json())
