@@ -376,16 +376,25 @@ def one_round(
     return out
 
 
+STARVED = 0.5  # a round whose swarm sent less than this of the best round's ranges
+
+
 def summary(rounds: list[dict[str, Any]], mode: str, pages: int) -> dict[str, Any]:
+    """Medians over the rounds of `mode` whose swarm was not starved of CPU (fewer ranges
+    make cheaper ticks: such a round does not compare)."""
+    best = max(r["ranges_per_s"] for r in rounds)
+    kept = [r for r in rounds if r["mode"] == mode and r["ranges_per_s"] >= STARVED * best]
+
     def of(kind: str, n: int, key: str) -> float | None:
-        return med(
-            [r.get(key) for r in rounds if r["mode"] == mode and r["kind"] == kind and r["n"] == n]
-        )
+        return med([r.get(key) for r in kept if r["kind"] == kind and r["n"] == n])
 
     def ratio(a: float | None, b: float | None) -> float | None:
         return None if a is None or not b else a / b
 
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {
+        "rounds_kept": len(kept),
+        "rounds_starved": sum(r["mode"] == mode for r in rounds) - len(kept),
+    }
     for key in ("tick_ms_p99", "tick_cpu_ms_p99"):
         none = of("none", 0, key)
         out[f"{key}_no_page"] = none
@@ -397,6 +406,9 @@ def summary(rounds: list[dict[str, Any]], mode: str, pages: int) -> dict[str, An
     out["message_kb"] = of("pages", pages, "message_kb")
     out["loop_cpu_per_s_no_page"] = of("none", 0, "loop_cpu_per_s")
     out[f"loop_cpu_per_s_{pages}_pages"] = of("pages", pages, "loop_cpu_per_s")
+    out[f"ws_dropped_{pages}_pages"] = of("pages", pages, "ws_dropped")
+    for n in (1, pages):
+        out[f"browser_cpu_per_s_{n}_pages"] = of("pages", n, "browser_cpu_per_s")
     for n in (1, pages):
         for key in ("draw_ms_p50", "draw_ms_p99", "frame_gap_ms_p50", "frame_gap_ms_p99"):
             out[f"{key}_{n}_pages"] = of("pages", n, key)
