@@ -32,7 +32,10 @@ import logging
 import math
 from collections import Counter
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
 
 from bridges.codec import (
     ArrayDecoder,
@@ -48,6 +51,7 @@ from bridges.codec import (
 from bridges.errors import SigningError
 from bridges.links import Link, Peer
 from bridges.mavlink import GCS_SYSTEM_ID, TRUTH_SYSTEM_ID, dialect
+from bridges.range_batch import REASONS, decode_batches
 from bridges.stats import (
     IngestReport,
     LinkReport,
@@ -57,7 +61,15 @@ from bridges.stats import (
     VehicleStats,
 )
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import Event, RangeReport, TruthSample, VehicleSeen, horizontal_range
+from dcl_gcs.events import (
+    Event,
+    RangeColumns,
+    RangeReport,
+    TruthSample,
+    VehicleSeen,
+    horizontal_range,
+    horizontal_ranges,
+)
 
 log = logging.getLogger(__name__)
 
@@ -117,18 +129,44 @@ class IngestConfig:
             raise ConfigError(f"max_routes must be 1..65536, got {self.max_routes}")
 
 
+Part = Event | RangeColumns
+
+
 @dataclass(frozen=True)
 class Decoded:
     """What one datagram or stream chunk gave.
 
-    events: in frame order. valid_frames: frames accepted (CRC-valid, validly signed when
-    signing is on, from an acceptable system id). frame_bytes (streams only; b"" for a
-    datagram, which is recorded whole): those frames' bytes in order, so that feeding them
-    back through `feed_stream` gives the same events."""
+    parts: the events in frame order, a gateway's batched ranges as `RangeColumns` (one per
+    run of batch frames). events: the same with those columns as RangeReports (built when
+    asked). valid_frames: frames accepted (CRC-valid, validly signed when signing is on, from
+    an acceptable system id). frame_bytes (streams only; b"" for a datagram, which is
+    recorded whole): those frames' bytes in order, so that feeding them back through
+    `feed_stream` gives the same events."""
 
-    events: tuple[Event, ...] = ()
+    parts: tuple[Part, ...] = ()
     valid_frames: int = 0
     frame_bytes: bytes = b""
+
+    @cached_property
+    def events(self) -> tuple[Event, ...]:
+        out: list[Event] = []
+        for p in self.parts:
+            if isinstance(p, RangeColumns):
+                out.extend(p.reports())
+            else:
+                out.append(p)
+        return tuple(out)
+
+
+@dataclass(eq=False)
+class _Batches:
+    """A run of consecutive DCL_RANGE_BATCH frames waiting to become one RangeColumns:
+    their payloads and senders' stats, in frame order. A new altitude ends a run, so each
+    range is projected with the altitudes known when its frame came."""
+
+    alt_m: np.ndarray  # (256,) the altitudes by system id when the run began
+    payloads: list[bytes] = field(default_factory=list)
+    senders: list[VehicleStats] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -159,6 +197,7 @@ class Ingest:
         self._sign_newest = 0
         self._local_ne: dict[int, tuple[float, float]] = {}  # LOCAL_POSITION_NED x, y
         self._dh_std_m = 2.0**0.5 * self.config.altitude_std_m
+        self._alt_m = np.zeros(256)  # latest altitude by system id (0 m when never reported)
         self._down_ns = int(self.config.down_after_s * 1e9)
 
     # -- input ------------------------------------------------------------------------------
@@ -206,7 +245,7 @@ class Ingest:
         if counts.cut_short:
             ls.cut_short += 1
             self._rejected["cut_short"] += 1
-        events: list[Event] = []
+        events: list[Part | _Batches] = []
         frame = self._frame
         if final:  # a datagram is recorded whole, or not at all
             n_ok = 0
@@ -224,11 +263,58 @@ class Ingest:
             self._count_bad(ls, counts.bad_crc_ids, "bad_crc")
         if counts.unknown:
             self._count_bad(ls, counts.unknown_ids, "unknown_message")
+        parts = self._columns(events, t_ns, link, ls)
         if not n_ok:
             ls.unrecorded_datagrams += 1
-            if not events:
+            if not parts:
                 return _NOTHING
-        return Decoded(tuple(events), n_ok, kept)
+        return Decoded(parts, n_ok, kept)
+
+    def _columns(
+        self, events: list[Part | _Batches], t_ns: int, link: str, ls: LinkStats
+    ) -> tuple[Part, ...]:
+        """events with each run of batch frames decoded into one RangeColumns."""
+        if not any(e.__class__ is _Batches for e in events):
+            return tuple(events)  # type: ignore[arg-type]
+        out: list[Part] = []
+        for e in events:
+            if isinstance(e, _Batches):
+                cols = self._decode_batches(e, t_ns, link, ls)
+                if cols is not None:
+                    out.append(cols)
+            else:
+                out.append(e)
+        return tuple(out)
+
+    def _decode_batches(
+        self, run: _Batches, t_ns: int, link: str, ls: LinkStats
+    ) -> RangeColumns | None:
+        """A gateway's ranges between nodes, each bad entry counted on its own."""
+        b = decode_batches(run.payloads)
+        senders = run.senders
+        for k in np.flatnonzero(b.bad_count).tolist():
+            self._reject(senders[k], ls, "bad_count")
+        good = b.reason < 0
+        if not good.all():
+            for k, why in zip(b.frame[~good].tolist(), b.reason[~good].tolist(), strict=True):
+                self._reject(senders[k], ls, REASONS[why])
+        kept = np.bincount(b.frame[good], minlength=len(senders)).tolist()
+        for v, n in zip(senders, kept, strict=True):
+            v.ranges += n
+        if not good.any():
+            return None
+        src, dst = b.source[good], b.target[good]
+        z, std = b.range_m[good], b.std_m[good]
+        alt = run.alt_m
+        dh = np.where(src < alt.size, alt[np.minimum(src, alt.size - 1)], 0.0) - np.where(
+            dst < alt.size, alt[np.minimum(dst, alt.size - 1)], 0.0
+        )
+        dh_std = self._dh_std_m
+        proj = np.ones(z.size, dtype=bool) if dh_std else dh != 0.0
+        if proj.any():
+            z, std = z.copy(), std.copy()
+            z[proj], std[proj] = horizontal_ranges(z[proj], dh[proj], std[proj], dh_std)
+        return RangeColumns(t_ns - 1000 * b.age_us[good], src, dst, z, std, link)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:
         self._rejected[kind] += len(system_ids)
@@ -268,7 +354,13 @@ class Ingest:
         return None
 
     def _frame(
-        self, f: Frame, t_ns: int, link: str, peer: Peer, ls: LinkStats, out: list[Event]
+        self,
+        f: Frame,
+        t_ns: int,
+        link: str,
+        peer: Peer,
+        ls: LinkStats,
+        out: list[Part | _Batches],
     ) -> bool:
         """Account for one CRC-valid frame; True if it was accepted."""
         if f.system_id in _REFUSED_IDS:
@@ -315,7 +407,12 @@ class Ingest:
         if mid == _RANGE.msg_id:
             self._range(f, v, t_ns, link, ls, out)
         elif mid == _BATCH.msg_id:
-            self._batch(f, v, t_ns, link, ls, out)
+            run = out[-1] if out else None
+            if not isinstance(run, _Batches) or run.alt_m is not self._alt_m:
+                run = _Batches(self._alt_m)
+                out.append(run)
+            run.payloads.append(f.payload)
+            run.senders.append(v)
         elif mid == _HEARTBEAT.msg_id:
             (mav_type,) = _HEARTBEAT(f.payload)
             if mav_type not in self._non_vehicle:
@@ -355,11 +452,21 @@ class Ingest:
     def _altitude(self, v: VehicleStats, ls: LinkStats, alt_m: float) -> None:
         if math.isfinite(alt_m) and abs(alt_m) < 100_000.0:
             v.altitude_m = float(alt_m)
+            if 0 <= v.system_id < self._alt_m.size:  # copied: a pending run keeps its own
+                alt = self._alt_m.copy()
+                alt[v.system_id] = v.altitude_m
+                self._alt_m = alt
         else:
             self._reject(v, ls, "bad_altitude")
 
     def _range(
-        self, f: Frame, v: VehicleStats, t_ns: int, link: str, ls: LinkStats, out: list[Event]
+        self,
+        f: Frame,
+        v: VehicleStats,
+        t_ns: int,
+        link: str,
+        ls: LinkStats,
+        out: list[Part | _Batches],
     ) -> None:
         dist, std, target = _RANGE(f.payload)
         rep = RangeReport(t_ns, f.system_id, target, dist, std, link)
@@ -379,37 +486,8 @@ class Ingest:
             rep = RangeReport(t_ns, f.system_id, target, h_m, h_std, link)
         out.append(rep)
 
-    def _batch(
-        self, f: Frame, v: VehicleStats, t_ns: int, link: str, ls: LinkStats, out: list[Event]
-    ) -> None:
-        """A gateway's ranges between nodes; each bad entry is counted on its own."""
-        count, age_us, src, dst, dist, std = _BATCH(f.payload)
-        if count > len(src):
-            self._reject(v, ls, "bad_count")
-            return
-        vehicles = self._vehicles
-        dh_std = self._dh_std_m
-        for k in range(count):
-            a, b = robot_id(src[k]), robot_id(dst[k])
-            rep = RangeReport(t_ns - 1000 * age_us[k], a, b, dist[k], std[k], link)
-            why = rep.problem()
-            if why is None and (a == 0 or b == 0):
-                why = "bad_node"
-            if why is not None:
-                self._reject(v, ls, why)
-                continue
-            va, vb = vehicles.get(a), vehicles.get(b)  # nodes that are vehicles too
-            dh = ((va.altitude_m or 0.0) if va is not None else 0.0) - (
-                (vb.altitude_m or 0.0) if vb is not None else 0.0
-            )
-            if dh != 0.0 or dh_std:
-                h_m, h_std = horizontal_range(dist[k], dh, std[k], dh_std)
-                rep = RangeReport(rep.t_ns, a, b, h_m, h_std, link)
-            v.ranges += 1
-            out.append(rep)
-
     def _truth_batch(
-        self, f: Frame, v: VehicleStats, t_ns: int, ls: LinkStats, out: list[Event]
+        self, f: Frame, v: VehicleStats, t_ns: int, ls: LinkStats, out: list[Part | _Batches]
     ) -> None:
         count, nodes, xs, ys = _TRUTH_BATCH(f.payload)
         if f.system_id != self.config.truth_system_id:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -17,7 +17,7 @@ import numpy as np
 
 from dcl_gcs.edges import MAX_ID, EdgeStore
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
-from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeReport
+from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeColumns, RangeReport
 from dcl_gcs.graph import RangeGraph, S1Cache
 from dcl_gcs.localizability import assess_problem, warm_up
 from dcl_gcs.methods import build_problem, get_method
@@ -200,6 +200,23 @@ class Localizer:
             return
         cols = np.array([(r.t_ns, r.source_id, r.target_id) for r in reports], dtype=np.int64)
         vals = np.array([(r.range_m, r.std_m) for r in reports], dtype=float)
+        self._add_arrays(cols, vals, lambda k: reports[k])
+
+    def add_range_columns(self, ranges: RangeColumns) -> None:
+        """What `add_ranges` of `ranges.reports()` does, without the objects."""
+        if len(ranges) == 0:
+            return
+        cols = np.column_stack([ranges.t_ns, ranges.source_id, ranges.target_id]).astype(
+            np.int64, copy=False
+        )
+        vals = np.column_stack([ranges.range_m, ranges.std_m]).astype(float, copy=False)
+        self._add_arrays(cols, vals, lambda k: ranges.reports()[k])
+
+    def _add_arrays(
+        self, cols: np.ndarray, vals: np.ndarray, report: Callable[[int], RangeReport]
+    ) -> None:
+        """cols: (k, 3) int64 (t_ns, source, target); vals: (k, 2) (range_m, std_m)."""
+        n = cols.shape[0]
         z, std = vals[:, 0], vals[:, 1]
         bad = (
             (cols[:, 1] == cols[:, 2])
@@ -209,7 +226,7 @@ class Localizer:
             | ~(np.isfinite(std) & (std >= 0))
         )
         if bad.any():
-            r = reports[int(np.argmax(bad))]
+            r = report(int(np.argmax(bad)))
             raise ConfigError(f"unusable range report ({r.problem()}): {r}")
         if cols[:, 1:].min() < 0 or cols[:, 1:].max() > MAX_ID:
             raise ConfigError(f"robot ids must be in 0..{MAX_ID}")

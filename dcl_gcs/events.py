@@ -66,6 +66,62 @@ class TruthSample:
     y_m: float
 
 
+@dataclass(frozen=True, eq=False)
+class RangeColumns:
+    """Many range reports as columns (a gateway datagram's batches), in arrival order: what
+    `RangeReport`s with these values would be, without an object per range.
+
+    t_ns, source_id, target_id: (k,) int64; range_m, std_m: (k,) float64; link: one for all.
+    """
+
+    t_ns: np.ndarray
+    source_id: np.ndarray
+    target_id: np.ndarray
+    range_m: np.ndarray
+    std_m: np.ndarray
+    link: str = ""
+
+    def __len__(self) -> int:
+        return int(self.t_ns.size)
+
+    def problems(self) -> np.ndarray:
+        """(k,) bool: the reports `RangeReport.problem` would refuse."""
+        z, std = self.range_m, self.std_m
+        return (
+            (self.source_id == self.target_id)
+            | ~np.isfinite(z)
+            | (z < 0)
+            | (z > MAX_RANGE_M)
+            | ~(np.isfinite(std) & (std >= 0))
+        )
+
+    def reports(self) -> list[RangeReport]:
+        """The same values as RangeReports (Python ints and floats)."""
+        link = self.link
+        return [
+            RangeReport(t, a, b, z, s, link)
+            for t, a, b, z, s in zip(
+                self.t_ns.tolist(),
+                self.source_id.tolist(),
+                self.target_id.tolist(),
+                self.range_m.tolist(),
+                self.std_m.tolist(),
+                strict=True,
+            )
+        ]
+
+    def take(self, keep: np.ndarray) -> RangeColumns:
+        """The reports where keep ((k,) bool or indices) selects."""
+        return RangeColumns(
+            self.t_ns[keep],
+            self.source_id[keep],
+            self.target_id[keep],
+            self.range_m[keep],
+            self.std_m[keep],
+            self.link,
+        )
+
+
 Event = RangeReport | VehicleSeen | TruthSample
 
 
@@ -160,3 +216,15 @@ def horizontal_range(
     h = math.sqrt(h2)
     var = (slant_m / h) ** 2 * slant_std_m**2 + (dh_m / h) ** 2 * dh_std_m**2
     return h, math.sqrt(var)
+
+
+def horizontal_ranges(
+    slant_m: np.ndarray, dh_m: np.ndarray, slant_std_m: np.ndarray, dh_std_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """`horizontal_range` over arrays (k,) of finite values, bit for bit: (h_m, h_std_m)."""
+    z, dh, sz = (np.asarray(v, dtype=np.float64) for v in (slant_m, dh_m, slant_std_m))
+    h2 = z * z - dh * dh
+    flat = h2 <= 0.0
+    h = np.sqrt(np.where(flat, 1.0, h2))
+    var = (z / h) ** 2 * sz**2 + (dh / h) ** 2 * dh_std_m**2
+    return np.where(flat, 0.0, h), np.where(flat, np.maximum(sz, dh_std_m), np.sqrt(var))

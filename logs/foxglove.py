@@ -325,6 +325,11 @@ class SceneState:
     def note_range(self, t_ns: int, a: int, b: int) -> None:
         self.edges[(a, b) if a < b else (b, a)] = t_ns
 
+    def note_ranges(self, t_ns: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+        """`note_range` of each (k,) entry in order."""
+        lo, hi = np.minimum(a, b).tolist(), np.maximum(a, b).tolist()
+        self.edges.update(zip(zip(lo, hi, strict=True), t_ns.tolist(), strict=True))
+
     def note_truth(self, robot_id: int, x_m: float, y_m: float) -> None:
         self.truth[robot_id] = (x_m, y_m)
 

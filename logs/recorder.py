@@ -26,7 +26,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
-from itertools import groupby
+from itertools import groupby, pairwise
 from operator import attrgetter
 from pathlib import Path
 from typing import IO, Any, NamedTuple
@@ -34,7 +34,7 @@ from typing import IO, Any, NamedTuple
 import numpy as np
 
 from dcl_gcs import __version__
-from dcl_gcs.events import Estimate, RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import Estimate, RangeColumns, RangeReport, TruthSample, VehicleSeen
 from dcl_gcs.frame import SwarmFrame
 from logs import foxglove
 from logs import schemas as s
@@ -103,7 +103,34 @@ class _Scene(NamedTuple):
     std_m: np.ndarray | None
 
 
-_RECORDABLE = (RangeReport, VehicleSeen, TruthSample)
+_RECORDABLE = (RangeReport, RangeColumns, VehicleSeen, TruthSample)
+
+
+def _link_code(link: str, links: list[str]) -> int:
+    """The index of `link` in `links` (appended when new: a batch holds a few links)."""
+    try:
+        return links.index(link)
+    except ValueError:
+        links.append(link)
+        return len(links) - 1
+
+
+def _report_arrays(run: list[RangeReport], links: list[str]) -> tuple[np.ndarray, ...]:
+    """(t_ns, source, target, range_m, std_m, link code) arrays of RangeReports."""
+    return (
+        np.array([r.t_ns for r in run], dtype=np.int64),
+        np.array([r.source_id for r in run], dtype=np.int64),
+        np.array([r.target_id for r in run], dtype=np.int64),
+        np.array([r.range_m for r in run], dtype=np.float64),
+        np.array([r.std_m for r in run], dtype=np.float64),
+        np.array([_link_code(r.link, links) for r in run], dtype=np.int64),
+    )
+
+
+def _kind(item: Any) -> type:
+    """The groups `_pack` encodes together: RangeColumns go with RangeReports."""
+    cls = item.__class__
+    return RangeReport if cls is RangeColumns else cls
 
 
 class Recorder:
@@ -195,14 +222,16 @@ class Recorder:
         if len(self._queue) > MAX_PENDING:
             self.drain()
 
-    def event(self, ev: RangeReport | VehicleSeen | TruthSample) -> None:
-        """A domain event: /ranges (batched per datagram), /vehicles or /truth."""
+    def event(self, ev: RangeReport | RangeColumns | VehicleSeen | TruthSample) -> None:
+        """A domain event: /ranges (batched per datagram; RangeColumns as their reports
+        would be), /vehicles or /truth."""
         cls = ev.__class__
-        if cls is RangeReport and self._writer is not None:  # the bulk: one append
+        if (cls is RangeReport or cls is RangeColumns) and self._writer is not None:
             self._put(ev)
             return
         if (
             cls is not RangeReport
+            and cls is not RangeColumns
             and cls is not VehicleSeen
             and cls is not TruthSample
             and not isinstance(ev, _RECORDABLE)
@@ -274,7 +303,7 @@ class Recorder:
         encode_raw = s.encode_raw
         before = w.message_count
         try:
-            for kind, group in groupby(items, type):
+            for kind, group in groupby(items, _kind):
                 try:
                     if kind is tuple:
                         w.append(raw_cid, ((t, encode_raw(t, link, d)) for t, link, d in group))
@@ -294,14 +323,46 @@ class Recorder:
         finally:
             self._messages += w.message_count - before
 
-    def _range_batches(self, reports: Iterable[RangeReport]) -> Iterator[tuple[int, bytes]]:
-        """One /ranges message per datagram; notes each pair for the scene's graph."""
-        note, encode = self._scene.note_range, s.encode_range_batch
-        for (t, link), batch in groupby(reports, _DATAGRAM):
-            group = list(batch)
-            for r in group:
-                note(t, r.source_id, r.target_id)
-            yield t, encode(t, link, group)
+    def _range_batches(
+        self, items: Iterable[RangeReport | RangeColumns]
+    ) -> Iterator[tuple[int, bytes]]:
+        """One /ranges message per datagram (a run of reports with one receive time and
+        link, whether they came as RangeReports or RangeColumns); notes each pair for the
+        scene's graph."""
+        parts: list[tuple[np.ndarray, ...]] = []
+        links: list[str] = []
+        run: list[RangeReport] = []
+        for item in items:
+            if item.__class__ is RangeReport:
+                run.append(item)
+                continue
+            if run:
+                parts.append(_report_arrays(run, links))
+                run = []
+            cols: RangeColumns = item  # type: ignore[assignment]
+            code = _link_code(cols.link, links)
+            parts.append(
+                (
+                    cols.t_ns,
+                    cols.source_id,
+                    cols.target_id,
+                    cols.range_m,
+                    cols.std_m,
+                    np.full(len(cols), code, dtype=np.int64),
+                )
+            )
+        if run:
+            parts.append(_report_arrays(run, links))
+        t, a, b, z, sd, li = (np.concatenate(c) for c in zip(*parts, strict=True))
+        if t.size == 0:
+            return
+        self._scene.note_ranges(t, a, b)
+        change = (t[1:] != t[:-1]) | (li[1:] != li[:-1])
+        cuts = [0, *(np.flatnonzero(change) + 1).tolist(), int(t.size)]
+        encode = s.encode_range_columns
+        for lo, hi in pairwise(cuts):
+            t0 = int(t[lo])
+            yield t0, encode(t0, links[int(li[lo])], a[lo:hi], b[lo:hi], z[lo:hi], sd[lo:hi])
 
     def _pack_scene(self, w: McapChunkWriter, item: _Scene) -> None:
         for topic, data in self._scene.messages(item.est, item.std_m):

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import RangeColumns, RangeReport, TruthSample, VehicleSeen
 from dcl_gcs.frame import SwarmFrame
 from logs.recorder import Recorder, RecorderHealth, session_path
 
@@ -113,7 +113,7 @@ class RotatingRecorder:
     """
 
     raw_frame: Callable[[int, str, bytes], None]
-    event: Callable[[RangeReport | VehicleSeen | TruthSample], None]
+    event: Callable[[RangeReport | RangeColumns | VehicleSeen | TruthSample], None]
     estimate: Callable[..., None]  # (est, std_m=None)
     stats: Callable[[int, dict[str, Any]], None]
 

@@ -216,6 +216,34 @@ def encode_range_batch(t_ns: int, link: str, reports: list[RangeReport]) -> byte
     )
 
 
+_RECORD_DTYPE = np.dtype([("a", "<i4"), ("b", "<i4"), ("r", "<f8"), ("s", "<f8")])
+_I32 = (-(2**31), 2**31 - 1)
+
+
+def encode_range_columns(
+    t_ns: int,
+    link: str,
+    source_id: np.ndarray,
+    target_id: np.ndarray,
+    range_m: np.ndarray,
+    std_m: np.ndarray,
+) -> bytes:
+    """`encode_range_batch` of the reports these (k,) columns hold, bit for bit; raises
+    struct.error, as it does, on an id outside int32."""
+    n = int(source_id.size)
+    for ids in (source_id, target_id):
+        if n and (int(ids.min()) < _I32[0] or int(ids.max()) > _I32[1]):
+            raise struct.error("a robot id does not fit a /ranges record (int32)")
+    rec = np.empty(n, dtype=_RECORD_DTYPE)
+    rec["a"], rec["b"], rec["r"], rec["s"] = source_id, target_id, range_m, std_m
+    return b'{"t_ns":%d,"link":%b,"count":%d,"reports_b64":"%b"}' % (
+        t_ns,
+        link_json(link),
+        n,
+        binascii.b2a_base64(rec.tobytes(), newline=False),
+    )
+
+
 def encode_range(r: RangeReport) -> bytes:
     """A batch of one report."""
     return encode_range_batch(r.t_ns, r.link, [r])

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 from collections import Counter, deque
-from collections.abc import Callable, Hashable, Iterable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -35,6 +35,7 @@ from dcl_gcs.events import (
     Control,
     Estimate,
     Event,
+    RangeColumns,
     RangeReport,
     TruthSample,
     VehicleSeen,
@@ -65,7 +66,7 @@ class IngestLike(Protocol):
 
 class RecorderLike(Protocol):
     def raw_frame(self, t_ns: int, link: str, data: bytes) -> None: ...
-    def event(self, ev: RangeReport | VehicleSeen | TruthSample) -> None: ...
+    def event(self, ev: RangeReport | RangeColumns | VehicleSeen | TruthSample) -> None: ...
     def tick(self, t_ns: int, iterations: int) -> None: ...
     def control(self, t_ns: int, action: str, config: dict[str, Any]) -> None: ...
     def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None: ...
@@ -204,11 +205,11 @@ class Session:
                 tap(kept, link)
         self.counters.frames += 1
         self.counters.bytes += len(data)
-        self.on_events(decoded.events)
+        self.on_events(decoded.parts)
 
-    def on_events(self, events: tuple[Event, ...] | list[Event]) -> None:
+    def on_events(self, events: Sequence[Event | RangeColumns]) -> None:
         """Decoded events in order, as `on_event` one by one would do, with each run of
-        range reports handed to the engine in one `add_ranges`."""
+        range reports handed to the engine in one `add_ranges` (columns as they are)."""
         ranges: list[RangeReport] = []
         engine = self.engine
         for ev in events:
@@ -216,7 +217,10 @@ class Session:
                 if ranges:
                     engine.add_ranges(ranges)
                     ranges = []
-                self.on_event(ev)
+                if isinstance(ev, RangeColumns):
+                    self._on_columns(ev)
+                else:
+                    self.on_event(ev)
                 continue
             if self.recorder is not None:
                 self.recorder.event(ev)
@@ -232,6 +236,24 @@ class Session:
             self.counters.ranges += 1
         if ranges:
             engine.add_ranges(ranges)
+
+    def _on_columns(self, cols: RangeColumns) -> None:
+        """Many range reports at once: recorded as one, checked and landed in array passes."""
+        if self.recorder is not None:
+            self.recorder.event(cols)
+        bad = cols.problems()
+        if bad.any():
+            for r in cols.take(bad).reports():
+                self.counters.rejected[r.problem() or "bad"] += 1
+            cols = cols.take(~bad)
+        engine = self.engine
+        if self.robots_on_range:
+            kinds = self.kinds
+            for rid in np.column_stack([cols.source_id, cols.target_id]).ravel().tolist():
+                if not engine.knows(rid):
+                    engine.add_robot(rid, is_uav=kinds.get(rid, False))
+        engine.add_range_columns(cols)
+        self.counters.ranges += len(cols)
 
     def on_event(self, ev: Event) -> None:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""

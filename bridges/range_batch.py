@@ -1,0 +1,100 @@
+"""DCL_RANGE_BATCH payloads decoded as columns: one `np.frombuffer` over a datagram's batch
+frames instead of a Python object per range (the gateway path carries 10,000 robots).
+
+The wire layout (field order, types, array lengths) comes from the generated dialect, so it
+agrees with pymavlink by construction; tests check the columns against pymavlink's decode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bridges.mavlink import dialect
+from dcl_gcs.events import MAX_RANGE_M
+
+_NUMPY_TYPES = {
+    "uint64_t": "<u8",
+    "int64_t": "<i8",
+    "uint32_t": "<u4",
+    "int32_t": "<i4",
+    "uint16_t": "<u2",
+    "int16_t": "<i2",
+    "uint8_t": "u1",
+    "int8_t": "i1",
+    "char": "S1",
+    "float": "<f4",
+    "double": "<f8",
+}
+
+
+def wire_dtype(name: str) -> np.dtype[Any]:
+    """The numpy structured dtype of message `name`'s full (untrimmed) wire payload."""
+    d = dialect()
+    cls: Any = d.mavlink_map[getattr(d, f"MAVLINK_MSG_ID_{name}")]
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    fields: list[tuple[str, str] | tuple[str, str, tuple[int]]] = []
+    for fname, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        t = _NUMPY_TYPES[types[fname]]
+        fields.append((fname, t, (n,)) if n else (fname, t))
+    dt = np.dtype(fields)
+    if dt.itemsize != cls.unpacker.size:
+        raise RuntimeError(f"{name}: numpy layout {dt.itemsize} B, wire {cls.unpacker.size} B")
+    return dt
+
+
+BATCH_DTYPE = wire_dtype("DCL_RANGE_BATCH")
+BATCH_SIZE = BATCH_DTYPE.itemsize
+PER_FRAME = BATCH_DTYPE["source_node"].shape[0]
+
+# why an entry is refused, in the order RangeReport.problem and the ingest check them
+REASONS = ("self_range", "non_finite", "negative", "absurd", "bad_std", "bad_node")
+
+
+@dataclass(frozen=True, eq=False)
+class BatchColumns:
+    """The entries of some DCL_RANGE_BATCH frames, in frame order (k entries in all).
+
+    frame: (k,) int64 index of each entry's frame; bad_count: (frames,) bool, frames whose
+    count passes PER_FRAME (their entries are not included); age_us, source, target: (k,)
+    int64; range_m, std_m: (k,) float64 (the wire's float32 values); reason: (k,) int8, -1
+    for a usable entry, else an index into REASONS."""
+
+    frame: np.ndarray
+    bad_count: np.ndarray
+    age_us: np.ndarray
+    source: np.ndarray
+    target: np.ndarray
+    range_m: np.ndarray
+    std_m: np.ndarray
+    reason: np.ndarray
+
+
+def decode_batches(payloads: list[bytes]) -> BatchColumns:
+    """The entries of DCL_RANGE_BATCH payloads (each possibly trimmed of trailing zeros)."""
+    full = b"".join(p if len(p) == BATCH_SIZE else p.ljust(BATCH_SIZE, b"\0") for p in payloads)
+    arr = np.frombuffer(full, dtype=BATCH_DTYPE)
+    count = arr["count"].astype(np.int64)
+    bad_count = count > PER_FRAME
+    count[bad_count] = 0
+    mask = np.arange(PER_FRAME) < count[:, None]  # (frames, PER_FRAME)
+    frame = np.nonzero(mask)[0]
+    src = arr["source_node"][mask].astype(np.int64)
+    dst = arr["target_node"][mask].astype(np.int64)
+    z = arr["distance"][mask].astype(np.float64)
+    std = arr["distance_std"][mask].astype(np.float64)
+    age = arr["time_offset_usec"][mask].astype(np.int64)
+    reason = np.full(z.size, -1, dtype=np.int8)
+    checks = (
+        src == dst,
+        ~np.isfinite(z),
+        z < 0,
+        z > MAX_RANGE_M,
+        ~(np.isfinite(std) & (std >= 0)),
+        (src == 0) | (dst == 0),
+    )
+    for k in range(len(checks) - 1, -1, -1):  # the first failed check wins
+        reason[checks[k]] = k
+    return BatchColumns(frame, bad_count, age, src, dst, z, std, reason)
