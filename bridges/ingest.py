@@ -68,7 +68,6 @@ from dcl_gcs.events import (
     TruthSample,
     VehicleSeen,
     horizontal_range,
-    horizontal_ranges,
 )
 
 log = logging.getLogger(__name__)
@@ -311,9 +310,15 @@ class Ingest:
         )
         dh_std = self._dh_std_m
         proj = np.ones(z.size, dtype=bool) if dh_std else dh != 0.0
-        if proj.any():
+        if proj.any():  # the scalar function, so each value is what a RangeReport had
+            hz = [
+                horizontal_range(a, h, e, dh_std)
+                for a, h, e in zip(
+                    z[proj].tolist(), dh[proj].tolist(), std[proj].tolist(), strict=True
+                )
+            ]
             z, std = z.copy(), std.copy()
-            z[proj], std[proj] = horizontal_ranges(z[proj], dh[proj], std[proj], dh_std)
+            z[proj], std[proj] = np.array(hz, dtype=np.float64).reshape(-1, 2).T
         return RangeColumns(t_ns - 1000 * b.age_us[good], src, dst, z, std, link)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:

@@ -217,14 +217,3 @@ def horizontal_range(
     var = (slant_m / h) ** 2 * slant_std_m**2 + (dh_m / h) ** 2 * dh_std_m**2
     return h, math.sqrt(var)
 
-
-def horizontal_ranges(
-    slant_m: np.ndarray, dh_m: np.ndarray, slant_std_m: np.ndarray, dh_std_m: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """`horizontal_range` over arrays (k,) of finite values, bit for bit: (h_m, h_std_m)."""
-    z, dh, sz = (np.asarray(v, dtype=np.float64) for v in (slant_m, dh_m, slant_std_m))
-    h2 = z * z - dh * dh
-    flat = h2 <= 0.0
-    h = np.sqrt(np.where(flat, 1.0, h2))
-    var = (z / h) ** 2 * sz**2 + (dh / h) ** 2 * dh_std_m**2
-    return np.where(flat, 0.0, h), np.where(flat, np.maximum(sz, dh_std_m), np.sqrt(var))

@@ -109,3 +109,37 @@ def test_files_with_one_report_per_message_still_read(tmp_path):
         w.finish()
     assert list(iter_session_events(path, include_events=True)) == old
     assert summarize(path).robots == (1, 2, 3, 4, 5, 6)
+
+
+def _ranges_payloads(path) -> list[bytes]:
+    with open(path, "rb") as f:
+        return [m.data for _, ch, m in make_reader(f).iter_messages() if ch.topic == s.RANGES]
+
+
+def test_columns_are_recorded_as_their_reports_would_be(tmp_path):
+    from dcl_gcs.events import RangeColumns
+
+    rng = np.random.default_rng(11)
+    items: list[object] = []
+    for k in range(40):  # per-vehicle reports and gateway columns, some sharing a datagram
+        t = 1_000 * (k // 2)
+        n = int(rng.integers(1, 30))
+        cols = RangeColumns(
+            np.full(n, t, dtype=np.int64),
+            rng.integers(1, 2**31 - 1, n),
+            rng.integers(1, 2**31 - 1, n),
+            rng.uniform(0, 100, n),
+            rng.uniform(0, 1, n),
+            "udp:1" if k % 3 else "udp:2",
+        )
+        items.append(cols if k % 2 else cols.reports()[0])
+    as_reports = [
+        r for it in items for r in (it.reports() if isinstance(it, RangeColumns) else [it])
+    ]
+    for name, evs in (("cols", items), ("reports", as_reports)):
+        with Recorder(tmp_path / f"{name}.mcap", {}, flush_interval_s=0) as rec:
+            for ev in evs:
+                rec.event(ev)
+    assert _ranges_payloads(tmp_path / "cols.mcap") == _ranges_payloads(tmp_path / "reports.mcap")
+    back = [e for e in iter_session_events(tmp_path / "cols.mcap", include_events=True)]
+    assert back == as_reports

@@ -38,3 +38,26 @@ def test_scoring_interpolates_truth_at_the_newest_range_time():
     assert s.truth_at(1, 1_500_000_000) == (1.5, 0.0)
     assert s.truth_at(1, 5 * 10**9) == (2.0, 0.0)  # beyond the samples: the nearest
     assert s.truth_at(1, -1) == (0.0, 0.0)
+
+
+def test_gateway_columns_land_as_their_reports_would() -> None:
+    """on_data's columns path against the same events one report at a time."""
+    from bridges.emulator import EmulatorConfig, make_swarm
+    from bridges.ingest import Ingest
+
+    cfg = EmulatorConfig(
+        formation="random", robots=400, side_m=12.0, radius_m=1.5, gateways=3, uavs=1
+    )
+    dgs = list(make_swarm(cfg).datagrams(2.0))
+    fast = Session(Localizer(), Ingest())
+    slow = Session(Localizer(), None)
+    ing = Ingest()
+    for dg in dgs:
+        fast.on_data(dg.data, dg.t_ns, "udp")
+        for ev in ing.feed(dg.data, dg.t_ns, "udp").events:
+            slow.on_event(ev)
+    now = dgs[-1].t_ns
+    assert fast.engine.robot_ids == slow.engine.robot_ids
+    assert fast.engine.edges(now) == slow.engine.edges(now)
+    assert fast.counters.ranges == slow.counters.ranges > 1000
+    assert (fast.engine.estimate(now).position_m == slow.engine.estimate(now).position_m).all()
