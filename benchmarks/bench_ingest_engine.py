@@ -86,10 +86,11 @@ def bench_swarm(cfg: Any, seconds: float, repeat: int, directory: Path) -> dict[
                 s.engine.expire(next_tick)
                 next_tick += tick_ns
             s.on_data(data, t_ns, "udp")
-        n_edges = len(s.engine.edges(next_tick))
+        s.engine.expire(next_tick)  # the last tick's reports land too
         if rec is not None:
             rec.close()
-        return time.perf_counter() - t0, n_edges
+        dt = time.perf_counter() - t0
+        return dt, len(s.engine.edges(next_tick))  # not timed: a list of every edge
 
     best = {"feed": float("inf"), "session": float("inf"), "recorded": float("inf")}
     n_edges = 0

@@ -291,35 +291,42 @@ class Ingest:
         """A gateway's ranges between nodes, each bad entry counted on its own."""
         b = decode_batches(run.payloads)
         senders = run.senders
-        for k in np.flatnonzero(b.bad_count).tolist():
-            self._reject(senders[k], ls, "bad_count")
-        good = b.reason < 0
-        if not good.all():
-            for k, why in zip(b.frame[~good].tolist(), b.reason[~good].tolist(), strict=True):
+        if b.bad_count.any():
+            for k in np.flatnonzero(b.bad_count).tolist():
+                self._reject(senders[k], ls, "bad_count")
+        src, dst, z, std, age = b.source, b.target, b.range_m, b.std_m, b.age_us
+        if b.reason is None:
+            kept = b.count.tolist()
+        else:
+            good = b.reason < 0
+            frame = b.frame
+            for k, why in zip(frame[~good].tolist(), b.reason[~good].tolist(), strict=True):
                 self._reject(senders[k], ls, REASONS[why])
-        kept = np.bincount(b.frame[good], minlength=len(senders)).tolist()
+            kept = np.bincount(frame[good], minlength=len(senders)).tolist()
+            src, dst, z, std, age = src[good], dst[good], z[good], std[good], age[good]
         for v, n in zip(senders, kept, strict=True):
             v.ranges += n
-        if not good.any():
+        if z.size == 0:
             return None
-        src, dst = b.source[good], b.target[good]
-        z, std = b.range_m[good], b.std_m[good]
-        alt = run.alt_m
-        dh = np.where(src < alt.size, alt[np.minimum(src, alt.size - 1)], 0.0) - np.where(
-            dst < alt.size, alt[np.minimum(dst, alt.size - 1)], 0.0
-        )
         dh_std = self._dh_std_m
-        proj = np.ones(z.size, dtype=bool) if dh_std else dh != 0.0
-        if proj.any():  # the scalar function, so each value is what a RangeReport had
-            hz = [
-                horizontal_range(a, h, e, dh_std)
-                for a, h, e in zip(
-                    z[proj].tolist(), dh[proj].tolist(), std[proj].tolist(), strict=True
-                )
-            ]
-            z, std = z.copy(), std.copy()
-            z[proj], std[proj] = np.array(hz, dtype=np.float64).reshape(-1, 2).T
-        return RangeColumns(t_ns - 1000 * b.age_us[good], src, dst, z, std, link)
+        alt = run.alt_m
+        if dh_std or alt.any():
+            top = alt.size - 1
+            dh = np.where(src <= top, alt[np.minimum(src, top)], 0.0) - np.where(
+                dst <= top, alt[np.minimum(dst, top)], 0.0
+            )
+            proj = np.ones(z.size, dtype=bool) if dh_std else dh != 0.0
+            if proj.any():  # the scalar function, so each value is what a RangeReport had
+                hz = [
+                    horizontal_range(a, h, e, dh_std)
+                    for a, h, e in zip(
+                        z[proj].tolist(), dh[proj].tolist(), std[proj].tolist(), strict=True
+                    )
+                ]
+                z, std = z.copy(), std.copy()
+                z[proj], std[proj] = np.array(hz, dtype=np.float64).reshape(-1, 2).T
+        t = np.full(z.size, t_ns, dtype=np.int64) if not age.any() else t_ns - 1000 * age
+        return RangeColumns(t, src, dst, z, std, link)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:
         self._rejected[kind] += len(system_ids)

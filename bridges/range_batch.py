@@ -57,19 +57,25 @@ REASONS = ("self_range", "non_finite", "negative", "absurd", "bad_std", "bad_nod
 class BatchColumns:
     """The entries of some DCL_RANGE_BATCH frames, in frame order (k entries in all).
 
-    frame: (k,) int64 index of each entry's frame; bad_count: (frames,) bool, frames whose
-    count passes PER_FRAME (their entries are not included); age_us, source, target: (k,)
-    int64; range_m, std_m: (k,) float64 (the wire's float32 values); reason: (k,) int8, -1
-    for a usable entry, else an index into REASONS."""
+    count: (frames,) int64 entries taken from each frame; bad_count: (frames,) bool, frames
+    whose count passes PER_FRAME (none of their entries is taken); age_us, source, target:
+    (k,) int64; range_m, std_m: (k,) float64 (the wire's float32 values); reason: None when
+    every entry is usable, else (k,) int8: -1 for a usable entry, else an index into
+    REASONS."""
 
-    frame: np.ndarray
+    count: np.ndarray
     bad_count: np.ndarray
     age_us: np.ndarray
     source: np.ndarray
     target: np.ndarray
     range_m: np.ndarray
     std_m: np.ndarray
-    reason: np.ndarray
+    reason: np.ndarray | None
+
+    @property
+    def frame(self) -> np.ndarray:
+        """(k,) int64 index of each entry's frame."""
+        return np.repeat(np.arange(self.count.size), self.count)
 
 
 def decode_batches(payloads: list[bytes]) -> BatchColumns:
@@ -77,16 +83,25 @@ def decode_batches(payloads: list[bytes]) -> BatchColumns:
     full = b"".join(p if len(p) == BATCH_SIZE else p.ljust(BATCH_SIZE, b"\0") for p in payloads)
     arr = np.frombuffer(full, dtype=BATCH_DTYPE)
     count = arr["count"].astype(np.int64)
-    bad_count = count > PER_FRAME
-    count[bad_count] = 0
-    mask = np.arange(PER_FRAME) < count[:, None]  # (frames, PER_FRAME)
-    frame = np.nonzero(mask)[0]
-    src = arr["source_node"][mask].astype(np.int64)
-    dst = arr["target_node"][mask].astype(np.int64)
-    z = arr["distance"][mask].astype(np.float64)
-    std = arr["distance_std"][mask].astype(np.float64)
-    age = arr["time_offset_usec"][mask].astype(np.int64)
-    reason = np.full(z.size, -1, dtype=np.int8)
+    if count.min() == PER_FRAME == count.max():  # full frames (all but a tick's last)
+        bad_count = np.zeros(count.size, dtype=bool)
+
+        def column(name: str, dtype: type) -> np.ndarray:
+            return arr[name].reshape(-1).astype(dtype)
+
+    else:
+        bad_count = count > PER_FRAME
+        count[bad_count] = 0
+        mask = np.arange(PER_FRAME) < count[:, None]  # (frames, PER_FRAME)
+
+        def column(name: str, dtype: type) -> np.ndarray:
+            return arr[name][mask].astype(dtype)
+
+    src = column("source_node", np.int64)
+    dst = column("target_node", np.int64)
+    z = column("distance", np.float64)
+    std = column("distance_std", np.float64)
+    age = column("time_offset_usec", np.int64)
     checks = (
         src == dst,
         ~np.isfinite(z),
@@ -95,6 +110,10 @@ def decode_batches(payloads: list[bytes]) -> BatchColumns:
         ~(np.isfinite(std) & (std >= 0)),
         (src == 0) | (dst == 0),
     )
-    for k in range(len(checks) - 1, -1, -1):  # the first failed check wins
-        reason[checks[k]] = k
-    return BatchColumns(frame, bad_count, age, src, dst, z, std, reason)
+    bad = checks[0] | checks[1] | checks[2] | checks[3] | checks[4] | checks[5]
+    reason = None
+    if bad.any():
+        reason = np.full(z.size, -1, dtype=np.int8)
+        for k in range(len(checks) - 1, -1, -1):  # the first failed check wins
+            reason[checks[k]] = k
+    return BatchColumns(count, bad_count, age, src, dst, z, std, reason)

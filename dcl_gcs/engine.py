@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -132,6 +132,7 @@ class Localizer:
         self._index: dict[int, int] = {}
         self._uav: set[int] = set()
         self._pos = np.empty((0, 2))
+        self._pos_buf = np.empty((0, 2))  # add_robot's storage: _pos is a view of it
         self._edges = EdgeStore()
         self._s1 = S1Cache()  # S1 edges found again only when the topology changed
         self._rows: list[tuple[int, int, int, float, float]] = []
@@ -154,7 +155,14 @@ class Localizer:
             self._index[robot_id] = len(self._ids)
             self._ids.append(robot_id)
             start = self._rng.uniform(0.0, self.config.init_span_m, size=(1, 2))
-            self._pos = np.vstack([self._pos, start])
+            n = self._pos.shape[0]
+            buf = self._pos_buf  # room to grow: 10,000 robots joining cost O(n), not O(n^2)
+            if self._pos.base is not buf or n >= buf.shape[0]:
+                buf = np.empty((max(64, 2 * n), 2))
+                buf[:n] = self._pos
+                self._pos_buf = buf
+            buf[n] = start[0]
+            self._pos = buf[: n + 1]
         if is_uav:
             self._uav.add(robot_id)
         else:
@@ -206,10 +214,11 @@ class Localizer:
         """What `add_ranges` of `ranges.reports()` does, without the objects."""
         if len(ranges) == 0:
             return
-        cols = np.column_stack([ranges.t_ns, ranges.source_id, ranges.target_id]).astype(
-            np.int64, copy=False
-        )
-        vals = np.column_stack([ranges.range_m, ranges.std_m]).astype(float, copy=False)
+        n = len(ranges)
+        cols = np.empty((n, 3), dtype=np.int64)
+        cols[:, 0], cols[:, 1], cols[:, 2] = ranges.t_ns, ranges.source_id, ranges.target_id
+        vals = np.empty((n, 2))
+        vals[:, 0], vals[:, 1] = ranges.range_m, ranges.std_m
         self._add_arrays(cols, vals, lambda k: ranges.reports()[k])
 
     def _add_arrays(
@@ -231,9 +240,11 @@ class Localizer:
         if cols[:, 1:].min() < 0 or cols[:, 1:].max() > MAX_ID:
             raise ConfigError(f"robot ids must be in 0..{MAX_ID}")
         index = self._index
-        for rid in cols[:, 1:].ravel().tolist():
-            if rid not in index:
-                self.add_robot(rid)
+        ids = cols[:, 1:].ravel().tolist()
+        if self.unknown(ids):
+            for rid in ids:
+                if rid not in index:
+                    self.add_robot(rid)
         self._seal_rows()
         self._segments.append((cols, vals))
         self._n_pending += n
@@ -269,6 +280,10 @@ class Localizer:
     # -- queries ------------------------------------------------------------------------
     def knows(self, robot_id: int) -> bool:
         return robot_id in self._index
+
+    def unknown(self, robot_ids: Iterable[int]) -> set[int]:
+        """The ids among robot_ids that are not known (one set operation)."""
+        return set(robot_ids).difference(self._index)
 
     @property
     def robot_ids(self) -> tuple[int, ...]:

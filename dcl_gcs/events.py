@@ -216,4 +216,3 @@ def horizontal_range(
     h = math.sqrt(h2)
     var = (slant_m / h) ** 2 * slant_std_m**2 + (dh_m / h) ** 2 * dh_std_m**2
     return h, math.sqrt(var)
-

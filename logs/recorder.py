@@ -329,6 +329,20 @@ class Recorder:
         """One /ranges message per datagram (a run of reports with one receive time and
         link, whether they came as RangeReports or RangeColumns); notes each pair for the
         scene's graph."""
+        items = list(items)
+        if len(items) == 1 and items[0].__class__ is RangeColumns:  # the gateway's datagram
+            one: RangeColumns = items[0]
+            t = one.t_ns
+            if t.size and t[0] == t[-1] and (t.size < 3 or (t == t[0]).all()):
+                self._scene.note_ranges(t, one.source_id, one.target_id)
+                t0 = int(t[0])
+                yield (
+                    t0,
+                    s.encode_range_columns(
+                        t0, one.link, one.source_id, one.target_id, one.range_m, one.std_m
+                    ),
+                )
+                return
         parts: list[tuple[np.ndarray, ...]] = []
         links: list[str] = []
         run: list[RangeReport] = []

@@ -248,10 +248,13 @@ class Session:
             cols = cols.take(~bad)
         engine = self.engine
         if self.robots_on_range:
-            kinds = self.kinds
-            for rid in np.column_stack([cols.source_id, cols.target_id]).ravel().tolist():
-                if not engine.knows(rid):
-                    engine.add_robot(rid, is_uav=kinds.get(rid, False))
+            src, dst = cols.source_id.tolist(), cols.target_id.tolist()
+            if engine.unknown(src + dst):
+                kinds = self.kinds
+                for pair in zip(src, dst, strict=True):  # first appearances, in order
+                    for rid in pair:
+                        if not engine.knows(rid):
+                            engine.add_robot(rid, is_uav=kinds.get(rid, False))
         engine.add_range_columns(cols)
         self.counters.ranges += len(cols)
 

@@ -39,7 +39,7 @@ def test_columns_agree_with_pymavlinks_decode():
     assert cols.range_m.tolist() == list(msg.distance[:9])
     assert cols.std_m.tolist() == list(msg.distance_std[:9])
     assert cols.age_us.tolist() == list(msg.time_offset_usec[:9])
-    assert (cols.reason == -1).all()
+    assert cols.reason is None  # every entry usable
 
 
 def test_a_gateway_datagram_is_one_columns_part_equal_to_its_reports():
