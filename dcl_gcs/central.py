@@ -68,6 +68,9 @@ _EPS = 1e-12
 LANDMARK_FROM = 1000  # robots from which MDS-MAP is landmark MDS (no n x n distances)
 LANDMARKS = 32  # landmarks of landmark MDS (farthest-point choice over the graph)
 KD_TREE_FROM = 150  # robots from which the close non-neighbours come from a k-d tree
+LARGE_FROM = 1000  # robots from which LM stops on a geometric step and gain tolerance
+LARGE_STEP_FRACTION = 1e-4  # ... a step that moves no robot by more than this x R
+LARGE_GAIN_TOL = 1e-7  # ... or gains less than this relative cost
 
 
 def measured_edges(p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -354,11 +357,19 @@ def _damped_step(a: sp.csc_matrix, g: np.ndarray, damp: np.ndarray) -> np.ndarra
 def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
     """(n, 2): Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update)
     from x_m on res, at most max_nfev residual evaluations. Normal equations J^T J are
-    formed sparse and solved by SuperLU; the rigid-motion null space is damped away."""
+    formed sparse and solved by SuperLU; the rigid-motion null space is damped away.
+
+    Each step is a factorization (about 50 ms at 5,000 robots): from LARGE_FROM robots LM
+    also stops after a step that moved no coordinate by more than LARGE_STEP_FRACTION * R,
+    or gained less than LARGE_GAIN_TOL of the cost (below LARGE_FROM: the same bits as
+    before, LM_TOL only)."""
     x = np.asarray(x_m, dtype=float).ravel().copy()
     r = res.fun(x)
     f = _half_sq(r)
     nfev = 1
+    large = res.n >= LARGE_FROM
+    gain_tol = LARGE_GAIN_TOL if large else LM_TOL
+    step_tol = LARGE_STEP_FRACTION * res.radius_m if large else 0.0
     lam = 1e-3  # relative to the diagonal of J^T J (Marquardt)
     nu = 2.0
     while nfev < max_nfev and f > 0.0:
@@ -380,7 +391,7 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
                     return x.reshape(-1, 2)
                 continue
             predicted = 0.5 * float(np.sum(step * (lam * dscale * step - g)))
-            if predicted <= LM_TOL * f:  # converged: only rounding left to gain
+            if predicted <= gain_tol * f:  # converged: only rounding left to gain
                 return x.reshape(-1, 2)
             x_new = x + step
             r_new = res.fun(x_new)
@@ -393,7 +404,8 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
                 small_step = float(np.sqrt(np.sum(step * step))) <= LM_TOL * (
                     LM_TOL + float(np.sqrt(np.sum(x * x)))
                 )
-                small_gain = f - f_new <= LM_TOL * f
+                small_gain = f - f_new <= gain_tol * f
+                small_step = small_step or float(np.max(np.abs(step))) <= step_tol
                 x, r, f = x_new, r_new, f_new
                 accepted = True
                 if small_step or small_gain:
