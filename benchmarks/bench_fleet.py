@@ -3,7 +3,7 @@
 --files small recordings (the golden session's synthetic swarm, 16 robots, --ticks ticks
 each, with truth) are written once; then `analyze_fleet` runs on a LocalCluster of 1 and of
 2 worker processes (cluster start included: what a user waits for; also the analysis alone, on clusters
-already up), and, as the reference,
+already up; the workers' forkserver is started once before, as a first cluster), and, as the reference,
 the files one after another in this process (`logs.analysis.analyze`). Target: 2 workers at
 least 1.7x faster than 1.
 
@@ -27,7 +27,7 @@ def _summary(files: list) -> list[tuple[str, str, float, float]]:
 
 
 def main() -> None:
-    from dcl_gcs.app.analyze_cmd import analyze_on
+    from dcl_gcs.app.analyze_cmd import FLEET_PRELOAD, analyze_on
     from experiments.runner import dask_client
     from logs.analysis import AnalysisOptions, analyze
     from tests.logs.make_golden import build_session
@@ -46,10 +46,14 @@ def main() -> None:
         t0 = time.perf_counter()
         ref = analyze(paths, opts)
         here_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        with dask_client(None, 1, preload=FLEET_PRELOAD):  # starts the forkserver, once
+            pass
+        warm_s = time.perf_counter() - t0
         times, work = {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
-            with dask_client(None, workers) as client:
+            with dask_client(None, workers, preload=FLEET_PRELOAD) as client:
                 t1 = time.perf_counter()
                 got = analyze_on(client, paths, opts)
                 work[workers] = time.perf_counter() - t1
@@ -60,6 +64,7 @@ def main() -> None:
         "files": args.files,
         "ticks": args.ticks,
         "in_process_s": here_s,
+        "forkserver_start_s": warm_s,
         "one_worker_s": times[1],
         "two_workers_s": times[2],
         "speedup_2_over_1": times[1] / times[2],
@@ -68,6 +73,7 @@ def main() -> None:
         "analysis_speedup_2_over_1": work[1] / work[2],
     }
     ok = out["speedup_2_over_1"] >= 1.7
+    print(f"forkserver and a first 1-worker cluster (not in the ratio): {warm_s:.1f} s")
     print(
         f"analyze {args.files} recordings: {here_s:.1f} s in process, {times[1]:.1f} s on 1 Dask "
         f"worker, {times[2]:.1f} s on 2: x{out['speedup_2_over_1']:.2f} "

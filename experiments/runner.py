@@ -41,8 +41,16 @@ def default_workers() -> int:
 
 
 @contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """A connected distributed.Client; the LocalCluster (if any) is closed on exit."""
+def dask_client(
+    scheduler: str | None = None, workers: int | None = None, preload: Sequence[str] = ()
+) -> Iterator[Any]:
+    """A connected distributed.Client; the LocalCluster (if any) is closed on exit.
+
+    A LocalCluster's workers are forked from a forkserver that has imported distributed,
+    the domain and `preload` (modules the tasks use) once: a worker then starts in a
+    fraction of a second instead of a fresh interpreter importing everything (seconds on a
+    busy 2-core machine, paid before the first task and never shared between workers)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if logging.getLogger().getEffectiveLevel() > logging.DEBUG:  # -vv shows Dask's own chatter
@@ -67,6 +75,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         raise ConfigError(f"--workers must be at least 1, got {n}")
     log.info("starting a LocalCluster with %d worker processes", n)
     with (
+        dask.config.set({"distributed.worker.multiprocessing-method": _forkserver(preload)}),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -79,6 +88,24 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         Client(cluster, set_as_default=False) as client,
     ):
         yield client
+
+
+def _forkserver(preload: Sequence[str]) -> str:
+    """ "forkserver" with distributed, numpy, scipy, the domain and `preload` imported in
+    the server (before it starts: later calls keep the first server's modules)."""
+    import multiprocessing
+
+    from distributed.utils import get_mp_context
+
+    with_config = {"distributed.worker.multiprocessing-method": "forkserver"}
+    import dask
+
+    with dask.config.set(with_config):
+        ctx = get_mp_context()  # distributed's own preload first, then ours on top
+    modules = ["distributed", "numpy", "scipy", "dcl_gcs.engine", *preload]
+    if isinstance(ctx, multiprocessing.context.ForkServerContext):
+        ctx.set_forkserver_preload(modules)
+    return "forkserver"
 
 
 def run_tasks(client: Any, tasks: Sequence[Task], progress: bool = True) -> list[TaskOutput]:

@@ -68,6 +68,9 @@ def add_parser(sub: Any, name: str) -> None:
     p.set_defaults(run=run)
 
 
+FLEET_PRELOAD = ("logs.analysis",)  # what a worker's first task would import
+
+
 def analyze_fleet(
     paths: list[str], opts: Any, scheduler: str | None, workers: int | None
 ) -> list[Any]:
@@ -75,7 +78,7 @@ def analyze_fleet(
     `scheduler`), results in the order of `paths`; a failing file raises its own error."""
     from experiments.runner import dask_client
 
-    with dask_client(scheduler, workers) as client:
+    with dask_client(scheduler, workers, preload=FLEET_PRELOAD) as client:
         return analyze_on(client, paths, opts)
 
 
