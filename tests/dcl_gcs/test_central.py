@@ -154,3 +154,19 @@ def test_landmark_mds_of_a_small_swarm_is_finite():
     p, _ = _big_problem(60)
     x = central.landmark_mds(p, landmarks=8)
     assert x.shape == (p.n_nodes, 2) and np.isfinite(x).all()
+
+
+def test_large_swarm_stop_rule_reaches_the_same_minimum(monkeypatch):
+    """The large-swarm stop (a step under 1e-4 R) ends where running to LM_TOL does, to
+    well under the range noise."""
+    from dcl_gcs.metrics import aligned_rmse
+
+    p, truth = _big_problem(300)
+    x0 = truth + np.random.default_rng(8).normal(0, 0.05, truth.shape)
+    res = central._Residuals(p, *central.close_non_neighbours(p, x0), central.HINGE_WEIGHT)
+    tight = central.levenberg_marquardt(res, x0, 200)
+    monkeypatch.setattr(central, "LARGE_FROM", 100)
+    loose = central.levenberg_marquardt(res, x0, 200)
+    assert not np.array_equal(tight, loose)
+    assert float(np.max(np.abs(tight - loose))) < 1e-3 * p.radius_m
+    assert aligned_rmse(truth, loose) < 1.01 * aligned_rmse(truth, tight) + 1e-6
