@@ -16,6 +16,9 @@ system id to node = target_system; a gateway's DCL_RANGE_BATCH carries 32-bit no
 12 ranges a frame), and its own system id is not a robot. So per-vehicle ranges and gateways
 mix: a vehicle that is also a UWB node uses its system id as node id. Node id 0 is refused.
 A batched range's time is its receive time minus its stated age (`time_offset_usec`).
+A datagram's run of batch frames is decoded in one numpy pass (`bridges.range_batch`) into
+one `RangeColumns` part: `Decoded.parts` carries it to the session and the recorder without
+an object per range; `Decoded.events` gives the same ranges as RangeReports when asked.
 
 Routes (for the downlink): the (link, peer) each system id's last accepted frame came from;
 a route lasts while the vehicle is up (down_after_s), and there are at most max_routes.
