@@ -92,19 +92,33 @@ def dask_client(
 
 def _forkserver(preload: Sequence[str]) -> str:
     """ "forkserver" with distributed, numpy, scipy, the domain and `preload` imported in
-    the server (before it starts: later calls keep the first server's modules)."""
+    the server, which starts here (once per process: later calls keep its modules) with
+    the environment Dask gives a spawned worker (`distributed.nanny.pre-spawn-environ`:
+    one BLAS thread), since its forked workers inherit the libraries as loaded there."""
     import multiprocessing
+    from multiprocessing import forkserver
 
+    import dask
     from distributed.utils import get_mp_context
 
-    with_config = {"distributed.worker.multiprocessing-method": "forkserver"}
-    import dask
-
-    with dask.config.set(with_config):
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         ctx = get_mp_context()  # distributed's own preload first, then ours on top
-    modules = ["distributed", "numpy", "scipy", "dcl_gcs.engine", *preload]
     if isinstance(ctx, multiprocessing.context.ForkServerContext):
-        ctx.set_forkserver_preload(modules)
+        ctx.set_forkserver_preload(["distributed", "numpy", "scipy", "dcl_gcs.engine", *preload])
+        env = {
+            str(k): str(v)
+            for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+        }
+        saved = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
+        try:
+            forkserver.ensure_running()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
     return "forkserver"
 
 
