@@ -54,7 +54,7 @@ from bridges.codec import (
 from bridges.errors import SigningError
 from bridges.links import Link, Peer
 from bridges.mavlink import GCS_SYSTEM_ID, TRUTH_SYSTEM_ID, dialect
-from bridges.range_batch import REASONS, decode_batches
+from bridges.range_batch import REASONS, decode_batches, to_columns
 from bridges.stats import (
     IngestReport,
     LinkReport,
@@ -311,25 +311,7 @@ class Ingest:
             v.ranges += n
         if z.size == 0:
             return None
-        dh_std = self._dh_std_m
-        alt = run.alt_m
-        if dh_std or alt.any():
-            top = alt.size - 1
-            dh = np.where(src <= top, alt[np.minimum(src, top)], 0.0) - np.where(
-                dst <= top, alt[np.minimum(dst, top)], 0.0
-            )
-            proj = np.ones(z.size, dtype=bool) if dh_std else dh != 0.0
-            if proj.any():  # the scalar function, so each value is what a RangeReport had
-                hz = [
-                    horizontal_range(a, h, e, dh_std)
-                    for a, h, e in zip(
-                        z[proj].tolist(), dh[proj].tolist(), std[proj].tolist(), strict=True
-                    )
-                ]
-                z, std = z.copy(), std.copy()
-                z[proj], std[proj] = np.array(hz, dtype=np.float64).reshape(-1, 2).T
-        t = np.full(z.size, t_ns, dtype=np.int64) if not age.any() else t_ns - 1000 * age
-        return RangeColumns(t, src, dst, z, std, link)
+        return to_columns(t_ns, link, age, src, dst, z, std, run.alt_m, self._dh_std_m)
 
     def _count_bad(self, ls: LinkStats, system_ids: list[int], kind: str) -> None:
         self._rejected[kind] += len(system_ids)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from bridges.mavlink import dialect
-from dcl_gcs.events import MAX_RANGE_M
+from dcl_gcs.events import MAX_RANGE_M, RangeColumns, horizontal_range
 
 _NUMPY_TYPES = {
     "uint64_t": "<u8",
@@ -117,3 +117,37 @@ def decode_batches(payloads: list[bytes]) -> BatchColumns:
         for k in range(len(checks) - 1, -1, -1):  # the first failed check wins
             reason[checks[k]] = k
     return BatchColumns(count, bad_count, age, src, dst, z, std, reason)
+
+
+def to_columns(
+    t_ns: int,
+    link: str,
+    age_us: np.ndarray,
+    source: np.ndarray,
+    target: np.ndarray,
+    range_m: np.ndarray,
+    std_m: np.ndarray,
+    alt_m: np.ndarray,
+    dh_std_m: float,
+) -> RangeColumns:
+    """Usable entries (k,) received at t_ns as RangeColumns: each time t_ns minus its age,
+    each slant range made horizontal with the altitudes alt_m ((256,) by system id; a node
+    id above that is on the ground) as `horizontal_range` does it, value for value."""
+    z, std = range_m, std_m
+    if dh_std_m or alt_m.any():
+        top = alt_m.size - 1
+        dh = np.where(source <= top, alt_m[np.minimum(source, top)], 0.0) - np.where(
+            target <= top, alt_m[np.minimum(target, top)], 0.0
+        )
+        proj = np.ones(z.size, dtype=bool) if dh_std_m else dh != 0.0
+        if proj.any():  # the scalar function: numpy's pow differs from it in the last bit
+            hz = [
+                horizontal_range(a, h, e, dh_std_m)
+                for a, h, e in zip(
+                    z[proj].tolist(), dh[proj].tolist(), std[proj].tolist(), strict=True
+                )
+            ]
+            z, std = z.copy(), std.copy()
+            z[proj], std[proj] = np.array(hz, dtype=np.float64).reshape(-1, 2).T
+    t = np.full(z.size, t_ns, dtype=np.int64) if not age_us.any() else t_ns - 1000 * age_us
+    return RangeColumns(t, source, target, z, std, link)
