@@ -41,8 +41,16 @@ def default_workers() -> int:
 
 
 @contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """A connected distributed.Client; the LocalCluster (if any) is closed on exit."""
+def dask_client(
+    scheduler: str | None = None, workers: int | None = None, preload: Sequence[str] = ()
+) -> Iterator[Any]:
+    """A connected distributed.Client; the LocalCluster (if any) is closed on exit.
+
+    A LocalCluster's workers are forked from a forkserver that has imported distributed,
+    the domain and `preload` (modules the tasks use) once: a worker then starts in a
+    fraction of a second instead of a fresh interpreter importing everything (seconds on a
+    busy 2-core machine, paid before the first task and never shared between workers)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if logging.getLogger().getEffectiveLevel() > logging.DEBUG:  # -vv shows Dask's own chatter
@@ -67,6 +75,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         raise ConfigError(f"--workers must be at least 1, got {n}")
     log.info("starting a LocalCluster with %d worker processes", n)
     with (
+        dask.config.set({"distributed.worker.multiprocessing-method": _forkserver(preload)}),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -79,6 +88,38 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         Client(cluster, set_as_default=False) as client,
     ):
         yield client
+
+
+def _forkserver(preload: Sequence[str]) -> str:
+    """ "forkserver" with distributed, numpy, scipy, the domain and `preload` imported in
+    the server, which starts here (once per process: later calls keep its modules) with
+    the environment Dask gives a spawned worker (`distributed.nanny.pre-spawn-environ`:
+    one BLAS thread), since its forked workers inherit the libraries as loaded there."""
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        ctx = get_mp_context()  # distributed's own preload first, then ours on top
+    if isinstance(ctx, multiprocessing.context.ForkServerContext):
+        ctx.set_forkserver_preload(["distributed", "numpy", "scipy", "dcl_gcs.engine", *preload])
+        env = {
+            str(k): str(v)
+            for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+        }
+        saved = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
+        try:
+            forkserver.ensure_running()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    return "forkserver"
 
 
 def run_tasks(client: Any, tasks: Sequence[Task], progress: bool = True) -> list[TaskOutput]:
