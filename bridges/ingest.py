@@ -481,7 +481,10 @@ class Ingest:
         if dh != 0.0 or self._dh_std_m:
             h_m, h_std = horizontal_range(dist, dh, std, self._dh_std_m)
             rep = RangeReport(t_ns, f.system_id, target, h_m, h_std, link)
-        out.append(rep)
+            if (why := rep.problem()) is not None:  # a near-vertical pair's std overflowed
+                self._reject(v, ls, why)
+                return
+        out.append(rep)  # usable: the session and the engine do not check it again
 
     def _truth_batch(
         self, f: Frame, v: VehicleStats, t_ns: int, ls: LinkStats, out: list[Part | _Batches]

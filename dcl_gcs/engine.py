@@ -113,6 +113,10 @@ def _check(report: RangeReport) -> None:
     why = report.problem()
     if why is not None:
         raise ConfigError(f"unusable range report ({why}): {report}")
+    _check_ids(report)
+
+
+def _check_ids(report: RangeReport) -> None:
     if not (0 <= report.source_id <= MAX_ID and 0 <= report.target_id <= MAX_ID):
         raise ConfigError(f"robot ids must be in 0..{MAX_ID}: {report}")
 
@@ -195,22 +199,25 @@ class Localizer:
         if self._n_pending >= MAX_PENDING_REPORTS:  # no read for long: bounded memory
             self._flush()
 
-    def add_ranges(self, reports: Sequence[RangeReport]) -> None:
+    def add_ranges(self, reports: Sequence[RangeReport], checked: bool = False) -> None:
         """What `add_range` on each report in turn does (unknown robots become known in
         order), a large batch checked in a few array passes. Raises ConfigError, before
-        changing anything, if a report is unusable."""
+        changing anything, if a report is unusable. checked: the caller already refused
+        (and counted) every report `RangeReport.problem` refuses, as the session does: only
+        the ids are checked again."""
         n = len(reports)
         if n < BATCH_ARRAYS_FROM:  # numpy's per-call cost passes a loop's below this
+            check = _check_ids if checked else _check
             for r in reports:
-                _check(r)
+                check(r)
             for r in reports:
                 self._keep(r)
             return
         cols = np.array([(r.t_ns, r.source_id, r.target_id) for r in reports], dtype=np.int64)
         vals = np.array([(r.range_m, r.std_m) for r in reports], dtype=float)
-        self._add_arrays(cols, vals, lambda k: reports[k])
+        self._add_arrays(cols, vals, lambda k: reports[k], checked)
 
-    def add_range_columns(self, ranges: RangeColumns) -> None:
+    def add_range_columns(self, ranges: RangeColumns, checked: bool = False) -> None:
         """What `add_ranges` of `ranges.reports()` does, without the objects."""
         if len(ranges) == 0:
             return
@@ -219,24 +226,29 @@ class Localizer:
         cols[:, 0], cols[:, 1], cols[:, 2] = ranges.t_ns, ranges.source_id, ranges.target_id
         vals = np.empty((n, 2))
         vals[:, 0], vals[:, 1] = ranges.range_m, ranges.std_m
-        self._add_arrays(cols, vals, lambda k: ranges.reports()[k])
+        self._add_arrays(cols, vals, lambda k: ranges.reports()[k], checked)
 
     def _add_arrays(
-        self, cols: np.ndarray, vals: np.ndarray, report: Callable[[int], RangeReport]
+        self,
+        cols: np.ndarray,
+        vals: np.ndarray,
+        report: Callable[[int], RangeReport],
+        checked: bool,
     ) -> None:
         """cols: (k, 3) int64 (t_ns, source, target); vals: (k, 2) (range_m, std_m)."""
         n = cols.shape[0]
-        z, std = vals[:, 0], vals[:, 1]
-        bad = (
-            (cols[:, 1] == cols[:, 2])
-            | ~np.isfinite(z)
-            | (z < 0)
-            | (z > MAX_RANGE_M)
-            | ~(np.isfinite(std) & (std >= 0))
-        )
-        if bad.any():
-            r = report(int(np.argmax(bad)))
-            raise ConfigError(f"unusable range report ({r.problem()}): {r}")
+        if not checked:
+            z, std = vals[:, 0], vals[:, 1]
+            bad = (
+                (cols[:, 1] == cols[:, 2])
+                | ~np.isfinite(z)
+                | (z < 0)
+                | (z > MAX_RANGE_M)
+                | ~(np.isfinite(std) & (std >= 0))
+            )
+            if bad.any():
+                r = report(int(np.argmax(bad)))
+                raise ConfigError(f"unusable range report ({r.problem()}): {r}")
         if cols[:, 1:].min() < 0 or cols[:, 1:].max() > MAX_ID:
             raise ConfigError(f"robot ids must be in 0..{MAX_ID}")
         index = self._index

@@ -195,11 +195,17 @@ class Session:
                 tap(kept, link)
         self.counters.frames += 1
         self.counters.bytes += len(data)
-        self.on_events(decoded.parts)
+        self._land(decoded.parts, checked=True)
 
     def on_events(self, events: Sequence[Event | RangeColumns]) -> None:
         """Decoded events in order, as `on_event` one by one would do, with each run of
-        range reports handed to the engine in one `add_ranges` (columns as they are)."""
+        range reports handed to the engine in one `add_ranges` (columns as they are).
+        Unusable reports are refused and counted in `counters.rejected`."""
+        self._land(events, checked=False)
+
+    def _land(self, events: Sequence[Event | RangeColumns], checked: bool) -> None:
+        """checked: the ingest refused (and counted) the unusable range reports among
+        `events` already; each report is checked once on its way (issue 15)."""
         ranges: list[RangeReport] = []
         engine = self.engine
         knows, kinds = engine.knows, self.kinds
@@ -208,7 +214,7 @@ class Session:
         for ev in events:
             if ev.__class__ is not RangeReport:
                 if ranges:
-                    engine.add_ranges(ranges)
+                    engine.add_ranges(ranges, checked=True)
                     ranges = []
                 if isinstance(ev, RangeColumns):
                     self._on_columns(ev)
@@ -217,8 +223,7 @@ class Session:
                 continue
             if self.recorder is not None:
                 self.recorder.event(ev)
-            why = ev.problem()
-            if why is not None:
+            if not checked and (why := ev.problem()) is not None:
                 rejected[why] += 1
                 continue
             if self.robots_on_range:
@@ -230,7 +235,7 @@ class Session:
             ranges.append(ev)
             self.counters.ranges += 1
         if ranges:
-            engine.add_ranges(ranges)
+            engine.add_ranges(ranges, checked=True)
 
     def _on_columns(self, cols: RangeColumns) -> None:
         """Many range reports at once: recorded as one, checked and landed in array passes."""
@@ -250,7 +255,7 @@ class Session:
                     for rid in pair:
                         if not engine.knows(rid):
                             engine.add_robot(rid, is_uav=kinds.get(rid, False))
-        engine.add_range_columns(cols)
+        engine.add_range_columns(cols, checked=True)
         self.counters.ranges += len(cols)
 
     def on_event(self, ev: Event) -> None:
@@ -268,7 +273,7 @@ class Session:
                 for rid in (ev.source_id, ev.target_id):
                     if not self.engine.knows(rid):
                         self.engine.add_robot(rid, is_uav=self.kinds.get(rid, False))
-            self.engine.add_range(ev)
+            self.engine.add_ranges((ev,), checked=True)
             self.counters.ranges += 1
         elif isinstance(ev, VehicleSeen):
             self.kinds[ev.robot_id] = ev.is_uav
