@@ -21,6 +21,7 @@ keeps the gathers contiguous; the public functions take and return (n, 2).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
@@ -113,29 +114,23 @@ class Problem:
         return self.target_m * self.target_m
 
     @cached_property
+    def _structure(self) -> _Structure:
+        return _structure_of(self.n_nodes, self.edge_i, self.edge_j)
+
+    @property
     def incidence(self) -> sp.csr_matrix:
-        """(n, m) sparse: +1 at (edge_i, e), -1 at (edge_j, e)."""
-        import scipy.sparse as sp
+        """(n, m) sparse: +1 at (edge_i, e), -1 at (edge_j, e). Shared: never write to it."""
+        return self._structure.incidence
 
-        m = self.n_edges
-        cols = np.arange(m)
-        data = np.concatenate([np.ones(m), -np.ones(m)])
-        return sp.csr_matrix(
-            (data, (np.concatenate([self.edge_i, self.edge_j]), np.concatenate([cols, cols]))),
-            shape=(self.n_nodes, m),
-        )
-
-    @cached_property
+    @property
     def gather(self) -> sp.csr_matrix:
         """(m, n) sparse: row e gives x[edge_j] - x[edge_i] (one pass instead of two takes)."""
-        return (-self.incidence.T).tocsr()
+        return self._structure.gather
 
-    @cached_property
+    @property
     def incidence_abs(self) -> sp.csr_matrix:
         """(n, m) sparse: +1 at both ends of each edge."""
-        inc = self.incidence.copy()
-        inc.data = np.abs(inc.data)
-        return inc
+        return self._structure.incidence_abs
 
     @cached_property
     def any_gated(self) -> bool:
@@ -153,6 +148,49 @@ class Problem:
     def workspace(self) -> _Workspace:
         m = self.n_edges
         return _Workspace(*(np.empty(m) for _ in range(6)))
+
+
+@dataclass(frozen=True)
+class _Structure:
+    """A graph's incidence matrices: they depend on its edges' endpoints only."""
+
+    incidence: sp.csr_matrix
+    gather: sp.csr_matrix
+    incidence_abs: sp.csr_matrix
+
+
+_STRUCTURES: dict[tuple[int, bytes, bytes], _Structure] = {}
+_STRUCTURES_KEPT = 4  # a live engine's topology, and a few a sweep alternates between
+_STRUCTURES_LOCK = threading.Lock()  # the engine thread and a Dask worker's threads share it
+
+
+def _structure_of(n_nodes: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Structure:
+    """The incidence matrices of these edges, built once while the topology stands: a live
+    engine's tick would otherwise build the same three CSR matrices again (the endpoints are
+    compared by value, so the matrices, and every result, are the same bits)."""
+    ei, ej = np.ascontiguousarray(edge_i, np.int64), np.ascontiguousarray(edge_j, np.int64)
+    key = (n_nodes, ei.tobytes(), ej.tobytes())
+    with _STRUCTURES_LOCK:
+        found = _STRUCTURES.get(key)
+    if found is not None:
+        return found
+    import scipy.sparse as sp
+
+    m = len(ei)
+    cols = np.arange(m)
+    data = np.concatenate([np.ones(m), -np.ones(m)])
+    inc = sp.csr_matrix(
+        (data, (np.concatenate([ei, ej]), np.concatenate([cols, cols]))),
+        shape=(n_nodes, m),
+    )
+    inc_abs = inc.copy()
+    inc_abs.data = np.abs(inc_abs.data)
+    found = _Structure(inc, (-inc.T).tocsr(), inc_abs)
+    with _STRUCTURES_LOCK:
+        if len(_STRUCTURES) >= _STRUCTURES_KEPT:
+            _STRUCTURES.pop(next(iter(_STRUCTURES)))  # the oldest
+        _STRUCTURES[key] = found
+    return found
 
 
 def curvature_floor(cfg: SolverConfig, radius_m: float) -> float:

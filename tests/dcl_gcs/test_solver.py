@@ -3,6 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dcl_gcs import solver
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.methods import PAPER_METHODS, get_method
 from dcl_gcs.reference import step_sync_loop
@@ -84,3 +85,22 @@ def test_paper_ordering_on_the_default_scenario():
             for m in ("baseline", "dcl-sparse")
         }
         assert med["dcl-sparse"] <= 0.5 * med["baseline"], (radius, med)
+
+
+def test_a_tick_with_the_same_edges_reuses_their_incidence_and_keeps_its_bits():
+    """The engine builds a new Problem every tick: while the topology stands, the incidence
+    matrices are built once, and a solve gives the same bits as with fresh ones."""
+    sc = make_scenario("lattice", 25, radius_m=0.4, noise_std_m=0.01, seed=2)
+    p = scenario_problem(sc, get_method("dcl-sparse"), SolverConfig())
+    moved = Problem(
+        p.n_nodes, p.edge_i.copy(), p.edge_j.copy(), p.target_m * 1.01, p.gain, p.gated, p.radius_m
+    )
+    assert moved.incidence is p.incidence and moved.gather is p.gather  # equal endpoints
+    other = Problem(p.n_nodes, p.edge_j, p.edge_i, p.target_m, p.gain, p.gated, p.radius_m)
+    assert other.incidence is not p.incidence
+    assert (other.incidence != -p.incidence).nnz == 0  # swapped ends: the signs flip
+    x0 = initial_estimates(sc)
+    shared = iterate(moved, x0, SolverConfig()).estimate_m
+    solver._STRUCTURES.clear()
+    fresh = iterate(moved, x0, SolverConfig()).estimate_m
+    assert np.array_equal(shared, fresh)
