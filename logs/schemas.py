@@ -9,8 +9,9 @@ JSON NaN/Infinity; bytes as base64):
 
   /mavlink/raw  {"t_ns": int, "link": str, "data_b64": str}        raw MAVLink bytes as received
   /ranges       {"t_ns", "link", "count", "reports_b64"}   the RangeReports of one datagram:
-                `count` packed records (source_id, target_id int32; range_m, std_m float64,
-                little-endian), bit-exact; older files: one {"t_ns", "source_id",
+                `count` packed records (source_id, target_id uint32: robot and gateway node
+                ids; range_m, std_m float64; little-endian), bit-exact (files before
+                node ids held int32: the same bytes for every id they could hold); older files: one {"t_ns", "source_id",
                 "target_id", "range_m", "std_m", "link"} per message (both decode)
   /vehicles     {"t_ns", "robot_id", "is_uav": bool, "link"}                      VehicleSeen
   /truth        {"t_ns", "robot_id", "x_m", "y_m"}                                TruthSample
@@ -47,9 +48,10 @@ STATS = "/stats"
 SCENE = "/scene"
 TRANSFORMS = "/tf"
 
-# one range report inside a /ranges batch: source_id, target_id (int32), range_m, std_m (float64)
-RANGE_RECORD = struct.Struct("<iidd")
-RANGE_RECORD_LAYOUT = "(source_id int32, target_id int32, range_m float64, std_m float64)"
+# one range report inside a /ranges batch: source_id, target_id (uint32, as node ids), range_m,
+# std_m (float64)
+RANGE_RECORD = struct.Struct("<IIdd")
+RANGE_RECORD_LAYOUT = "(source_id uint32, target_id uint32, range_m float64, std_m float64)"
 
 _INT = {"type": "integer"}
 _NUM = {"type": "number"}
@@ -198,7 +200,7 @@ def encode_range_batch(t_ns: int, link: str, reports: list[RangeReport]) -> byte
     n = len(reports)
     st = _BATCH_STRUCTS.get(n)
     if st is None:
-        st = struct.Struct("<" + "iidd" * n)
+        st = struct.Struct("<" + "IIdd" * n)
         if n <= 4096:
             _BATCH_STRUCTS[n] = st
     try:
@@ -216,8 +218,8 @@ def encode_range_batch(t_ns: int, link: str, reports: list[RangeReport]) -> byte
     )
 
 
-_RECORD_DTYPE = np.dtype([("a", "<i4"), ("b", "<i4"), ("r", "<f8"), ("s", "<f8")])
-_I32 = (-(2**31), 2**31 - 1)
+_RECORD_DTYPE = np.dtype([("a", "<u4"), ("b", "<u4"), ("r", "<f8"), ("s", "<f8")])
+_U32 = (0, 2**32 - 1)
 
 
 def encode_range_columns(
@@ -229,11 +231,11 @@ def encode_range_columns(
     std_m: np.ndarray,
 ) -> bytes:
     """`encode_range_batch` of the reports these (k,) columns hold, bit for bit; raises
-    struct.error, as it does, on an id outside int32."""
+    struct.error, as it does, on an id outside uint32."""
     n = int(source_id.size)
     for ids in (source_id, target_id):
-        if n and (int(ids.min()) < _I32[0] or int(ids.max()) > _I32[1]):
-            raise struct.error("a robot id does not fit a /ranges record (int32)")
+        if n and (int(ids.min()) < _U32[0] or int(ids.max()) > _U32[1]):
+            raise struct.error("a robot id does not fit a /ranges record (uint32)")
     rec = np.empty(n, dtype=_RECORD_DTYPE)
     rec["a"], rec["b"], rec["r"], rec["s"] = source_id, target_id, range_m, std_m
     return b'{"t_ns":%d,"link":%b,"count":%d,"reports_b64":"%b"}' % (

@@ -210,7 +210,7 @@ class Session:
         engine = self.engine
         knows, kinds = engine.knows, self.kinds
         known: set[int] = set()  # robots the engine was seen to know in this call
-        rejected = self.counters.rejected
+        rejected, listeners = self.counters.rejected, self.listeners
         for ev in events:
             if ev.__class__ is not RangeReport:
                 if ranges:
@@ -223,6 +223,8 @@ class Session:
                 continue
             if self.recorder is not None:
                 self.recorder.event(ev)
+            for fn in listeners:
+                fn(ev)
             if not checked and (why := ev.problem()) is not None:
                 rejected[why] += 1
                 continue
@@ -241,6 +243,10 @@ class Session:
         """Many range reports at once: recorded as one, checked and landed in array passes."""
         if self.recorder is not None:
             self.recorder.event(cols)
+        if self.listeners:  # e.g. the live Foxglove scene's graph lines: reports, one by one
+            for r in cols.reports():
+                for fn in self.listeners:
+                    fn(r)
         bad = cols.problems()
         if bad.any():
             for r in cols.take(bad).reports():

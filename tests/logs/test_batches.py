@@ -143,3 +143,17 @@ def test_columns_are_recorded_as_their_reports_would_be(tmp_path):
     assert _ranges_payloads(tmp_path / "cols.mcap") == _ranges_payloads(tmp_path / "reports.mcap")
     back = [e for e in iter_session_events(tmp_path / "cols.mcap", include_events=True)]
     assert back == as_reports
+
+
+def test_gateway_node_ids_beyond_int32_are_recorded_and_read_back():
+    """Node ids are 32-bit unsigned (DCL_RANGE_BATCH): ids from 2**31 up were lost from
+    /ranges with an encode error while the records held int32."""
+    ids = np.array([7, 2**31, 2**32 - 1], dtype=np.int64)
+    z, sd = np.array([1.5, 2.5, 3.5]), np.array([0.1, 0.1, 0.2])
+    cols = s.encode_range_columns(5, "udpin:a", ids, ids[::-1].copy(), z, sd)
+    reports = [
+        RangeReport(5, int(a), int(b), float(r), float(e), "udpin:a")
+        for a, b, r, e in zip(ids, ids[::-1], z, sd, strict=True)
+    ]
+    assert cols == s.encode_range_batch(5, "udpin:a", reports)  # one format, either way in
+    assert s.decode_ranges(json.loads(cols)) == reports

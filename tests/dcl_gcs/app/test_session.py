@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import Localizer
 from dcl_gcs.events import Control, RangeReport, VehicleSeen
@@ -46,3 +48,19 @@ def test_gateway_columns_land_as_their_reports_would() -> None:
     assert fast.engine.edges(now) == slow.engine.edges(now)
     assert fast.counters.ranges == slow.counters.ranges > 1000
     assert (fast.engine.estimate(now).position_m == slow.engine.estimate(now).position_m).all()
+
+
+@pytest.mark.parametrize("gateways", [0, 2], ids=["vehicles", "gateways"])
+def test_listeners_hear_every_range_that_came_through_the_ingest(gateways: int) -> None:
+    """The live Foxglove scene draws its graph from the session's listeners: the batch path
+    (per-vehicle reports and gateway columns) must tell them, as on_event does."""
+    from bridges.emulator import EmulatorConfig, make_swarm
+    from bridges.ingest import Ingest
+
+    cfg = EmulatorConfig(robots=36 if gateways else 9, radius_m=1.5, gateways=gateways)
+    s = Session(Localizer(), Ingest())
+    heard: list[RangeReport] = []
+    s.listeners.append(lambda ev: heard.append(ev) if isinstance(ev, RangeReport) else None)
+    for dg in make_swarm(cfg).datagrams(1.0):
+        s.on_data(dg.data, dg.t_ns, "udp")
+    assert len(heard) == s.counters.ranges > 50
