@@ -62,7 +62,7 @@ import scipy.sparse as sp
 
 from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
-from dcl_gcs.robust import robust_sigma, weights
+from dcl_gcs.robust import rho, robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
@@ -73,6 +73,12 @@ RMS_SCALE_FRACTION = 0.5
 REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
+RESTARTS = 6  # circle starts tried after an inconsistent full solve
+RESTART_MIN_ITERATIONS = 500  # ... of at least this many iterations (not a service tick)
+RESTART_MAX_NODES = 1000  # ... of at most this many robots
+RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reproducible)
+FIT_LOSS = "plain"
+INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
 
 
 @dataclass(frozen=True)
@@ -398,10 +404,31 @@ def solve(
 ) -> SolveResult:
     """Start (warm or DV), then `iterations` (default cfg.iterations) majorization
     iterations with flip repair every FLIP_EVERY. x0_m: (n, 2). alpha is the relaxation
-    (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused."""
+    (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused.
+
+    A full solve from an unsettled start (at least RESTART_MIN_ITERATIONS, at most
+    RESTART_MAX_NODES robots) whose fit is inconsistent (`inconsistent`) is run again from
+    RESTARTS circle starts (`circle_start`), and the cheapest fit (`fit_cost`) is kept."""
     k = cfg.iterations if iterations is None else iterations
     top = topology(p)
     x = start_point(top, x0_m)
+    settled = is_settled(top, x)
+    est = _refine(top, p, x, k, cfg, settled)
+    small = 0 < p.n_nodes <= RESTART_MAX_NODES and k >= RESTART_MIN_ITERATIONS
+    if not settled and small and inconsistent(top, est):
+        fits = [est]
+        for seed in range(RESTARTS):
+            fits.append(_refine(top, p, circle_start(top, seed), k, cfg, False))
+        sigma = min(_fit_sigma(top, f) for f in fits)
+        costs = [fit_cost(top, f, FIT_LOSS, sigma) for f in fits]
+        est = fits[int(np.argmin(costs))]
+    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+
+
+def _refine(
+    top: Topology, p: Problem, x: np.ndarray, k: int, cfg: SolverConfig, settled: bool
+) -> np.ndarray:
+    """(n, 2): k majorization iterations from x (n, 2), robust reweighting and flip repair."""
     xy = x.T.copy()
     scale = max(float(np.ptp(x, axis=0).max()) if x.size else 0.0, p.radius_m)
     if p.n_edges:
@@ -409,7 +436,7 @@ def solve(
     alpha = min(cfg.alpha, 1.0)
     # Until the estimate is settled its residuals are convergence error, not outliers: the
     # robust loss starts at a settled warm start, else after the first half of the budget.
-    robust_from = 0 if cfg.loss != "plain" and is_settled(top, x) else k // 2
+    robust_from = 0 if cfg.loss != "plain" and settled else k // 2
     tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
@@ -423,8 +450,47 @@ def solve(
                 peak = float(np.max(np.abs(xy))) if xy.size else 0.0
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
                     raise DivergenceError(f"dcl-mds left the finite range by iteration {done}")
-    est = xy.T.copy()
-    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+    return np.asarray(xy.T.copy())
+
+
+# -- 5. restarts ---------------------------------------------------------------------------
+def _range_residuals(top: Topology, x: np.ndarray) -> np.ndarray:
+    return np.asarray(np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z)
+
+
+def _fit_sigma(top: Topology, x: np.ndarray) -> float:
+    return robust_sigma(_range_residuals(top, x), SIGMA_FLOOR_FRACTION * top.radius_m)
+
+
+def inconsistent(top: Topology, x_m: np.ndarray) -> bool:
+    """True if the fit x_m (n, 2) has a range residual beyond INCONSISTENT_SIGMAS robust
+    sigmas, or a 2-hop non-neighbour closer than R by as much: the mark of a fold, a local
+    minimum the ranges disagree with (the UAV gathers one float per robot: its worst)."""
+    sigma = _fit_sigma(top, x_m)
+    worst = float(np.max(np.abs(_range_residuals(top, x_m)), initial=0.0))
+    if top.hinge_i.size:
+        d = np.linalg.norm(x_m[top.hinge_j] - x_m[top.hinge_i], axis=1)
+        worst = max(worst, float(np.max(top.radius_m - d, initial=0.0)))
+    return worst > INCONSISTENT_SIGMAS * sigma
+
+
+def fit_cost(top: Topology, x_m: np.ndarray, loss: str, sigma_m: float) -> float:
+    """The robust stress of a fit x_m (n, 2): the loss of its range residuals at scale
+    sigma_m plus half the squared hinge residuals (what the restarts compare)."""
+    r = _residuals(top, x_m)
+    k = top.range_i.size
+    return _sum(rho(r[:k], loss, sigma_m)) + 0.5 * _sum(r[k:] * r[k:])
+
+
+def circle_start(top: Topology, seed: int) -> np.ndarray:
+    """(n, 2) a restart: each robot on its UAV-range circle (`_uav_ranges`) at an angle of
+    its own, drawn from a generator seeded by (seed, robot id) (no messages at all)."""
+    u = top.uav if top.uav is not None else 0
+    r = _uav_ranges(top, u) if top.n_nodes > 1 else np.zeros(top.n_nodes)
+    angle = np.random.default_rng([RESTART_SEED, seed]).uniform(0.0, 2 * np.pi, top.n_nodes)
+    x = r[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+    x[u] = 0.0
+    return np.asarray(x)
 
 
 def _edge_weights(p: Problem, top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
