@@ -74,6 +74,8 @@ REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
 RESTARTS = 6  # circle starts tried after an inconsistent full solve
+RESTART_SHORTEN = 4  # ... each run for a quarter of the budget; the cheapest, if cheaper
+# than the first fit, gets the rest of the budget and is kept if still cheaper
 RESTART_MIN_ITERATIONS = 500  # ... of at least this many iterations (not a service tick)
 RESTART_MAX_NODES = 1000  # ... of at most this many robots
 RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reproducible)
@@ -258,17 +260,22 @@ def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
     return 0.5 * (top.incidence_abs @ (r * r))
 
 
-def term_weights(top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+def term_weights(
+    top: Topology, x: np.ndarray, loss: str, converged: bool = False
+) -> np.ndarray | None:
     """(terms,) stress weights with the range terms reweighted by the robust loss at x
     (n, 2) (IRLS; hinge terms keep HINGE_WEIGHT); None for the plain loss. Distributed:
-    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers."""
+    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers.
+    converged: x is settled in the second half of a solve, so its residuals are noise and
+    the scale is the robust sigma alone (as `central`'s), not floored by the RMS residual
+    (heavy-tailed errors inflate the RMS and made the loss less robust than central's)."""
     if loss == "plain":
         return None
     *_, w, k = top.terms
     r = np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z
     # a first-order method converges slowly: residuals not yet converged are not outliers,
     # so the scale is at least RMS_SCALE_FRACTION of the RMS residual
-    rms = float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+    rms = float(np.sqrt(np.mean(r * r))) if r.size and not converged else 0.0
     sigma = robust_sigma(r, max(SIGMA_FLOOR_FRACTION * top.radius_m, RMS_SCALE_FRACTION * rms))
     out = w.copy()
     out[:k] = weights(r, loss, sigma)
@@ -408,7 +415,8 @@ def solve(
 
     A full solve from an unsettled start (at least RESTART_MIN_ITERATIONS, at most
     RESTART_MAX_NODES robots) whose fit is inconsistent (`inconsistent`) is run again from
-    RESTARTS circle starts (`circle_start`), and the cheapest fit (`fit_cost`) is kept."""
+    RESTARTS circle starts (`circle_start`, a quarter of the budget each), and the cheapest
+    (`fit_cost`), refined to the full budget, replaces it if it costs less."""
     k = cfg.iterations if iterations is None else iterations
     top = topology(p)
     x = start_point(top, x0_m)
@@ -416,12 +424,17 @@ def solve(
     est = _refine(top, p, x, k, cfg, settled)
     small = 0 < p.n_nodes <= RESTART_MAX_NODES and k >= RESTART_MIN_ITERATIONS
     if not settled and small and inconsistent(top, est):
-        fits = [est]
-        for seed in range(RESTARTS):
-            fits.append(_refine(top, p, circle_start(top, seed), k, cfg, False))
-        sigma = min(_fit_sigma(top, f) for f in fits)
+        short = max(k // RESTART_SHORTEN, 1)
+        fits = [
+            _refine(top, p, circle_start(top, seed), short, cfg, False) for seed in range(RESTARTS)
+        ]
+        sigma = min(_fit_sigma(top, f) for f in [est, *fits])
         costs = [fit_cost(top, f, FIT_LOSS, sigma) for f in fits]
-        est = fits[int(np.argmin(costs))]
+        best = int(np.argmin(costs))
+        if costs[best] < fit_cost(top, est, FIT_LOSS, sigma):
+            other = _refine(top, p, fits[best], k - short, cfg, False)
+            if fit_cost(top, other, FIT_LOSS, sigma) < fit_cost(top, est, FIT_LOSS, sigma):
+                est = other
     return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
 
 
@@ -443,7 +456,8 @@ def _refine(
             step(top, xy, alpha, tw)
             done = it + 1
             if done >= robust_from and done % REWEIGHT_EVERY == 0:
-                tw = term_weights(top, xy.T, cfg.loss)
+                late = done >= k // 2 and cfg.loss != "plain" and is_settled(top, xy.T)
+                tw = term_weights(top, xy.T, cfg.loss, late)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
             if done % CHECK_EVERY == 0 or done == k:
@@ -495,7 +509,7 @@ def circle_start(top: Topology, seed: int) -> np.ndarray:
 
 def _edge_weights(p: Problem, top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
     """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
-    tw = term_weights(top, x, loss)
+    tw = term_weights(top, x, loss, is_settled(top, x))
     if tw is None:
         return None
     out = np.ones(p.n_edges)
