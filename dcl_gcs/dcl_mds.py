@@ -73,11 +73,11 @@ RMS_SCALE_FRACTION = 0.5
 REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
-RESTARTS = 6  # circle starts tried after an inconsistent full solve
+RESTARTS = 4  # circle starts tried after an inconsistent full solve
 RESTART_SHORTEN = 4  # ... each run for a quarter of the budget; the cheapest, if cheaper
 # than the first fit, gets the rest of the budget and is kept if still cheaper
 RESTART_MIN_ITERATIONS = 500  # ... of at least this many iterations (not a service tick)
-RESTART_MAX_NODES = 1000  # ... of at most this many robots
+RESTART_MAX_NODES = 200  # ... of at most this many robots (folds are a sparse-swarm failure)
 RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reproducible)
 FIT_LOSS = "plain"
 INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold

@@ -44,6 +44,7 @@ RELAX_PRUNE_CHI2 = 400.0  # ... those whose unrefined cost is at most this much 
 RELAX_MAX_CANDIDATES = 16  # ... the cheapest ones first
 RELAX_NFEV = 12  # LM evaluations per refinement
 PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of neighbours
+ALIGN_PASSES = 2  # re-alignments on the robots a refined flip left in place
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
 
@@ -476,16 +477,30 @@ def _relaxed_ambiguous(
             continue
         if 2.0 * (cost(y) - base) / (sigma_m * sigma_m) >= AMBIGUITY_CHI2:
             continue
-        moved = np.linalg.norm(_align_onto(x, y) - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m
-        out |= moved
+        out |= _moved(x, y, MIN_FLIP_SIGMAS * sigma_m)
     return out
 
 
-def _align_onto(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """y (n, 2) moved by the best rigid motion (reflection allowed) onto x (n, 2)."""
-    mx, my = x.mean(axis=0), y.mean(axis=0)
-    u, _, vt = np.linalg.svd((y - my).T @ (x - mx))
+def _align_onto(x: np.ndarray, y: np.ndarray, on: np.ndarray | None = None) -> np.ndarray:
+    """y (n, 2) moved by the best rigid motion (reflection allowed) onto x (n, 2), fitted
+    on the robots `on` (n,) bool (default all)."""
+    sel = np.ones(x.shape[0], dtype=bool) if on is None else on
+    mx, my = x[sel].mean(axis=0), y[sel].mean(axis=0)
+    u, _, vt = np.linalg.svd((y[sel] - my).T @ (x[sel] - mx))
     return np.asarray((y - my) @ (u @ vt) + mx)
+
+
+def _moved(x: np.ndarray, y: np.ndarray, tol_m: float) -> np.ndarray:
+    """(n,) robots of y (n, 2) farther than tol_m from x (n, 2) after a rigid alignment
+    fitted on the robots that did not move (one robot flipped 9 m must not drag the
+    alignment and make every other robot look moved)."""
+    moved = np.linalg.norm(_align_onto(x, y) - x, axis=1) > tol_m
+    for _ in range(ALIGN_PASSES):
+        still = ~moved
+        if still.sum() < 3:
+            break
+        moved = np.linalg.norm(_align_onto(x, y, still) - x, axis=1) > tol_m
+    return moved
 
 
 def flip_candidates(
