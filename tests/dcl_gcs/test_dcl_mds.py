@@ -7,7 +7,7 @@ from dcl_gcs import dcl_mds
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.methods import build_problem, get_method
-from dcl_gcs.metrics import ale, crlb_rmse
+from dcl_gcs.metrics import ale, aligned_rmse, crlb_rmse
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, run_trial
@@ -138,3 +138,56 @@ def test_targets_on_a_few_seeds():
     assert np.median(new0) <= 0.05 * np.median(base0)
     assert np.median(new) <= 1.25 * np.median(ref)
     assert np.median(rmse) <= 1.2 * np.median(bound)
+
+
+def _issue12_scenario(seed, errors=None):
+    """bench_robust's formation: 25 random robots in a 20 m square, R = 8 m."""
+    noise = 0.0 if errors is not None else 0.15
+    return make_scenario("random", 25, 20.0, 8.0, noise, "boundary", seed=seed, errors=errors)
+
+
+@pytest.mark.slow
+def test_a_fold_the_dv_start_falls_into_is_left_by_the_restarts():
+    # seed 0: from the DV start alone dcl-mds ended 6.1 m RMSE off (central 0.37 m)
+    sc = _issue12_scenario(0)
+    p = problem_of(sc)
+    top = dcl_mds.topology(p)
+    first = dcl_mds._refine(
+        top, p, dcl_mds.start_point(top, initial_estimates(sc)), 2000, CFG, False
+    )
+    assert dcl_mds.inconsistent(top, first)
+    res = dcl_mds.solve(p, initial_estimates(sc), CFG)
+    central = run_trial(sc, "central", CFG)
+    assert ale(sc.truth_m, res.estimate_m) <= 1.02 * central.ale
+    assert not dcl_mds.inconsistent(top, res.estimate_m)
+
+
+def test_a_consistent_fit_is_not_restarted():
+    sc = make_scenario("random", 16, radius_m=1.5, noise_std_m=0.01, seed=4)
+    p = problem_of(sc)
+    top = dcl_mds.topology(p)
+    res = dcl_mds.solve(p, initial_estimates(sc), CFG)
+    assert not dcl_mds.inconsistent(top, res.estimate_m)
+    assert aligned_rmse(sc.truth_m, res.estimate_m) < 0.02
+
+
+def test_circle_starts_keep_each_robots_uav_range_and_are_reproducible():
+    sc = make_scenario("random", 25, radius_m=0.5, noise_std_m=0.0, seed=3)
+    top = dcl_mds.topology(problem_of(sc))
+    a, b = dcl_mds.circle_start(top, 1), dcl_mds.circle_start(top, 1)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, dcl_mds.circle_start(top, 2))
+    d_uav = np.linalg.norm(sc.truth_m - sc.truth_m[top.uav], axis=1)
+    assert np.allclose(np.linalg.norm(a - a[top.uav], axis=1), d_uav, atol=1e-9)
+
+
+def test_on_heavy_tailed_errors_the_robust_scale_matches_centrals_fit():
+    # suite formation 15 (25 robots, R at the GGR threshold, uwb errors): the RMS-floored
+    # scale left dcl-mds at 1.04x central's ALE
+    from dcl_gcs.error_models import Uwb
+    from dcl_gcs.scenario import ggr_threshold
+
+    sc = make_scenario("random", 25, 20.0, ggr_threshold(25, 20.0), 0.0, seed=15, errors=Uwb())
+    mds = run_trial(sc, "dcl-mds", CFG)
+    central = run_trial(sc, "central", CFG)
+    assert mds.ale <= 1.001 * central.ale

@@ -1,5 +1,6 @@
 import numpy as np
 
+from dcl_gcs import localizability
 from dcl_gcs.graph import measure
 from dcl_gcs.localizability import assess, components
 from dcl_gcs.scenario import make_scenario
@@ -74,3 +75,15 @@ def test_a_hand_made_flip_is_ambiguous():
     bent[3] = [0.5, 0.45]
     i, j, z = _unit_disk(bent, 1.3)
     assert assess(6, i, j, z, bent, radius_m=1.3, sigma_m=0.02).status[4] == "localized"
+
+
+def test_a_refined_flip_is_compared_on_the_robots_it_left_in_place():
+    # one robot flipped 9 m drags a plain alignment by 9/25 m: the others must not count
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0.0, 20.0, (25, 2))
+    y = x.copy()
+    y[13] += (9.0, 0.0)
+    rot = np.array([[0.0, -1.0], [1.0, 0.0]])
+    y = y @ rot + (3.0, -2.0)  # a rigid motion of the whole configuration changes nothing
+    moved = localizability._moved(x, y, 0.45)
+    assert moved.tolist() == [i == 13 for i in range(25)]
