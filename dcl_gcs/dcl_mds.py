@@ -35,6 +35,12 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
    moves to one if its local cost drops and its gain beats every neighbour's (so two
    adjacent robots never flip at once).
+5. Restarts (a full solve only: at least RESTART_MIN_ITERATIONS from an unsettled start, up
+   to RESTART_MAX_NODES robots). A fit with a range residual or a 2-hop hinge beyond
+   INCONSISTENT_SIGMAS robust sigmas is a fold. The robots then restart from RESTARTS circle
+   starts: each takes its UAV-range circle at an angle of its own seeded draw, so no message
+   is needed. Each restart runs a quarter of the budget; the UAV sums the fit costs and keeps
+   the cheapest, finished, if it beats the first fit. A service tick never restarts.
 
 Communication per iteration, each robot (floats; d = its ground degree):
 
