@@ -35,12 +35,13 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
    moves to one if its local cost drops and its gain beats every neighbour's (so two
    adjacent robots never flip at once).
-5. Restarts (a full solve only: at least RESTART_MIN_ITERATIONS from an unsettled start, up
-   to RESTART_MAX_NODES robots). A fit with a range residual or a 2-hop hinge beyond
-   INCONSISTENT_SIGMAS robust sigmas is a fold. The robots then restart from RESTARTS circle
-   starts: each takes its UAV-range circle at an angle of its own seeded draw, so no message
-   is needed. Each restart runs a quarter of the budget; the UAV sums the fit costs and keeps
-   the cheapest, finished, if it beats the first fit. A service tick never restarts.
+5. Restarts, in a full solve only (`iterations=None`, at least RESTART_MIN_ITERATIONS, from
+   an unsettled start, up to RESTART_MAX_NODES robots). A fit with a range residual or a
+   2-hop hinge beyond INCONSISTENT_SIGMAS robust sigmas is a fold. The robots then restart
+   from RESTARTS circle starts: each takes its UAV-range circle at an angle of its own seeded
+   draw, so no message is needed. Each restart runs a quarter of the budget; the UAV sums the
+   fit costs and keeps the cheapest, finished, if it beats the first fit. A service tick
+   (the engine passes its iterations) never restarts.
 
 Communication per iteration, each robot (floats; d = its ground degree):
 
@@ -419,16 +420,18 @@ def solve(
     iterations with flip repair every FLIP_EVERY. x0_m: (n, 2). alpha is the relaxation
     (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused.
 
-    A full solve from an unsettled start (at least RESTART_MIN_ITERATIONS, at most
-    RESTART_MAX_NODES robots) whose fit is inconsistent (`inconsistent`) is run again from
-    RESTARTS circle starts (`circle_start`, a quarter of the budget each), and the cheapest
-    (`fit_cost`), refined to the full budget, replaces it if it costs less."""
+    A full solve (iterations None, at least RESTART_MIN_ITERATIONS) from an unsettled
+    start, of at most RESTART_MAX_NODES robots, whose fit is inconsistent (`inconsistent`)
+    is run again from RESTARTS circle starts (`circle_start`, a quarter of the budget
+    each); the cheapest (`fit_cost`), finished, replaces it if it costs less."""
     k = cfg.iterations if iterations is None else iterations
     top = topology(p)
     x = start_point(top, x0_m)
     settled = is_settled(top, x)
     est = _refine(top, p, x, k, cfg, settled)
-    small = 0 < p.n_nodes <= RESTART_MAX_NODES and k >= RESTART_MIN_ITERATIONS
+    # a full solve only (the engine's ticks pass their iterations and never restart)
+    full = iterations is None and k >= RESTART_MIN_ITERATIONS
+    small = full and 0 < p.n_nodes <= RESTART_MAX_NODES
     if not settled and small and inconsistent(top, est):
         short = max(k // RESTART_SHORTEN, 1)
         fits = [
