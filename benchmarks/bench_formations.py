@@ -4,12 +4,12 @@
 1. The suite: `--formations` (default 200) random formations in a 20 m square, seeded by
    their index: sizes 25, 50, 100, 200, 400 (in turn), R = 1.0, 1.25 or 1.5 times the GGR
    threshold, the UAV at the boundary node, errors Gaussian (std 0.05 or 0.15 m) or `uwb`
-   (every other formation). Each formation is solved by `central` and `dcl-mds` from the
+   (in alternate blocks of 15 formations, one per size and radius). Each formation is solved by `central` and `dcl-mds` from the
    seed's random start (`initial_estimates`), on a Dask LocalCluster of `--workers` (2).
    Figures: the ALE ratio dcl-mds / central, the fraction of runs at most 1.02x and the
    worst ratio. Targets: >= 98% at most 1.02x, none above 1.2x.
 2. Scale: `--sizes` (default 2000,10000) random robots in a square of side growing as
-   sqrt(n) (density of 100 robots in 20 m), R = the GGR threshold, Gaussian noise
+   sqrt(n) (the density of 100 robots in a 20 m square), R = the GGR threshold, Gaussian noise
    0.05 m, one seed; dcl-mds from the random start; its aligned RMSE against the CRLB
    (`sparse_crlb_rmse`: the bound of `dcl_gcs.metrics.crlb_rmse`, computed with a sparse
    factorization so that it fits in memory at 10,000 robots). Target: <= 1.2x.
