@@ -35,6 +35,13 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
    moves to one if its local cost drops and its gain beats every neighbour's (so two
    adjacent robots never flip at once).
+5. Restarts, in a full solve only (`iterations=None`, at least RESTART_MIN_ITERATIONS, from
+   an unsettled start, up to RESTART_MAX_NODES robots). A fit with a range residual or a
+   2-hop hinge beyond INCONSISTENT_SIGMAS robust sigmas is a fold. The robots then restart
+   from RESTARTS circle starts: each takes its UAV-range circle at an angle of its own seeded
+   draw, so no message is needed. Each restart runs a quarter of the budget; the UAV sums the
+   fit costs and keeps the cheapest, finished, if it beats the first fit. A service tick
+   (the engine passes its iterations) never restarts.
 
 Communication per iteration, each robot (floats; d = its ground degree):
 
@@ -62,7 +69,7 @@ import scipy.sparse as sp
 
 from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
-from dcl_gcs.robust import robust_sigma, weights
+from dcl_gcs.robust import rho, robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
@@ -73,6 +80,14 @@ RMS_SCALE_FRACTION = 0.5
 REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
 SIGMA_FLOOR_FRACTION = 1e-6  # the robust sigma never goes below this fraction of R
 _EPS = 1e-12
+RESTARTS = 4  # circle starts tried after an inconsistent full solve
+RESTART_SHORTEN = 4  # ... each run for a quarter of the budget; the cheapest, if cheaper
+# than the first fit, gets the rest of the budget and is kept if still cheaper
+RESTART_MIN_ITERATIONS = 500  # ... of at least this many iterations (not a service tick)
+RESTART_MAX_NODES = 200  # ... of at most this many robots (folds are a sparse-swarm failure)
+RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reproducible)
+FIT_LOSS = "plain"
+INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
 
 
 @dataclass(frozen=True)
@@ -252,17 +267,22 @@ def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
     return 0.5 * (top.incidence_abs @ (r * r))
 
 
-def term_weights(top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
+def term_weights(
+    top: Topology, x: np.ndarray, loss: str, converged: bool = False
+) -> np.ndarray | None:
     """(terms,) stress weights with the range terms reweighted by the robust loss at x
     (n, 2) (IRLS; hinge terms keep HINGE_WEIGHT); None for the plain loss. Distributed:
-    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers."""
+    each robot weighs its own ranges; the scale is one robust sigma the UAV gathers.
+    converged: x is settled in the second half of a solve, so its residuals are noise and
+    the scale is the robust sigma alone (as `central`'s), not floored by the RMS residual
+    (heavy-tailed errors inflate the RMS and made the loss less robust than central's)."""
     if loss == "plain":
         return None
     *_, w, k = top.terms
     r = np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z
     # a first-order method converges slowly: residuals not yet converged are not outliers,
     # so the scale is at least RMS_SCALE_FRACTION of the RMS residual
-    rms = float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+    rms = float(np.sqrt(np.mean(r * r))) if r.size and not converged else 0.0
     sigma = robust_sigma(r, max(SIGMA_FLOOR_FRACTION * top.radius_m, RMS_SCALE_FRACTION * rms))
     out = w.copy()
     out[:k] = weights(r, loss, sigma)
@@ -398,10 +418,39 @@ def solve(
 ) -> SolveResult:
     """Start (warm or DV), then `iterations` (default cfg.iterations) majorization
     iterations with flip repair every FLIP_EVERY. x0_m: (n, 2). alpha is the relaxation
-    (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused."""
+    (1/2: a true majorizer; up to 1: the plain local Guttman transform); beta is unused.
+
+    A full solve (iterations None, at least RESTART_MIN_ITERATIONS) from an unsettled
+    start, of at most RESTART_MAX_NODES robots, whose fit is inconsistent (`inconsistent`)
+    is run again from RESTARTS circle starts (`circle_start`, a quarter of the budget
+    each); the cheapest (`fit_cost`), finished, replaces it if it costs less."""
     k = cfg.iterations if iterations is None else iterations
     top = topology(p)
     x = start_point(top, x0_m)
+    settled = is_settled(top, x)
+    est = _refine(top, p, x, k, cfg, settled)
+    # a full solve only (the engine's ticks pass their iterations and never restart)
+    full = iterations is None and k >= RESTART_MIN_ITERATIONS
+    small = full and 0 < p.n_nodes <= RESTART_MAX_NODES
+    if not settled and small and inconsistent(top, est):
+        short = max(k // RESTART_SHORTEN, 1)
+        fits = [
+            _refine(top, p, circle_start(top, seed), short, cfg, False) for seed in range(RESTARTS)
+        ]
+        sigma = min(_fit_sigma(top, f) for f in [est, *fits])
+        costs = [fit_cost(top, f, FIT_LOSS, sigma) for f in fits]
+        best = int(np.argmin(costs))
+        if costs[best] < fit_cost(top, est, FIT_LOSS, sigma):
+            other = _refine(top, p, fits[best], k - short, cfg, False)
+            if fit_cost(top, other, FIT_LOSS, sigma) < fit_cost(top, est, FIT_LOSS, sigma):
+                est = other
+    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+
+
+def _refine(
+    top: Topology, p: Problem, x: np.ndarray, k: int, cfg: SolverConfig, settled: bool
+) -> np.ndarray:
+    """(n, 2): k majorization iterations from x (n, 2), robust reweighting and flip repair."""
     xy = x.T.copy()
     scale = max(float(np.ptp(x, axis=0).max()) if x.size else 0.0, p.radius_m)
     if p.n_edges:
@@ -409,27 +458,67 @@ def solve(
     alpha = min(cfg.alpha, 1.0)
     # Until the estimate is settled its residuals are convergence error, not outliers: the
     # robust loss starts at a settled warm start, else after the first half of the budget.
-    robust_from = 0 if cfg.loss != "plain" and is_settled(top, x) else k // 2
+    robust_from = 0 if cfg.loss != "plain" and settled else k // 2
     tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
             step(top, xy, alpha, tw)
             done = it + 1
             if done >= robust_from and done % REWEIGHT_EVERY == 0:
-                tw = term_weights(top, xy.T, cfg.loss)
+                late = done >= k // 2 and cfg.loss != "plain" and is_settled(top, xy.T)
+                tw = term_weights(top, xy.T, cfg.loss, late)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
             if done % CHECK_EVERY == 0 or done == k:
                 peak = float(np.max(np.abs(xy))) if xy.size else 0.0
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
                     raise DivergenceError(f"dcl-mds left the finite range by iteration {done}")
-    est = xy.T.copy()
-    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+    return np.asarray(xy.T.copy())
+
+
+# -- 5. restarts ---------------------------------------------------------------------------
+def _range_residuals(top: Topology, x: np.ndarray) -> np.ndarray:
+    return np.asarray(np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z)
+
+
+def _fit_sigma(top: Topology, x: np.ndarray) -> float:
+    return robust_sigma(_range_residuals(top, x), SIGMA_FLOOR_FRACTION * top.radius_m)
+
+
+def inconsistent(top: Topology, x_m: np.ndarray) -> bool:
+    """True if the fit x_m (n, 2) has a range residual beyond INCONSISTENT_SIGMAS robust
+    sigmas, or a 2-hop non-neighbour closer than R by as much: the mark of a fold, a local
+    minimum the ranges disagree with (the UAV gathers one float per robot: its worst)."""
+    sigma = _fit_sigma(top, x_m)
+    worst = float(np.max(np.abs(_range_residuals(top, x_m)), initial=0.0))
+    if top.hinge_i.size:
+        d = np.linalg.norm(x_m[top.hinge_j] - x_m[top.hinge_i], axis=1)
+        worst = max(worst, float(np.max(top.radius_m - d, initial=0.0)))
+    return worst > INCONSISTENT_SIGMAS * sigma
+
+
+def fit_cost(top: Topology, x_m: np.ndarray, loss: str, sigma_m: float) -> float:
+    """The robust stress of a fit x_m (n, 2): the loss of its range residuals at scale
+    sigma_m plus half the squared hinge residuals (what the restarts compare)."""
+    r = _residuals(top, x_m)
+    k = top.range_i.size
+    return _sum(rho(r[:k], loss, sigma_m)) + 0.5 * _sum(r[k:] * r[k:])
+
+
+def circle_start(top: Topology, seed: int) -> np.ndarray:
+    """(n, 2) a restart: each robot on its UAV-range circle (`_uav_ranges`) at an angle of
+    its own, drawn from a generator seeded by (seed, robot id) (no messages at all)."""
+    u = top.uav if top.uav is not None else 0
+    r = _uav_ranges(top, u) if top.n_nodes > 1 else np.zeros(top.n_nodes)
+    angle = np.random.default_rng([RESTART_SEED, seed]).uniform(0.0, 2 * np.pi, top.n_nodes)
+    x = r[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+    x[u] = 0.0
+    return np.asarray(x)
 
 
 def _edge_weights(p: Problem, top: Topology, x: np.ndarray, loss: str) -> np.ndarray | None:
     """(m,) final IRLS weight of every Problem edge (gated edges 1), None for plain."""
-    tw = term_weights(top, x, loss)
+    tw = term_weights(top, x, loss, is_settled(top, x))
     if tw is None:
         return None
     out = np.ones(p.n_edges)
