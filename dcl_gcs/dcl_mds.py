@@ -144,6 +144,27 @@ class Topology:
         inc.data = np.abs(inc.data)
         return inc
 
+    @cached_property
+    def dv_start(self) -> np.ndarray:
+        """`dv_start(self)`, computed once: an engine tick solves its one Problem in chunks,
+        and each unsettled chunk asks for the same DV start (its floods are most of a
+        10,000-robot tick). Never written to: callers take a copy."""
+        return dv_start(self)
+
+
+_last: tuple[Problem, Topology] | None = None  # the Problem a tick's chunks share
+
+
+def _topology_of(p: Problem) -> Topology:
+    """topology(p), kept for the next call with the same Problem object (a tick's chunks)."""
+    global _last
+    last = _last
+    if last is not None and last[0] is p:
+        return last[1]
+    top = topology(p)
+    _last = (p, top)
+    return top
+
 
 def topology(p: Problem) -> Topology:
     """Split a dcl-mds Problem (direct edges, the UAV's edges, S1 pairs) into roles."""
@@ -404,7 +425,7 @@ def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
     return settle.choose_start(
         x0,
         lambda x: is_settled(top, x),
-        lambda: dv_start(top),
+        lambda: top.dv_start.copy(),
         lambda x: _sum(local_costs(top, x)),
     )
 
@@ -425,7 +446,7 @@ def solve(
     is run again from RESTARTS circle starts (`circle_start`, a quarter of the budget
     each); the cheapest (`fit_cost`), finished, replaces it if it costs less."""
     k = cfg.iterations if iterations is None else iterations
-    top = topology(p)
+    top = _topology_of(p)
     x = start_point(top, x0_m)
     settled = is_settled(top, x)
     est = _refine(top, p, x, k, cfg, settled)

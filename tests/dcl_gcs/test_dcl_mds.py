@@ -191,3 +191,36 @@ def test_on_heavy_tailed_errors_the_robust_scale_matches_centrals_fit():
     mds = run_trial(sc, "dcl-mds", CFG)
     central = run_trial(sc, "central", CFG)
     assert mds.ale <= 1.001 * central.ale
+
+
+def test_a_ticks_chunks_share_its_topology_and_dv_start_with_the_same_bits(monkeypatch):
+    """An engine tick solves one Problem in chunks: the second chunk reuses the first's
+    topology and DV start, and the estimates are the bits of recomputing them."""
+    from dcl_gcs import dcl_mds
+    from dcl_gcs.engine import EngineConfig, Localizer
+    from dcl_gcs.events import RangeReport
+    from dcl_gcs.graph import measure
+    from dcl_gcs.scenario import make_scenario
+
+    sc = make_scenario("random", 60, radius_m=0.3, noise_std_m=0.01, seed=4)
+    g = measure(sc, True)
+
+    def ticks() -> np.ndarray:
+        loc = Localizer(EngineConfig(method="dcl-mds", radius_m=0.3, seed=0))
+        loc.add_robot(int(sc.emitter) + 1, is_uav=True)
+        for k in range(3):
+            loc.add_ranges(
+                [
+                    RangeReport(k, int(a) + 1, int(b) + 1, float(z), 0.01)
+                    for a, b, z in zip(g.edge_i, g.edge_j, g.range_m, strict=True)
+                ]
+            )
+            est, _ = loc.run_tick(20, k, 5)  # four chunks a tick
+        return est.position_m
+
+    shared = ticks()
+    calls: list[int] = []
+    fresh = dcl_mds.topology
+    monkeypatch.setattr(dcl_mds, "_topology_of", lambda p: calls.append(1) or fresh(p))
+    assert np.array_equal(ticks(), shared)
+    assert len(calls) >= 4  # the patched path really ran, once per chunk
