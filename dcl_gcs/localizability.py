@@ -412,6 +412,24 @@ def _pair_reflections(x: np.ndarray, ei: np.ndarray, ej: np.ndarray) -> list[np.
     return out
 
 
+CROWDED_PAIRS_PER_ROBOT = 64  # pairs closer than R, per robot, beyond which a swarm is heaped
+
+
+def _crowded(x: np.ndarray, radius_m: float) -> bool:
+    """True when the estimate (n, 2) puts more than CROWDED_PAIRS_PER_ROBOT robots within R
+    of each robot on average: a start or a fold far from settled, where no mirror can be
+    ruled out, and where the hinge pairs the flip test would list grow as n^2 (10,000 robots
+    heaped in a 1 m start: 1e8 pairs, 1.9 GB and 4 s a test). Counted, not listed. Swarms
+    of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate)."""
+    n = x.shape[0]
+    if n <= 2 * CROWDED_PAIRS_PER_ROBOT:
+        return False
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(x)
+    return bool(tree.count_neighbors(tree, radius_m) > CROWDED_PAIRS_PER_ROBOT * n)
+
+
 def _flip_ambiguous(
     x: np.ndarray,
     ei: np.ndarray,
@@ -424,8 +442,11 @@ def _flip_ambiguous(
     near: list[tuple[float, np.ndarray]] | None = None,
     pairs: bool = True,
 ) -> np.ndarray:
-    """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more."""
+    """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more (every
+    robot, when the estimate is heaped: `_crowded`)."""
     n = x.shape[0]
+    if _crowded(x, radius_m):
+        return np.ones(n, dtype=bool)
     now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]

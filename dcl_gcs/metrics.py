@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from dcl_gcs.graph import RangeGraph
@@ -13,12 +15,51 @@ def pairwise_distances(pos_m: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 
 
+ALE_BLOCK_PAIRS = 1 << 20  # pairs per block of rows: a few tens of MB of temporaries
+
+
 def ale(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
     """The paper's ALE: sum over ordered pairs i != j of | |x_i - x_j| - |xh_i - xh_j| |.
 
     truth_m, estimate_m: (n, 2). n(n-1) terms (600 for 25 robots); the diagonal is zero.
-    """
-    return float(np.abs(pairwise_distances(truth_m) - pairwise_distances(estimate_m)).sum())
+    Summed over blocks of rows of about ALE_BLOCK_PAIRS pairs: one block (the same bits as
+    one (n, n) sum) up to 1,024 robots; beyond, memory stays bounded (10,000 robots took
+    two (n, n, 2) arrays, 3.2 GB, and 3.8 s at 5,000 robots)."""
+    t, e = np.asarray(truth_m, dtype=float), np.asarray(estimate_m, dtype=float)
+    n = t.shape[0]
+    rows = max(1, ALE_BLOCK_PAIRS // max(n, 1))
+    if rows >= n:
+        return float(np.abs(pairwise_distances(t) - pairwise_distances(e)).sum())
+    total = 0.0
+    for a in range(0, n, rows):
+        dt, de = t[a : a + rows, None, :] - t[None, :, :], e[a : a + rows, None, :] - e[None, :, :]
+        d = np.sqrt(np.einsum("ijk,ijk->ij", dt, dt)) - np.sqrt(np.einsum("ijk,ijk->ij", de, de))
+        total += float(np.abs(d).sum())
+    return total
+
+
+def ale_sampled(truth_m: np.ndarray, estimate_m: np.ndarray, pairs: int, seed: int = 0) -> float:
+    """`ale` estimated from `pairs` ordered pairs i != j drawn uniformly (seeded: the same
+    pairs for the same n), scaled to all n(n-1): for swarms where every pair every tick is
+    too much (10,000 robots: 1e8 pairs, 3.4 s). Unbiased; with 2**18 pairs its relative
+    error is about 0.2% on converged and random estimates alike (tests/dcl_gcs/test_metrics.py).
+    truth_m, estimate_m: (n, 2)."""
+    t, e = np.asarray(truth_m, dtype=float), np.asarray(estimate_m, dtype=float)
+    n = t.shape[0]
+    if n < 2:
+        return 0.0
+    i, j = _pairs(n, pairs, seed)
+    dt = np.sqrt(np.sum((t[i] - t[j]) ** 2, axis=1))
+    de = np.sqrt(np.sum((e[i] - e[j]) ** 2, axis=1))
+    return float(np.abs(dt - de).mean() * n * (n - 1))
+
+
+@functools.lru_cache(maxsize=4)
+def _pairs(n: int, pairs: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(pairs,) i and j != i, drawn once per swarm size (a live swarm keeps its size)."""
+    rng = np.random.default_rng([seed, n])
+    i = rng.integers(0, n, pairs)
+    return i, (i + rng.integers(1, n, pairs)) % n
 
 
 def align_rigid(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:

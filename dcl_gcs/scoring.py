@@ -13,7 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcl_gcs.events import Estimate, TruthSample
-from dcl_gcs.metrics import ale, align_rigid
+from dcl_gcs.metrics import ale, ale_sampled, align_rigid
+
+ALE_EXACT_UP_TO = 512  # robots: 261,632 pairs, about 13 ms (ale, every tick); beyond, sampled
+ALE_SAMPLED_PAIRS = 1 << 18  # about the same work, whatever the swarm's size
 
 TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
 
@@ -23,7 +26,9 @@ Sample = tuple[int, float, float]  # (t_ns, x_m, y_m)
 @dataclass(frozen=True)
 class Scored:
     """Accuracy of one tick's estimate against the truth (aligned_m, truth_m: robot id ->
-    (x, y) in m, over the robots that have both)."""
+    (x, y) in m, over the robots that have both). ale: exact up to ALE_EXACT_UP_TO robots,
+    beyond it estimated from ALE_SAMPLED_PAIRS pairs (`metrics.ale_sampled`: about 0.2%),
+    so that scoring a 10,000-robot tick takes tens of ms, not seconds."""
 
     t_ns: int
     tick: int
@@ -111,7 +116,7 @@ def score(est: Estimate, truth: TruthTrack) -> Scored | None:
     return Scored(
         t_ns=est.t_ns,
         tick=est.tick,
-        ale=ale(t, e),
+        ale=ale(t, e) if len(ids) <= ALE_EXACT_UP_TO else ale_sampled(t, e, ALE_SAMPLED_PAIRS),
         rmse_m=float(np.sqrt(np.mean(np.sum(err * err, axis=1)))),
         aligned_m={r: (float(x), float(y)) for r, (x, y) in zip(ids, aligned, strict=True)},
         truth_m=truth_m,

@@ -87,3 +87,21 @@ def test_a_refined_flip_is_compared_on_the_robots_it_left_in_place():
     y = y @ rot + (3.0, -2.0)  # a rigid motion of the whole configuration changes nothing
     moved = localizability._moved(x, y, 0.45)
     assert moved.tolist() == [i == 13 for i in range(25)]
+
+
+def test_a_heaped_estimate_of_a_large_swarm_is_ambiguous_not_listed_pair_by_pair():
+    """An unsettled start heaps robots within R of each other: no mirror can be ruled out
+    there, and listing the hinge pairs would grow as n^2 (issue 14: 4 s and 1.9 GB a test
+    at 10,000 robots). The settled estimate of the same swarm is assessed as before."""
+    n = 4 * localizability.CROWDED_PAIRS_PER_ROBOT
+    sc = make_scenario(
+        "random", n, side_m=float(np.sqrt(n)), radius_m=1.5, noise_std_m=0.01, seed=2
+    )
+    g = measure(sc, True)
+    heap = np.random.default_rng(0).uniform(0.0, 1.0, (n, 2))
+    heaped = assess(n, g.edge_i, g.edge_j, g.range_m, heap, sc.radius_m)
+    settled = assess(n, g.edge_i, g.edge_j, g.range_m, sc.truth_m, sc.radius_m)
+    rigid = settled.rigid
+    assert rigid.sum() > n // 2
+    assert all(s == "ambiguous" for s, r in zip(heaped.status, heaped.rigid, strict=True) if r)
+    assert sum(s == "localized" for s in settled.status) > n // 2

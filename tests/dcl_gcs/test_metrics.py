@@ -66,3 +66,30 @@ def test_crlb_hand_computed_two_robots():
     assert fim[0, 0] == pytest.approx(1 / s**2) and fim[0, 2] == pytest.approx(-1 / s**2)
     assert crlb_rmse(truth, g, s) == pytest.approx(np.sqrt((s**2 / 2) / 2))
     assert crlb_rmse(truth, g, 0.0) == 0.0
+
+
+@pytest.mark.parametrize("kind", ["converged", "random"])
+def test_the_sampled_ale_is_within_half_a_percent_and_repeats(kind: str) -> None:
+    """Beyond ALE_EXACT_UP_TO robots a tick's ALE is estimated from a fixed sample of pairs."""
+    from dcl_gcs.metrics import ale_sampled
+    from dcl_gcs.scoring import ALE_SAMPLED_PAIRS
+
+    rng = np.random.default_rng(9)
+    t = rng.uniform(0, 100, (1500, 2))
+    e = t + rng.normal(0, 0.05, t.shape) if kind == "converged" else rng.uniform(0, 100, t.shape)
+    exact, sampled = ale(t, e), ale_sampled(t, e, ALE_SAMPLED_PAIRS)
+    assert abs(sampled - exact) <= 0.005 * exact
+    assert ale_sampled(t, e, ALE_SAMPLED_PAIRS) == sampled  # the same pairs every tick
+
+
+def test_ale_in_blocks_is_the_one_block_sum(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Up to ALE_BLOCK_PAIRS pairs: one block, the bits of the (n, n) sum; beyond, blocks
+    of rows (bounded memory) and the same sum to rounding."""
+    from dcl_gcs import metrics
+
+    rng = np.random.default_rng(3)
+    t, e = rng.uniform(0, 10, (300, 2)), rng.uniform(0, 10, (300, 2))
+    full = float(np.abs(metrics.pairwise_distances(t) - metrics.pairwise_distances(e)).sum())
+    assert metrics.ale(t, e) == full
+    monkeypatch.setattr(metrics, "ALE_BLOCK_PAIRS", 300 * 7)  # 7 rows a block
+    assert metrics.ale(t, e) == pytest.approx(full, rel=1e-12)
