@@ -153,45 +153,41 @@ def s1_edges(graph: RangeGraph) -> S1Edges:
       are hops, as in Alg. 1's `k in N_j \\ N_i` over the sensing graph.
     """
     g = graph.ground()
-    n = g.n_nodes
-    if g.n_edges == 0:
+    hop_a, hop_b, lo_, hi_, pj, key = _two_hop_paths(g)
+    if key.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return S1Edges(empty, empty, empty, np.empty(0))
-    # Directed edges (middle j -> end), grouped by j.
-    mid = np.concatenate([g.edge_i, g.edge_j])
-    end = np.concatenate([g.edge_j, g.edge_i])
-    rng_ = np.concatenate([g.range_m, g.range_m])
-    order = np.lexsort((end, mid))
-    mid, end, rng_ = mid[order], end[order], rng_[order]
-    starts = np.searchsorted(mid, np.arange(n + 1))
-    deg = np.diff(starts)
-    # Every two-hop path i - j - k: pair each directed edge with each edge of the same j.
-    rep = deg[mid]
-    e1 = np.repeat(np.arange(mid.size), rep)
-    e2 = starts[mid[e1]] + (np.arange(e1.size) - np.repeat(np.cumsum(rep) - rep, rep))
-    keep = end[e1] < end[e2]
-    e1, e2 = e1[keep], e2[keep]
-    if e1.size == 0:
-        empty = np.empty(0, dtype=np.int64)
-        return S1Edges(empty, empty, empty, np.empty(0))
-    lo_, hi_, pj = end[e1], end[e2], mid[e1]
-    pz = zhat(rng_[e1], rng_[e2])
-    # Drop pairs that are direct edges.
-    key = lo_ * n + hi_
-    not_direct = ~np.isin(key, g.edge_i * n + g.edge_j)
-    key, lo_, hi_, pj, pz = (
-        key[not_direct],
-        lo_[not_direct],
-        hi_[not_direct],
-        pj[not_direct],
-        pz[not_direct],
-    )
+    pz = zhat(g.range_m[hop_a], g.range_m[hop_b])
     # Per pair keep the smallest zhat (ties: smallest j).
     order = np.lexsort((pj, pz, key))
     key, lo_, hi_, pj, pz = key[order], lo_[order], hi_[order], pj[order], pz[order]
     first = np.ones(key.size, dtype=bool)
     first[1:] = key[1:] != key[:-1]
     return S1Edges(lo_[first], hi_[first], pj[first], pz[first])
+
+
+def _two_hop_paths(g: RangeGraph) -> tuple[np.ndarray, ...]:
+    """Every two-hop path i - j - k of the ground graph g with i < k whose ends are not a
+    direct edge: (hop_a, hop_b, i, k, j, key), each (p,): the ground edges of its two hops
+    (indices into g's edges), its ends, its middle, and the pair's key i * n + k."""
+    n, m = g.n_nodes, g.n_edges
+    # Directed edges (middle j -> end), grouped by j; und: each one's ground edge.
+    mid = np.concatenate([g.edge_i, g.edge_j])
+    end = np.concatenate([g.edge_j, g.edge_i])
+    und = np.concatenate([np.arange(m), np.arange(m)])
+    order = np.lexsort((end, mid))
+    mid, end, und = mid[order], end[order], und[order]
+    starts = np.searchsorted(mid, np.arange(n + 1))
+    # Pair each directed edge with each edge of the same middle j.
+    rep = np.diff(starts)[mid]
+    e1 = np.repeat(np.arange(mid.size), rep)
+    e2 = starts[mid[e1]] + (np.arange(e1.size) - np.repeat(np.cumsum(rep) - rep, rep))
+    keep = end[e1] < end[e2]
+    e1, e2 = e1[keep], e2[keep]
+    key = end[e1] * n + end[e2]
+    indirect = ~np.isin(key, g.edge_i * n + g.edge_j)
+    e1, e2 = e1[indirect], e2[indirect]
+    return und[e1], und[e2], end[e1], end[e2], mid[e1], key[indirect]
 
 
 @dataclass(frozen=True)
@@ -226,41 +222,23 @@ class S1Plan:
 def s1_plan(graph: RangeGraph) -> S1Plan:
     """The two-hop paths of `graph`'s ground edges, grouped by S1 pair (see `s1_edges`)."""
     g = graph.ground()
-    n, m = g.n_nodes, g.n_edges
     empty = np.empty(0, dtype=np.int64)
-    mid = np.concatenate([g.edge_i, g.edge_j])
-    end = np.concatenate([g.edge_j, g.edge_i])
-    und = np.concatenate([np.arange(m), np.arange(m)])  # each directed edge's ground edge
-    order = np.lexsort((end, mid))
-    mid, end, und = mid[order], end[order], und[order]
-    starts = np.searchsorted(mid, np.arange(n + 1))
-    deg = np.diff(starts)
-    rep = deg[mid]
-    e1 = np.repeat(np.arange(mid.size), rep)
-    e2 = starts[mid[e1]] + (np.arange(e1.size) - np.repeat(np.cumsum(rep) - rep, rep))
-    keep = end[e1] < end[e2]
-    e1, e2 = e1[keep], e2[keep]
-    lo_, hi_, pj = end[e1], end[e2], mid[e1]
-    key = lo_ * n + hi_
-    not_direct = ~np.isin(key, g.edge_i * n + g.edge_j)
-    e1, e2, key, pj = e1[not_direct], e2[not_direct], key[not_direct], pj[not_direct]
+    hop_a, hop_b, lo_, hi_, pj, key = _two_hop_paths(g)
     order = np.lexsort((pj, key))
-    e1, e2, key, pj = e1[order], e2[order], key[order], pj[order]
+    hop_a, hop_b, lo_, hi_, pj, key = (v[order] for v in (hop_a, hop_b, lo_, hi_, pj, key))
     first = np.ones(key.size, dtype=bool)
     first[1:] = key[1:] != key[:-1]
-    group = np.flatnonzero(first)
-    if key.size == 0:
-        group = empty
+    group = np.flatnonzero(first) if key.size else empty
     return S1Plan(
-        n_nodes=n,
+        n_nodes=g.n_nodes,
         edge_i=g.edge_i.copy(),
         edge_j=g.edge_j.copy(),
-        hop_a=und[e1],
-        hop_b=und[e2],
+        hop_a=hop_a,
+        hop_b=hop_b,
         via=pj,
         starts=group,
-        pair_i=end[e1][group] if key.size else empty,
-        pair_k=end[e2][group] if key.size else empty,
+        pair_i=lo_[group] if key.size else empty,
+        pair_k=hi_[group] if key.size else empty,
     )
 
 
