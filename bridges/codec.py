@@ -206,35 +206,36 @@ class Decoder:
         self._struct: struct.Struct = cls.unpacker
         self._size: int = cls.unpacker.size
         self._index = tuple(cls.ordered_fieldnames.index(f) for f in fields)
+        self._cls = cls
+
+    def _unpack(self, payload: bytes) -> tuple[Any, ...]:
+        """Every field, a trimmed payload's zeros restored (MAVLink 2 drops trailing zeros)."""
+        if len(payload) < self._size:
+            payload = payload + bytes(self._size - len(payload))
+        return self._struct.unpack_from(payload)
 
     def __call__(self, payload: bytes) -> tuple[Any, ...]:
-        if len(payload) < self._size:
+        if len(payload) < self._size:  # `_unpack`, inlined: every DCL_RANGE frame comes here
             payload = payload + bytes(self._size - len(payload))
         t = self._struct.unpack_from(payload)
         return tuple(t[k] for k in self._index)
 
 
-class ArrayDecoder:
+class ArrayDecoder(Decoder):
     """Unpack selected fields of one message type that has array fields: each array field
     comes back as a tuple of its values, each scalar as its value."""
 
     def __init__(self, name: str, fields: tuple[str, ...]) -> None:
-        d = dialect()
-        cls: Any = d.mavlink_map[getattr(d, f"MAVLINK_MSG_ID_{name}")]
-        self.msg_id: int = cls.id
-        self._struct: struct.Struct = cls.unpacker
-        self._size: int = cls.unpacker.size
+        super().__init__(name, fields)
         spans: dict[str, tuple[int, int]] = {}
         pos = 0
-        for fname, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+        for fname, n in zip(self._cls.ordered_fieldnames, self._cls.array_lengths, strict=True):
             spans[fname] = (pos, n)
             pos += max(n, 1)
         self._spans = tuple(spans[f] for f in fields)
 
     def __call__(self, payload: bytes) -> tuple[Any, ...]:
-        if len(payload) < self._size:
-            payload = payload + bytes(self._size - len(payload))
-        t = self._struct.unpack_from(payload)
+        t = self._unpack(payload)
         return tuple(t[p] if n == 0 else t[p : p + n] for p, n in self._spans)
 
 
