@@ -20,11 +20,13 @@ demo: $(STAMP)
 	$(BIN)/dcl-gcs demo
 
 ## Debian's packages the tests run: chromium (browser tests; no browser download works here)
-## and prometheus (promtool checks /metrics). One apt-get update, only for what is missing.
+## prometheus (promtool checks /metrics) and nodejs + npm (the npm MCAP readers). One apt-get
+## update, only for what is missing.
 debian-tools:
 	@missing=""; \
 	[ -x /usr/bin/chromium ] || missing="$$missing chromium"; \
 	command -v promtool >/dev/null || missing="$$missing prometheus"; \
+	command -v npm >/dev/null || missing="$$missing nodejs npm"; \
 	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	  else echo "the tests need Debian's$$missing: sudo apt-get install$$missing"; fi; \

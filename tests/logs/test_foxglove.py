@@ -4,7 +4,6 @@ schemas `@foxglove/schemas` (npm) publishes."""
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -18,19 +17,13 @@ from dcl_gcs.events import Estimate
 from logs import foxglove
 from logs import schemas as s
 from logs.scan import McapScan
-
-ROOT = Path(__file__).resolve().parents[2]
-JS = ROOT / "tests" / "js"
+from tests.logs.js_tools import JS, node_for
 
 
 @pytest.fixture(scope="module")
 def official() -> dict[str, dict]:
     """name -> the JSON schema published by @foxglove/schemas."""
-    node = shutil.which("node")
-    if node is None:
-        pytest.skip("node is not installed (Debian: apt-get install nodejs npm)")
-    if not (JS / "node_modules" / "@foxglove" / "schemas").is_dir():
-        pytest.fail("npm tools missing: run `make node-tools` (npm ci in tests/js)")
+    node = node_for("@foxglove/schemas")
     out = subprocess.run(
         [node, str(JS / "dump_schemas.js")], capture_output=True, text=True, check=True
     )

@@ -5,7 +5,6 @@ McapIndexedReader (what the Foxglove app uses), the official Python reader, and 
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from collections import Counter
 from pathlib import Path
@@ -18,26 +17,17 @@ from dcl_gcs.app.synthetic import run_synthetic
 from logs.reader import open_session
 from logs.salvage import recover
 from tests.logs.conftest import record_small_session
+from tests.logs.js_tools import JS, node_for
 from tests.logs.mcap_doctor import doctor
 
 ROOT = Path(__file__).resolve().parents[2]
-JS = ROOT / "tests" / "js"
 GOLDEN = ROOT / "tests" / "logs" / "data" / "golden_session.mcap"
-
-
-def node_tools() -> str:
-    node = shutil.which("node")
-    if node is None:
-        pytest.skip("node is not installed (Debian: apt-get install nodejs npm)")
-    if not (JS / "node_modules" / "@mcap" / "core").is_dir():
-        pytest.fail("npm tools missing: run `make node-tools` (npm ci in tests/js)")
-    return node
 
 
 def foxglove_counts(path: Path) -> dict[str, int]:
     """Messages per topic as @mcap/core's McapIndexedReader.readMessages() reads them."""
     out = subprocess.run(
-        [node_tools(), str(JS / "read_mcap.js"), str(path)],
+        [node_for("@mcap/core"), str(JS / "read_mcap.js"), str(path)],
         capture_output=True,
         text=True,
         timeout=120,
