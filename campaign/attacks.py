@@ -46,6 +46,7 @@ from campaign.sizes import Sizes
 from dcl_gcs.app.config import ServiceConfig
 from dcl_gcs.app.service import Service, live_service
 from dcl_gcs.events import Estimate
+from logs import schemas
 
 TOKEN = "campaign-attack-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -447,12 +448,15 @@ def _recorded(rec_dir: Path) -> tuple[int, dict[str, int], dict[str, int]]:
     return total, dict(count), dict(size)
 
 
-def _input_bytes(count: dict[str, int], size: dict[str, int]) -> int:
-    """Message bytes on the topics that record input, not the engine's output: every topic
-    but those with one message per tick (their size follows the tick count, which varies
-    from run to run with the machine's load; junk never reaches them)."""
-    ticks = count.get("/ticks", 0)
-    return sum(n for topic, n in size.items() if count[topic] != ticks)
+# what a session records of what it received (a junk datagram could only grow these); the
+# rest is the engine's per-tick output and the once-a-second stats, whose sizes follow how
+# many ticks and seconds a run lasted on a loaded machine, not the junk
+INPUT_TOPICS = (schemas.RAW, schemas.RANGES, schemas.VEHICLES, schemas.TRUTH, schemas.CONTROL)
+
+
+def _input_bytes(size: dict[str, int]) -> int:
+    """Message bytes on the topics that record input (INPUT_TOPICS)."""
+    return sum(size.get(topic, 0) for topic in INPUT_TOPICS)
 
 
 async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
@@ -476,7 +480,7 @@ async def _junk_run(sizes: Sizes, rec_dir: Path, junk: bool) -> dict[str, Any]:
     size, topics, topic_bytes = _recorded(rec_dir)
     return {
         "bytes": size,
-        "input_bytes": _input_bytes(topics, topic_bytes),
+        "input_bytes": _input_bytes(topic_bytes),
         "raw": topics.get("/mavlink/raw", 0),
         "ticks": topics.get("/ticks", 0),
         "sent": done[0].datagrams,
@@ -532,8 +536,8 @@ def junk_disk(sizes: Sizes) -> Row:
         "junk_disk",
         "attacks",
         f"the recording service with 9 emulated robots, {d:g} s with and {d:g} s without "
-        "random-junk datagrams from 16 sources; the bytes recorded for input (every topic "
-        "but the per-tick output) compared. Before: every "
+        "random-junk datagrams from 16 sources; the bytes recorded for input (raw frames, "
+        "ranges, vehicles, truth, control) compared. Before: every "
         "datagram was recorded, random junk grew a recording by 432 MB in 10 s (issue 11)",
         f"{j['datagrams']} junk datagrams, {f['junk_mb_per_min']} MB/min "
         f"({f['junk_mbit_s']} Mbit/s); {b['sent']} vehicle datagrams",
