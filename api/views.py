@@ -20,7 +20,7 @@ from typing import Any, Literal
 Kind = Literal["UGV", "UAV"]
 HealthStatus = Literal["ok", "degraded"]
 # What the engine says of each robot (DESIGN.md); None until the engine reports it.
-RobotStatus = Literal["localized", "ambiguous", "unlocalizable", "split"]
+RobotStatus = Literal["localized", "ambiguous", "unlocalizable", "split", "uncertain"]
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ Figures, per error model and method:
   counted over robots flagged `localized` only (aligned on them);
 - Gaussian: the robust default against the plain loss ("today"), and against the CRLB;
 - flags: of the robots more than 3 sigma (0.45 m) off, the fraction flagged not
-  `localized` (recall); of the robots flagged, the fraction within 1 sigma (false alarms);
+  `localized` (ambiguous by the flip tests, or `uncertain`: 2-sigma radius beyond 0.45 m)
+  (recall); of the robots flagged, the fraction within 1 sigma (false alarms);
 - ellipses: the fraction of localized robots whose error lies inside their 2-sigma
   (95.45%) ellipse.
 
@@ -35,13 +36,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dcl_gcs.error_models import ErrorModel, Uwb
-from dcl_gcs.localizability import LOCALIZED, assess_problem
+from dcl_gcs.localizability import LOCALIZED, UNCERTAIN, assess_problem, mark_uncertain
 from dcl_gcs.methods import get_method
 from dcl_gcs.metrics import align_rigid, crlb_rmse
 from dcl_gcs.scenario import Scenario, make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, scenario_problem
-from dcl_gcs.uncertainty import covariances, coverage, range_sigma
+from dcl_gcs.uncertainty import covariances, coverage, range_sigma, std_from_cov
 
 SIGMA_M = 0.15
 
@@ -53,6 +54,7 @@ class Tally:
     errors: list[np.ndarray]
     flagged: list[np.ndarray]
     inside: list[np.ndarray]
+    statuses: list[tuple[str, ...]]
 
 
 def reference_fit(sc: Scenario) -> np.ndarray:
@@ -86,20 +88,24 @@ def errors_aligned_on(truth: np.ndarray, est: np.ndarray, on: np.ndarray) -> np.
 
 
 def run(method_name: str, scenarios: list[Scenario], cfg: SolverConfig) -> tuple[Tally, float]:
+    """A method's tally over the scenarios: statuses by `assess_problem`, then
+    `mark_uncertain` from the covariances the ellipses use."""
     method = get_method(method_name)
-    t = Tally([], [], [], [], [])
+    t = Tally([], [], [], [], [], [])
     t0 = time.perf_counter()
     for sc in scenarios:
         p = scenario_problem(sc, method, cfg)
         res = method.solve(p, initial_estimates(sc), cfg, None)
         x = res.estimate_m
         loc = assess_problem(p, x, uav=sc.emitter, sigma_m=SIGMA_M)
-        ok = np.array([s == LOCALIZED for s in loc.status])
         keep = ~p.gated
         ei, ej, z = p.edge_i[keep], p.edge_j[keep], p.target_m[keep]
         sigma = range_sigma(x, ei, ej, z, 2 * int(loc.rigid.sum()) - 3)
         w = None if res.edge_weight is None else res.edge_weight[keep]
         cov = covariances(x, ei, ej, sigma, w, loc.rigid)
+        loc = mark_uncertain(loc, std_from_cov(cov), SIGMA_M)
+        ok = np.array([s == LOCALIZED for s in loc.status])
+        t.statuses.append(loc.status)
         t.rmse.append(rmse(sc.truth_m, x))
         t.rmse_localized.append(rmse(sc.truth_m, x, ok))
         t.errors.append(errors_aligned_on(sc.truth_m, x, ok))
@@ -153,11 +159,14 @@ def main() -> int:
             recall = float(flag[far].mean()) if far.any() else 1.0
             false_alarm = float((err[flag] <= SIGMA_M).mean()) if flag.any() else 0.0
             inside = float(np.concatenate(tally.inside).mean())
+            unsure = np.array([s == UNCERTAIN for st in tally.statuses for s in st])
             print(
                 f"  {name:<8} median {med:.4f} m ({med / ref_med:.2f}x)  p90 {p90_all:.4f} m "
                 f"({p90_all / ref_p90:.2f}x), localized only {p90_loc:.4f} m "
                 f"({p90_loc / ref_p90:.2f}x)  flagged {int(flag.sum())}/{flag.size}: recall "
-                f"{recall:.0%} of {int(far.sum())} far, false alarms {false_alarm:.0%}  "
+                f"{recall:.0%} of {int(far.sum())} far, false alarms {false_alarm:.0%} "
+                f"({int(unsure.sum())} uncertain: {int((unsure & far).sum())} far, "
+                f"{int((unsure & (err <= SIGMA_M)).sum())} within 1 sigma)  "
                 f"ellipses {inside:.1%}  [{secs:.1f} s]"
             )
             f = {

@@ -174,7 +174,7 @@ class Estimate:
     robot_ids: (n,) ids in the engine's node order; position_m: (n, 2) in the swarm's frame.
     newest_report_ns: receive time of the newest range the tick used (-1 if none).
     status: (n,) each robot's `dcl_gcs.localizability` status (localized, ambiguous,
-    unlocalizable, split), empty if not assessed.
+    unlocalizable, split, uncertain), empty if not assessed.
     std_m: (n,) each robot's position std (m, sqrt of its covariance's trace, from the
     gauge-fixed Fisher information; inf where the ranges do not bound it), None if not
     assessed.

@@ -10,7 +10,11 @@ Per robot, one status:
 - `unlocalizable`: in the main component but not rigid with it (fewer than 2 ranges to the
   rigid body: it can turn), or in a component of fewer than 3 robots (isolated, a pair);
 - `split`: in another component of 3 robots or more: it has a shape of its own, but its
-  frame is not the swarm's.
+  frame is not the swarm's;
+- `uncertain` (`mark_uncertain`, given each robot's std): localized in principle, but its
+  own uncertainty is larger than the tolerance (its 2-sigma radius, 2 * std_m, beyond
+  TOLERANCE_SIGMAS range sigmas): a bias on one of its few ranges could move it that far
+  without showing in the residuals.
 
 Rigidity is tested by growth (a Henneberg extension: a robot with 2 ranges to a rigid body
 is rigid with it), global uniqueness by trilateration growth (3 ranges), both from the
@@ -22,7 +26,7 @@ more than one seed (two rigid bodies joined by 3 bars) is reported `unlocalizabl
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,7 +38,9 @@ LOCALIZED = "localized"
 AMBIGUOUS = "ambiguous"
 UNLOCALIZABLE = "unlocalizable"
 SPLIT = "split"
-STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT)
+UNCERTAIN = "uncertain"
+STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT, UNCERTAIN)
+TOLERANCE_SIGMAS = 3.0  # the error a user tolerates, in range sigmas (0.45 m on UWB)
 
 AMBIGUITY_CHI2 = 9.0  # a flip costing less than a 3-sigma range residual more is ambiguous
 MIN_FLIP_SIGMAS = 3.0  # a mirror image closer than this many sigmas is the same position
@@ -48,7 +54,7 @@ PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of 
 ALIGN_PASSES = 2  # re-alignments on the robots a refined flip left in place
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
-FLIP_LOSS = "soft_l1"  # the loss of the flip costs in `assess` (fold repair's candidates: plain)
+REFINED_LOSS = "soft_l1"  # the loss refined flips are compared by (`robust_cost`)
 
 
 @dataclass(frozen=True)
@@ -187,13 +193,6 @@ def _principal_axes(
     return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
-def _sq(r: np.ndarray, sigma_m: float, loss: str) -> np.ndarray:
-    """(m,) twice the loss of residuals r (m,): r^2 for the plain loss, and for a robust one
-    r^2 near 0 but only linear in |r| far out, so that one gross range does not make every
-    mirror of its robot look cheaper."""
-    return r * r if loss == "plain" else 2.0 * rho(r, loss, sigma_m)
-
-
 def _node_costs(
     x: np.ndarray,
     moved: np.ndarray,
@@ -202,25 +201,24 @@ def _node_costs(
     z: np.ndarray,
     radius_m: float,
     sigma_m: float,
-    loss: str = "plain",
 ) -> np.ndarray:
     """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
-    residuals plus hinge residuals (R - d) to every non-neighbour closer than R (`_sq`)."""
+    residuals plus hinge residuals (R - d) to every non-neighbour closer than R."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
     ri = np.linalg.norm(x[ej] - moved[ei], axis=1) - z  # i moved
     rj = np.linalg.norm(moved[ej] - x[ei], axis=1) - z  # j moved
     out = np.zeros(n)
-    out += np.bincount(ei, _sq(ri, sigma_m, loss), minlength=n)
-    out += np.bincount(ej, _sq(rj, sigma_m, loss), minlength=n)
+    out += np.bincount(ei, ri * ri, minlength=n)
+    out += np.bincount(ej, rj * rj, minlength=n)
     near = cKDTree(moved).sparse_distance_matrix(cKDTree(x), radius_m, output_type="ndarray")
     a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
     edge = set((ei * n + ej).tolist()) | set((ej * n + ei).tolist())
     key = a * n + b
     hinge = (a != b) & ~np.isin(key, np.fromiter(edge, dtype=np.int64, count=len(edge)))
     h = radius_m - d[hinge]
-    out += np.bincount(a[hinge], _sq(h, sigma_m, loss), minlength=n)
+    out += np.bincount(a[hinge], h * h, minlength=n)
     return out / (sigma_m * sigma_m)
 
 
@@ -277,13 +275,9 @@ def assess(
     near: list[tuple[float, np.ndarray]] | None = (
         [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
     )
-    flip = _flip_ambiguous(
-        x, ei, ej, z, radius_m, scale, comp, rigid, near, pairs=groups, loss=FLIP_LOSS
-    )
+    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near, pairs=groups)
     if groups and n <= GROUP_FLIP_MAX_NODES:
-        flip |= _group_flip_ambiguous(
-            x, ei, ej, z, radius_m, scale, uav, comp, near, loss=FLIP_LOSS
-        )
+        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
     if near and refine is not None and cost is not None:
         flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
     status: list[str] = []
@@ -310,11 +304,9 @@ def _group_cost(
     z: np.ndarray,
     edge_set: set[int],
     radius_m: float,
-    sigma_m: float,
-    loss: str = "plain",
 ) -> float:
     """Squared range residuals of the edges touching `group` (n,) bool plus the hinge
-    residuals between the group and the others, with the group at `moved` (n, 2) (`_sq`)."""
+    residuals between the group and the others, with the group at `moved` (n, 2)."""
     touch = group[ei] | group[ej]
     r = np.linalg.norm(moved[ej[touch]] - moved[ei[touch]], axis=1) - z[touch]
     inside = np.flatnonzero(group)
@@ -326,7 +318,7 @@ def _group_cost(
     close = d < radius_m
     not_edge = ~np.isin(a * n + b, np.fromiter(edge_set, dtype=np.int64, count=len(edge_set)))
     h = np.where(close & not_edge, radius_m - d, 0.0)
-    return float(np.sum(_sq(r, sigma_m, loss)) + np.sum(_sq(h, sigma_m, loss)))
+    return float(np.sum(r * r) + np.sum(h * h))
 
 
 def _group_flip_ambiguous(
@@ -339,7 +331,6 @@ def _group_flip_ambiguous(
     uav: int | None,
     comp: np.ndarray,
     near: list[tuple[float, np.ndarray]] | None = None,
-    loss: str = "plain",
 ) -> np.ndarray:
     """(n,) True for robots of a group that hangs on two robots (a 2-cut of the ground
     graph, or one robot and the UAV) and whose mirror image across their line costs at
@@ -390,8 +381,8 @@ def _group_flip_ambiguous(
                 continue
             moved = x.copy()
             moved[group] = mirror[group]
-            now = _group_cost(x, x, group, ei, ej, z, edge_set, radius_m, sigma_m, loss)
-            flipped = _group_cost(x, moved, group, ei, ej, z, edge_set, radius_m, sigma_m, loss)
+            now = _group_cost(x, x, group, ei, ej, z, edge_set, radius_m)
+            flipped = _group_cost(x, moved, group, ei, ej, z, edge_set, radius_m)
             if flipped - now < limit:
                 out[group] = True
             elif near is not None and flipped - now < RELAX_PRUNE_CHI2 * sigma_m * sigma_m:
@@ -458,14 +449,13 @@ def _flip_ambiguous(
     rigid: np.ndarray,
     near: list[tuple[float, np.ndarray]] | None = None,
     pairs: bool = True,
-    loss: str = "plain",
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more (every
     robot, when the estimate is heaped: `_crowded`)."""
     n = x.shape[0]
     if _crowded(x, radius_m):
         return np.ones(n, dtype=bool)
-    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, loss)
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
     # the best-fit line of each component (a near-collinear swarm folds across it)
@@ -488,7 +478,7 @@ def _flip_ambiguous(
     for cand in candidates:
         # a mirror within a few sigma of the estimate is the same position, not a flip
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
-        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, loss)
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
         if near is not None:
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
@@ -603,10 +593,10 @@ def assess_problem(
 
 
 def robust_cost(problem: Problem, x_m: np.ndarray, sigma_m: float) -> float:
-    """The FLIP_LOSS cost (m^2) of x_m (n, 2) on a Problem's measured ranges and the hinges of
-    its close non-neighbours: what a refined flip is compared by. With the plain cost, a
-    refinement that shortens one gross range (a 3 m multipath report) looked cheaper than the
-    estimate, and every robot it moved was flagged."""
+    """The REFINED_LOSS cost (m^2) of x_m (n, 2) on a Problem's measured ranges and the hinges
+    of its close non-neighbours: what a refined flip is compared by. By the plain cost, a
+    refinement that only shortened one gross range (a 3 m multipath report) looked cheaper
+    than the estimate, and every robot it moved was flagged."""
     from dcl_gcs import central
 
     keep = ~problem.gated
@@ -615,4 +605,19 @@ def robust_cost(problem: Problem, x_m: np.ndarray, sigma_m: float) -> float:
     r = np.linalg.norm(x[ej] - x[ei], axis=1) - z
     a, b = central.close_non_neighbours(problem, x)
     h = np.maximum(problem.radius_m - np.linalg.norm(x[b] - x[a], axis=1), 0.0)
-    return float(np.sum(rho(r, FLIP_LOSS, sigma_m)) + np.sum(rho(h, FLIP_LOSS, sigma_m)))
+    return float(np.sum(rho(r, REFINED_LOSS, sigma_m)) + np.sum(rho(h, REFINED_LOSS, sigma_m)))
+
+
+def mark_uncertain(loc: Localizability, std_m: np.ndarray, sigma_m: float) -> Localizability:
+    """`loc` with each `localized` robot whose 2-sigma radius 2 * std_m (n,) is larger than
+    TOLERANCE_SIGMAS * sigma_m (the range sigma) marked `uncertain`. std_m is
+    `uncertainty.robot_std` (sqrt of the covariance's trace; inf outside the rigid body,
+    whose robots are not `localized` anyway); a non-positive sigma changes nothing."""
+    std = np.asarray(std_m, dtype=float)
+    if not sigma_m > 0 or std.shape != (len(loc.status),):
+        return loc
+    wide = 2.0 * std > TOLERANCE_SIGMAS * sigma_m
+    status = tuple(
+        UNCERTAIN if s == LOCALIZED and w else s for s, w in zip(loc.status, wide, strict=True)
+    )
+    return replace(loc, status=status)

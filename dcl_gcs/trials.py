@@ -15,7 +15,7 @@ import numpy as np
 
 from dcl_gcs.errors import DivergenceError
 from dcl_gcs.graph import RangeGraph, measure
-from dcl_gcs.localizability import Localizability, assess_problem
+from dcl_gcs.localizability import Localizability, assess_problem, mark_uncertain
 from dcl_gcs.methods import Method, build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario
@@ -217,4 +217,4 @@ def trial_quality(
     sigma = scenario.errors.reported_std_m if scenario.errors is not None else scenario.noise_std_m
     loc = assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
     std = robot_std(problem, result.estimate_m, loc.rigid, sigma or None)
-    return loc, std
+    return mark_uncertain(loc, std, sigma or loc.sigma_m), std

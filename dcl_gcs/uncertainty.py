@@ -9,7 +9,9 @@ with w_e the robust loss's IRLS weights (1 for the plain loss). Its pseudo-inver
 covariance in the gauge that moves the formation least, which is the gauge of the errors
 after a best rigid alignment (what `aligned_errors` measures); its 2 x 2 diagonal blocks are
 each robot's covariance. sigma is the reported range std, else a robust sigma of the
-residuals, corrected for the 2n - 3 degrees of freedom the fit absorbed.
+residuals, corrected for the 2n - 3 degrees of freedom the fit absorbed; either is then
+multiplied by the residuals' tail factor (`tail_factor`: 1 on Gaussian ranges, about 1.14
+on UWB ones, whose errors have heavier tails than their robust sigma says).
 
 Only the rigid body of the main component gets a covariance; other robots get infinity
 (their error is not bounded by the ranges). Dense: O(n^3), about 0.3 s at 500 robots.
@@ -28,19 +30,36 @@ from dcl_gcs.robust import robust_sigma
 from dcl_gcs.solver import Problem
 
 ELLIPSE_CHI2 = -2.0 * math.log(1.0 - 0.9545)  # 6.18: the 2D 95.45% ellipse
+TAIL_CLIP_SIGMAS = 5.0  # residuals beyond this many robust sigmas are outliers, not tails
+
+
+def tail_factor(residual_m: np.ndarray) -> float:
+    """>= 1: the RMS of residuals (m,) within TAIL_CLIP_SIGMAS robust sigmas of their median,
+    over their robust sigma. About 1.0 on Gaussian noise (the clip trims 0.00006% of it) and
+    1.14 on UWB ranges (median of 50 fits), whose per-link biases and NLOS excess make the
+    errors heavier-tailed than the robust sigma alone says; gross outliers, which the robust
+    loss ignores, are left out."""
+    r = np.asarray(residual_m, dtype=float)
+    scale = robust_sigma(r)
+    if r.size < 2 or scale <= 0:
+        return 1.0
+    med = float(np.median(r))
+    core = r[np.abs(r - med) <= TAIL_CLIP_SIGMAS * scale] - med
+    return max(float(np.sqrt(np.mean(core * core))) / scale, 1.0)
 
 
 def range_sigma(
     x_m: np.ndarray, edge_i: np.ndarray, edge_j: np.ndarray, range_m: np.ndarray, n_free: int
 ) -> float:
     """A robust sigma of the range residuals at x_m (n, 2), inflated by sqrt(m / (m - n_free))
-    for the degrees of freedom the fit absorbed (n_free = 2n - 3 of the rigid body)."""
+    for the degrees of freedom the fit absorbed (n_free = 2n - 3 of the rigid body) and by
+    their `tail_factor`."""
     r = np.linalg.norm(x_m[edge_j] - x_m[edge_i], axis=1) - range_m
     m = r.size
     if m == 0:
         return 0.0
     dof = max(m - n_free, 1)
-    return robust_sigma(r) * math.sqrt(m / dof)
+    return robust_sigma(r) * math.sqrt(m / dof) * tail_factor(r)
 
 
 def covariances(
@@ -126,10 +145,13 @@ def robot_std(
     """(n,) position std of each robot on a Problem's measured edges at x_m (n, 2).
 
     members: (n,) the rigid body (`Localizability.rigid`); sigma_m: the reported range std
-    (None: `range_sigma`); edge_weight: (m_measured,) IRLS weights or None.
+    (times the residuals' `tail_factor`; None: `range_sigma`); edge_weight: (m_measured,)
+    IRLS weights or None.
     """
     keep = ~problem.gated
     ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
     if sigma_m is None:
         sigma_m = range_sigma(x_m, ei, ej, z, max(2 * int(np.sum(members)) - 3, 0))
+    else:
+        sigma_m = sigma_m * tail_factor(np.linalg.norm(x_m[ej] - x_m[ei], axis=1) - z)
     return std_from_cov(covariances(x_m, ei, ej, sigma_m, edge_weight, members))

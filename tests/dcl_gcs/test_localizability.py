@@ -1,9 +1,15 @@
+from dataclasses import replace
+
 import numpy as np
 
 from dcl_gcs import localizability
 from dcl_gcs.graph import measure
-from dcl_gcs.localizability import assess, components
+from dcl_gcs.localizability import assess, assess_problem, components, mark_uncertain
+from dcl_gcs.methods import get_method
+from dcl_gcs.metrics import align_rigid
 from dcl_gcs.scenario import make_scenario
+from dcl_gcs.solver import SolverConfig
+from dcl_gcs.trials import scenario_problem
 
 
 def _edges(truth: np.ndarray, pairs: list[tuple[int, int]]):
@@ -105,3 +111,40 @@ def test_a_heaped_estimate_of_a_large_swarm_is_ambiguous_not_listed_pair_by_pair
     assert rigid.sum() > n // 2
     assert all(s == "ambiguous" for s, r in zip(heaped.status, heaped.rigid, strict=True) if r)
     assert sum(s == "localized" for s in settled.status) > n // 2
+
+
+def _gross_range_case():
+    """A 25-robot UWB-like swarm whose robot 12 has one range 3 m long (multipath), fitted
+    by central's robust loss from the truth: the fit is right, the range is wrong."""
+    sc = make_scenario("random", 25, side_m=20.0, radius_m=8.0, noise_std_m=0.05, seed=3)
+    method = get_method("central")
+    cfg = SolverConfig()
+    p = scenario_problem(sc, method, cfg)
+    e = int(np.flatnonzero(~p.gated & ((p.edge_i == 12) | (p.edge_j == 12)) & ~p.emitter_edge)[0])
+    target = p.target_m.copy()
+    target[e] += 3.0
+    p = replace(p, target_m=target)
+    x = method.solve(p, sc.truth_m, cfg, None).estimate_m
+    return sc, p, x
+
+
+def test_a_gross_range_does_not_make_its_robot_ambiguous(monkeypatch):
+    sc, p, x = _gross_range_case()
+    assert np.linalg.norm(align_rigid(sc.truth_m, x) - sc.truth_m, axis=1).max() < 0.2
+    loc = assess_problem(p, x, uav=sc.emitter, sigma_m=0.05)
+    assert loc.status[12] == "localized"
+    # compared by the plain loss, a refined flip that shortens the 3 m range looks cheaper
+    monkeypatch.setattr(localizability, "REFINED_LOSS", "plain")
+    assert assess_problem(p, x, uav=sc.emitter, sigma_m=0.05).status[12] == "ambiguous"
+
+
+def test_robots_whose_two_sigma_radius_exceeds_the_tolerance_are_uncertain():
+    truth = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [10, 10]], float)
+    i, j, z = _edges(truth, [(0, 1), (0, 2), (1, 2), (1, 3), (2, 3), (0, 3)])
+    loc = assess(5, i, j, z, truth, radius_m=1.5)
+    assert loc.status[4] == "unlocalizable"
+    std = np.array([0.01, 0.02, 0.03, 0.2, np.inf])
+    marked = mark_uncertain(loc, std, sigma_m=0.1)  # tolerance 0.3 m: 2 * 0.2 is beyond it
+    assert marked.status == ("localized",) * 3 + ("uncertain", "unlocalizable")
+    assert mark_uncertain(loc, std, sigma_m=0.0) is loc
+    assert "uncertain" in localizability.STATUSES and marked.counts()["uncertain"] == 1

@@ -1,12 +1,20 @@
 import numpy as np
 import pytest
 
+from dcl_gcs.error_models import Uwb
 from dcl_gcs.methods import get_method
 from dcl_gcs.metrics import crlb_rmse
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import measured_graph, scenario_problem
-from dcl_gcs.uncertainty import ELLIPSE_CHI2, covariances, coverage, range_sigma, std_from_cov
+from dcl_gcs.uncertainty import (
+    ELLIPSE_CHI2,
+    covariances,
+    coverage,
+    range_sigma,
+    std_from_cov,
+    tail_factor,
+)
 
 
 def test_covariance_at_the_truth_is_the_crlb():
@@ -43,3 +51,19 @@ def test_two_sigma_ellipses_hold_about_95_percent_on_gaussian_noise():
         inside.extend(coverage(sc.truth_m, res.estimate_m, cov))
     assert abs(ELLIPSE_CHI2 - 6.18) < 0.01
     assert 0.88 <= np.mean(inside) <= 0.99
+
+
+def test_the_tail_factor_is_one_on_gaussian_ranges_and_more_on_uwb_ones():
+    rng = np.random.default_rng(8)
+    gauss = 0.15 * rng.standard_normal(2000)
+    assert tail_factor(gauss) == pytest.approx(1.0, abs=0.05)
+    true_m = rng.uniform(1.0, 9.0, 2000)
+    uwb = Uwb()
+    err = uwb.link_bias(true_m, rng) + uwb.report_noise(true_m, rng)
+    err = err[np.isfinite(err)]
+    assert tail_factor(err) > 1.15
+    # gross outliers (beyond 5 robust sigmas) are the robust loss's, not the tails'
+    assert tail_factor(np.concatenate([gauss, np.full(20, 3.0)])) == pytest.approx(1.0, abs=0.05)
+    assert range_sigma(
+        np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0]), np.array([1]), np.array([1.0]), 0
+    ) == pytest.approx(0.0)

@@ -129,7 +129,7 @@ def test_table_lists_every_robot_with_its_link_figures(
     assert row(page, 1)["type"] == "UAV"
     assert int(row(page, 1)["deg"]) >= MAIN - 1  # the UAV ranges to every robot
     statuses = {row(page, rid)["status"] for rid in range(1, MAIN + 1)}
-    assert statuses <= {"localized", "ambiguous", "unlocalizable", "split"}
+    assert statuses <= {"localized", "ambiguous", "unlocalizable", "split", "uncertain"}
     # the link panel sums the vehicles of the one link
     links = page.evaluate(
         "[...document.querySelectorAll('#links tbody tr')].map((tr) => tr.cells[0].textContent)"
