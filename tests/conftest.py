@@ -30,7 +30,8 @@ def feed_swarm(session: Session, robots: int = 9, duration_s: float = 1.0) -> No
 @pytest.fixture
 def fed_service(tmp_path: Path) -> Iterator[Any]:
     """A Service with a token, recordings under tmp_path, 9 robots' worth of data in it,
-    localized by dcl-mds (converged within the second of data: every robot localized)."""
+    localized by dcl-mds (converged within the second of data; on this sparse 9-robot graph
+    some robots are `uncertain`: their std is above half of 3 range sigmas)."""
     from dcl_gcs.app.service import live_service
 
     cfg = ServiceConfig(

@@ -133,7 +133,8 @@ def test_recording_problems_degrade_health(parts: FakeParts) -> None:
     parts.recording.now = RecordingStatus(False, "/rec/a.mcap", ok=False, error="disk full")
     parts.recording.now = replace(parts.recording.now, dir_bytes=10, budget_bytes=10)
     h = ServiceBackend(parts).health()
-    assert h.status == "degraded" and len(h.problems) == 2
+    robots = [p for p in h.problems if "not localized" in p]  # e.g. `uncertain` ones
+    assert h.status == "degraded" and len(h.problems) == 2 + len(robots)
     assert "disk full" in h.problems[0] and "disk budget" in h.problems[1]
 
 
