@@ -572,11 +572,13 @@ def assess_problem(
     if refine:
         from dcl_gcs import central
     hinge = central.non_neighbour_pairs(problem) if refine else None
-    x = np.asarray(estimate_m, dtype=float)
-    ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
-    scale = max(
-        float(sigma_m or _robust_sigma(x, ei, ej, z)), MIN_SIGMA_FRACTION * problem.radius_m
-    )
+    scale = 0.0  # what refined flips are compared at: the scale `assess` uses
+    if refine:
+        x = np.asarray(estimate_m, dtype=float)
+        ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
+        scale = max(
+            float(sigma_m or _robust_sigma(x, ei, ej, z)), MIN_SIGMA_FRACTION * problem.radius_m
+        )
     return assess(
         problem.n_nodes,
         problem.edge_i[keep],
@@ -608,15 +610,19 @@ def robust_cost(problem: Problem, x_m: np.ndarray, sigma_m: float) -> float:
     return float(np.sum(rho(r, REFINED_LOSS, sigma_m)) + np.sum(rho(h, REFINED_LOSS, sigma_m)))
 
 
-def mark_uncertain(loc: Localizability, std_m: np.ndarray, sigma_m: float) -> Localizability:
+def mark_uncertain(
+    loc: Localizability, std_m: np.ndarray, sigma_m: float, tolerance_m: float | None = None
+) -> Localizability:
     """`loc` with each `localized` robot whose 2-sigma radius 2 * std_m (n,) is larger than
-    TOLERANCE_SIGMAS * sigma_m (the range sigma) marked `uncertain`. std_m is
-    `uncertainty.robot_std` (sqrt of the covariance's trace; inf outside the rigid body,
-    whose robots are not `localized` anyway); a non-positive sigma changes nothing."""
+    the tolerance (default TOLERANCE_SIGMAS * sigma_m, sigma_m the range sigma) marked
+    `uncertain`. std_m is `uncertainty.robot_std` (sqrt of the covariance's trace; inf
+    outside the rigid body, whose robots are not `localized` anyway). A non-positive
+    tolerance, or std_m of another length, changes nothing."""
     std = np.asarray(std_m, dtype=float)
-    if not sigma_m > 0 or std.shape != (len(loc.status),):
+    tol = TOLERANCE_SIGMAS * sigma_m if tolerance_m is None else tolerance_m
+    if not tol > 0 or std.shape != (len(loc.status),):
         return loc
-    wide = 2.0 * std > TOLERANCE_SIGMAS * sigma_m
+    wide = 2.0 * std > tol
     status = tuple(
         UNCERTAIN if s == LOCALIZED and w else s for s, w in zip(loc.status, wide, strict=True)
     )

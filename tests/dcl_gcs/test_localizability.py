@@ -147,4 +147,5 @@ def test_robots_whose_two_sigma_radius_exceeds_the_tolerance_are_uncertain():
     marked = mark_uncertain(loc, std, sigma_m=0.1)  # tolerance 0.3 m: 2 * 0.2 is beyond it
     assert marked.status == ("localized",) * 3 + ("uncertain", "unlocalizable")
     assert mark_uncertain(loc, std, sigma_m=0.0) is loc
+    assert mark_uncertain(loc, std, sigma_m=0.1, tolerance_m=0.5).status[3] == "localized"
     assert "uncertain" in localizability.STATUSES and marked.counts()["uncertain"] == 1
