@@ -10,8 +10,8 @@ covariance in the gauge that moves the formation least, which is the gauge of th
 after a best rigid alignment (what `aligned_errors` measures); its 2 x 2 diagonal blocks are
 each robot's covariance. sigma is the reported range std, else a robust sigma of the
 residuals, corrected for the 2n - 3 degrees of freedom the fit absorbed; either is then
-multiplied by the residuals' tail factor (`tail_factor`: 1 on Gaussian ranges, about 1.14
-on UWB ones, whose errors have heavier tails than their robust sigma says).
+multiplied by the residuals' tail factor (`tail_factor`: a median 1.07 on fits of Gaussian
+ranges, 1.14 on UWB ones, whose errors have heavier tails than their robust sigma says).
 
 Only the rigid body of the main component gets a covariance; other robots get infinity
 (their error is not bounded by the ranges). Dense: O(n^3), about 0.3 s at 500 robots.
@@ -35,10 +35,11 @@ TAIL_CLIP_SIGMAS = 5.0  # residuals beyond this many robust sigmas are outliers,
 
 def tail_factor(residual_m: np.ndarray) -> float:
     """>= 1: the RMS of residuals (m,) within TAIL_CLIP_SIGMAS robust sigmas of their median,
-    over their robust sigma. About 1.0 on Gaussian noise (the clip trims 0.00006% of it) and
-    1.14 on UWB ranges (median of 50 fits), whose per-link biases and NLOS excess make the
-    errors heavier-tailed than the robust sigma alone says; gross outliers, which the robust
-    loss ignores, are left out."""
+    over their robust sigma. 1.0 on Gaussian noise (the clip trims 0.00006% of it); on the
+    residuals of 50 fits (benchmarks/bench_robust.py) a median 1.07 on Gaussian ranges (a
+    fit's residuals vary in spread from edge to edge) and 1.14 on UWB ones, whose per-link
+    biases and NLOS excess make the errors heavier-tailed than the robust sigma alone says.
+    Gross outliers, which the robust loss ignores, are left out."""
     r = np.asarray(residual_m, dtype=float)
     scale = robust_sigma(r)
     if r.size < 2 or scale <= 0:
