@@ -10,7 +10,11 @@ Per robot, one status:
 - `unlocalizable`: in the main component but not rigid with it (fewer than 2 ranges to the
   rigid body: it can turn), or in a component of fewer than 3 robots (isolated, a pair);
 - `split`: in another component of 3 robots or more: it has a shape of its own, but its
-  frame is not the swarm's.
+  frame is not the swarm's;
+- `uncertain` (`mark_uncertain`, given each robot's std): localized in principle, but its
+  own uncertainty is larger than the tolerance (its 2-sigma radius, 2 * std_m, beyond
+  TOLERANCE_SIGMAS range sigmas): a bias on one of its few ranges could move it that far
+  without showing in the residuals.
 
 Rigidity is tested by growth (a Henneberg extension: a robot with 2 ranges to a rigid body
 is rigid with it), global uniqueness by trilateration growth (3 ranges), both from the
@@ -22,10 +26,11 @@ more than one seed (two rigid bodies joined by 3 bars) is reported `unlocalizabl
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dcl_gcs.robust import rho
 from dcl_gcs.settle import SETTLED_RMS_FRACTION
 from dcl_gcs.solver import Problem, residual_rms
 
@@ -33,7 +38,9 @@ LOCALIZED = "localized"
 AMBIGUOUS = "ambiguous"
 UNLOCALIZABLE = "unlocalizable"
 SPLIT = "split"
-STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT)
+UNCERTAIN = "uncertain"
+STATUSES = (LOCALIZED, AMBIGUOUS, UNLOCALIZABLE, SPLIT, UNCERTAIN)
+TOLERANCE_SIGMAS = 3.0  # the error a user tolerates, in range sigmas (0.45 m on UWB)
 
 AMBIGUITY_CHI2 = 9.0  # a flip costing less than a 3-sigma range residual more is ambiguous
 MIN_FLIP_SIGMAS = 3.0  # a mirror image closer than this many sigmas is the same position
@@ -47,6 +54,7 @@ PAIR_FLIP_MAX_DEG = 6  # robots up to this degree try the line of every pair of 
 ALIGN_PASSES = 2  # re-alignments on the robots a refined flip left in place
 MAX_SEEDS = 4  # seed triangles tried per main component
 MIN_SIGMA_FRACTION = 1e-3  # the residual scale never goes below this fraction of R
+REFINED_LOSS = "soft_l1"  # the loss refined flips are compared by (`robust_cost`)
 
 
 @dataclass(frozen=True)
@@ -564,6 +572,13 @@ def assess_problem(
     if refine:
         from dcl_gcs import central
     hinge = central.non_neighbour_pairs(problem) if refine else None
+    scale = 0.0  # what refined flips are compared at: the scale `assess` uses
+    if refine:
+        x = np.asarray(estimate_m, dtype=float)
+        ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
+        scale = max(
+            float(sigma_m or _robust_sigma(x, ei, ej, z)), MIN_SIGMA_FRACTION * problem.radius_m
+        )
     return assess(
         problem.n_nodes,
         problem.edge_i[keep],
@@ -574,6 +589,41 @@ def assess_problem(
         uav=uav,
         sigma_m=sigma_m,
         refine=(lambda y: central.refine(problem, y, RELAX_NFEV, hinge)) if refine else None,
-        cost=(lambda y: central.cost(problem, y)) if refine else None,
+        cost=(lambda y: robust_cost(problem, y, scale)) if refine else None,
         groups=groups,
     )
+
+
+def robust_cost(problem: Problem, x_m: np.ndarray, sigma_m: float) -> float:
+    """The REFINED_LOSS cost (m^2) of x_m (n, 2) on a Problem's measured ranges and the hinges
+    of its close non-neighbours: what a refined flip is compared by. By the plain cost, a
+    refinement that only shortened one gross range (a 3 m multipath report) looked cheaper
+    than the estimate, and every robot it moved was flagged."""
+    from dcl_gcs import central
+
+    keep = ~problem.gated
+    ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
+    x = np.asarray(x_m, dtype=float)
+    r = np.linalg.norm(x[ej] - x[ei], axis=1) - z
+    a, b = central.close_non_neighbours(problem, x)
+    h = np.maximum(problem.radius_m - np.linalg.norm(x[b] - x[a], axis=1), 0.0)
+    return float(np.sum(rho(r, REFINED_LOSS, sigma_m)) + np.sum(rho(h, REFINED_LOSS, sigma_m)))
+
+
+def mark_uncertain(
+    loc: Localizability, std_m: np.ndarray, sigma_m: float, tolerance_m: float | None = None
+) -> Localizability:
+    """`loc` with each `localized` robot whose 2-sigma radius 2 * std_m (n,) is larger than
+    the tolerance (default TOLERANCE_SIGMAS * sigma_m, sigma_m the range sigma) marked
+    `uncertain`. std_m is `uncertainty.robot_std` (sqrt of the covariance's trace; inf
+    outside the rigid body, whose robots are not `localized` anyway). A non-positive
+    tolerance, or std_m of another length, changes nothing."""
+    std = np.asarray(std_m, dtype=float)
+    tol = TOLERANCE_SIGMAS * sigma_m if tolerance_m is None else tolerance_m
+    if not tol > 0 or std.shape != (len(loc.status),):
+        return loc
+    wide = 2.0 * std > tol
+    status = tuple(
+        UNCERTAIN if s == LOCALIZED and w else s for s, w in zip(loc.status, wide, strict=True)
+    )
+    return replace(loc, status=status)
