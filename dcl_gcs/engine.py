@@ -11,6 +11,7 @@ import logging
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -107,6 +108,45 @@ class EdgeView:
     range_m: float
     std_m: float
     age_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeTable:
+    """The engine's edges at `now_ns`, as arrays copied at that moment (safe to read from any
+    thread): a < b (m,) int64 robot ids, range_m, std_m (m,) m, t_ns (m,) of the latest
+    report. `views` builds the EdgeViews when first read, so a tick that
+    nobody looks at costs no object per edge."""
+
+    now_ns: int
+    a: np.ndarray
+    b: np.ndarray
+    range_m: np.ndarray
+    std_m: np.ndarray
+    t_ns: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.a.size)
+
+    @classmethod
+    def of(cls, store: EdgeStore, now_ns: int) -> EdgeTable:
+        return cls(
+            now_ns, store.a, store.b, store.range_m.copy(), store.std_m.copy(), store.t_ns.copy()
+        )
+
+    @cached_property
+    def views(self) -> tuple[EdgeView, ...]:
+        now = self.now_ns
+        return tuple(
+            EdgeView(a, b, z, s, (now - t) / 1e9)
+            for a, b, z, s, t in zip(
+                self.a.tolist(),
+                self.b.tolist(),
+                self.range_m.tolist(),
+                self.std_m.tolist(),
+                self.t_ns.tolist(),
+                strict=True,
+            )
+        )
 
 
 def _check(report: RangeReport) -> None:
@@ -306,18 +346,11 @@ class Localizer:
         return tuple(r for r in self._ids if r in self._uav)
 
     def edges(self, now_ns: int) -> list[EdgeView]:
-        e = self._flush()
-        return [
-            EdgeView(a, b, z, s, (now_ns - t) / 1e9)
-            for a, b, z, s, t in zip(
-                e.a.tolist(),
-                e.b.tolist(),
-                e.range_m.tolist(),
-                e.std_m.tolist(),
-                e.t_ns.tolist(),
-                strict=True,
-            )
-        ]
+        return list(self.edge_table(now_ns).views)
+
+    def edge_table(self, now_ns: int) -> EdgeTable:
+        """The edges now, as arrays (no object per edge until `views` is read)."""
+        return EdgeTable.of(self._flush(), now_ns)
 
     def estimate(self, now_ns: int) -> Estimate:
         """The current estimates, without iterating."""

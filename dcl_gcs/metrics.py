@@ -49,9 +49,14 @@ def ale_sampled(truth_m: np.ndarray, estimate_m: np.ndarray, pairs: int, seed: i
     if n < 2:
         return 0.0
     i, j = _pairs(n, pairs, seed)
-    dt = np.sqrt(np.sum((t[i] - t[j]) ** 2, axis=1))
-    de = np.sqrt(np.sum((e[i] - e[j]) ** 2, axis=1))
-    return float(np.abs(dt - de).mean() * n * (n - 1))
+    return float(np.abs(_lengths(t, i, j) - _lengths(e, i, j)).mean() * n * (n - 1))
+
+
+def _lengths(pos_m: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(pairs,) |pos_i - pos_j|, gathered by column (no (pairs, 2) temporaries)."""
+    x, y = pos_m[:, 0], pos_m[:, 1]
+    dx, dy = x[i] - x[j], y[i] - y[j]
+    return np.sqrt(dx * dx + dy * dy)
 
 
 @functools.lru_cache(maxsize=4)

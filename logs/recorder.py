@@ -46,6 +46,14 @@ DRAIN_EVERY_S = 0.1
 
 CHUNK_SIZE_BYTES = 1 << 20
 MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
+SCENE_ROBOTS_PER_S = 2500  # robots drawn on /scene per second of session time, at most
+
+
+def scene_interval_ns(robots: int) -> int:
+    """The least session time between two /scene pictures of `robots` robots."""
+    return robots * 1_000_000_000 // SCENE_ROBOTS_PER_S
+
+
 _DATAGRAM = attrgetter("t_ns", "link")
 
 
@@ -160,6 +168,7 @@ class Recorder:
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
         self._scene = foxglove.SceneState(frame)  # frame: /tf in the anchored NED frame
+        self._scene_ns: int | None = None  # the latest estimate drawn on /scene
         self._queue: deque[Any] = deque()
         self._put = self._queue.append
         self._stop = threading.Event()
@@ -261,11 +270,17 @@ class Recorder:
     def estimate(self, est: Estimate, std_m: np.ndarray | None = None) -> None:
         """An estimate: /estimates (exact, JSON), /scene (foxglove.SceneUpdate: robots, the
         sensing graph and truth as recorded before it; ellipses if `std_m`, (n,) or (n, 2)
-        m, is given) and /tf (foxglove.FrameTransform)."""
+        m, is given) and /tf (foxglove.FrameTransform). The picture is drawn for at most
+        SCENE_ROBOTS_PER_S robots a second: each estimate up to about 250 robots at 10 Hz, one
+        every 4 s at 10,000 (a 10,000-robot scene costs about 0.2 s to encode)."""
         self._ready(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
         if self._writer is None:
             self._drop()
             return
+        last = self._scene_ns
+        if last is not None and 0 <= est.t_ns - last < scene_interval_ns(len(est.robot_ids)):
+            return
+        self._scene_ns = est.t_ns
         snapshot = replace(est, position_m=np.array(est.position_m, dtype=np.float64))
         self._put(_Scene(snapshot, None if std_m is None else np.array(std_m, dtype=np.float64)))
 

@@ -215,7 +215,7 @@ class ServiceBackend:
             ale=None if score is None else score.ale,
             rmse_m=None if score is None else score.rmse_m,
             robots=len(view.robot_ids),
-            edges=len(view.edges),
+            edges=len(view.edge_table),
             divergences=view.divergences,
             counters=Traffic(
                 reads=c.frames,

@@ -13,7 +13,7 @@ from api.views import TickMessage
 from bridges.autopilot_stream import AutopilotStream
 from dcl_gcs.app.backend import up_by_id
 from dcl_gcs.app.session import Session
-from dcl_gcs.engine import EdgeView
+from dcl_gcs.engine import EdgeTable
 from dcl_gcs.events import Estimate
 from dcl_gcs.scoring import Scored
 
@@ -51,7 +51,7 @@ class Publisher:
         if self.hub.subscribers or self.on_tick:  # nobody listening: nothing to build
             # the estimate, its score and the view are immutable: safe to read on the loop
             up = up_by_id(view.vehicles)
-            self.loop.call_soon_threadsafe(self._send, est, score, up, view.edges)
+            self.loop.call_soon_threadsafe(self._send, est, score, up, view.edge_table)
         if self.autopilot is not None:
             self._to_autopilots(self.autopilot, est)
         rec = self.session.recorder
@@ -68,12 +68,13 @@ class Publisher:
         est: Estimate,
         score: Scored | None,
         up: Mapping[int, bool],
-        edges: tuple[EdgeView, ...],
+        edges: EdgeTable,
     ) -> None:
-        """On the event loop: one message, encoded once, queued for every client."""
+        """On the event loop: one message, encoded once, queued for every client (the
+        edges' views are built here, not on the engine thread)."""
         if not (self.hub.subscribers or self.on_tick):  # the last one left meanwhile
             return
-        msg = tick_message(est, score, up, edges)
+        msg = tick_message(est, score, up, edges.views)
         if self.hub.subscribers:
             self.hub.publish(msg.to_json())
         for fn in self.on_tick:

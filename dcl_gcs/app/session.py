@@ -23,6 +23,7 @@ import numpy as np
 from bridges.links import is_stream_link
 from dcl_gcs import __version__
 from dcl_gcs.engine import (
+    EdgeTable,
     EdgeView,
     EngineConfig,
     Localizer,
@@ -40,8 +41,7 @@ from dcl_gcs.events import (
     TruthSample,
     VehicleSeen,
 )
-from dcl_gcs.scoring import Scored, TruthTrack
-from dcl_gcs.scoring import score as score_of
+from dcl_gcs.scoring import Scored, Scorer, TruthTrack
 
 if TYPE_CHECKING:
     from bridges.ingest import Decoded, Route
@@ -90,8 +90,9 @@ class Counters:
 class SessionView:
     """What the session looked like after its latest tick (safe to read from any thread).
 
-    estimate: the latest tick's (before the first tick, the engine's start); edges: the
-    engine's edges with their ages at `t_ns`; ale_history: (t_ns, ale) pairs.
+    estimate: the latest tick's (before the first tick, the engine's start); edge_table:
+    the engine's edges at `t_ns` as arrays (`edges`: as EdgeViews with their ages, built
+    when first read); ale_history: (t_ns, ale) pairs.
     """
 
     t_ns: int
@@ -101,7 +102,7 @@ class SessionView:
     iterations_per_tick: int
     chunk_iterations: int | None
     counters: Counters
-    edges: tuple[EdgeView, ...]
+    edge_table: EdgeTable
     robot_ids: tuple[int, ...]
     uav_ids: tuple[int, ...]
     iterations: int
@@ -111,6 +112,10 @@ class SessionView:
     ingest: IngestReport | None
     # the robust loss's weight of each measured edge (ids a < b; empty for a plain loss)
     edge_weights: Mapping[tuple[int, int], float] = field(default_factory=dict)
+
+    @property
+    def edges(self) -> tuple[EdgeView, ...]:
+        return self.edge_table.views
 
     @property
     def vehicles(self) -> tuple[VehicleReport, ...]:
@@ -165,6 +170,7 @@ class Session:
         self.kinds: dict[int, bool] = {}  # is_uav of every vehicle seen, robot or not yet
         self.counters = Counters()
         self.truth = TruthTrack()  # scores the estimates; the engine never sees it
+        self.scorer = Scorer(self.truth)
         self.latest: Estimate | None = None
         self.latest_score: Scored | None = None
         self.ale_history: deque[tuple[int, float]] = deque(maxlen=history)
@@ -302,7 +308,7 @@ class Session:
         if self.recorder is not None:
             self.recorder.tick(t_ns, done)
         self.counters.ticks += 1
-        score = score_of(est, self.truth)
+        score = self.scorer(est)
         self.latest, self.latest_score = est, score
         if score is not None:
             self.ale_history.append((t_ns, score.ale))
@@ -385,7 +391,7 @@ class Session:
             iterations_per_tick=self.iterations_per_tick,
             chunk_iterations=self.chunk_iterations,
             counters=replace(self.counters, rejected=Counter(self.counters.rejected)),
-            edges=tuple(eng.edges(now_ns)),
+            edge_table=eng.edge_table(now_ns),
             robot_ids=eng.robot_ids,
             uav_ids=eng.uav_ids,
             iterations=eng.iterations,
