@@ -28,8 +28,9 @@ OTHER_SOURCES = "(other sources)"
 class FairQueue(Generic[T]):
     """Thread-safe per-source FIFO queues, each holding at most `per_source_cap` items.
 
-    put() never blocks: an item beyond its source's cap (or from a new source beyond
-    `max_sources`) is dropped and counted in drops(). get_batch() takes up to max_items,
+    put() never blocks: an item beyond its source's cap (`per_source_cap` items, or with
+    `cost` items worth `per_source_cost`: at least one item is always taken), or from a new
+    source beyond `max_sources`, is dropped and counted in drops(). get_batch() takes up to max_items,
     round-robin over the sources in the order they became non-empty: one item per source per
     round, or with `cost` (deficit round-robin) items worth up to `quantum` per source per
     round, so that a source of large datagrams (70 frames each) gets no more decoding time
@@ -41,19 +42,25 @@ class FairQueue(Generic[T]):
         max_sources: int = MAX_SOURCES,
         cost: Callable[[T], int] | None = None,
         quantum: int = 1,
+        per_source_cost: int | None = None,
     ) -> None:
         if per_source_cap < 1:
             raise ConfigError(f"per_source_cap must be >= 1, got {per_source_cap}")
         if max_sources < 1:
             raise ConfigError(f"max_sources must be >= 1, got {max_sources}")
+        if per_source_cost is not None and (cost is None or per_source_cost < 1):
+            raise ConfigError("per_source_cost needs a cost function and must be >= 1")
         self.per_source_cap = per_source_cap
+        self.per_source_cost = per_source_cost
         self.max_sources = max_sources
         self._queues: dict[Hashable, deque[T]] = {}  # insertion order = round-robin order
         self._cost = cost
         self._quantum = max(1, quantum)
         self._credit: dict[Hashable, int] = {}  # deficit round-robin: what a source may take
+        self._held: Counter[Hashable] = Counter()  # cost queued per source (with per_source_cost)
         self._drops: Counter[Hashable] = Counter()
         self._depth = 0
+        self._depth_cost = 0
         self._ready = threading.Condition(threading.Lock())
         self._woken = False
 
@@ -69,6 +76,15 @@ class FairQueue(Generic[T]):
             elif len(q) >= self.per_source_cap:
                 self._drop(source)
                 return False
+            if self._cost is not None:
+                c = self._cost(item)
+                cap = self.per_source_cost
+                if cap is not None:
+                    if q and self._held[source] + c > cap:
+                        self._drop(source)
+                        return False
+                    self._held[source] += c
+                self._depth_cost += c
             q.append(item)
             self._depth += 1
             self._ready.notify()
@@ -94,16 +110,23 @@ class FairQueue(Generic[T]):
                 self._ready.wait(left)
             out: list[T] = []
             queues, cost, credit = self._queues, self._cost, self._credit
+            held = self._held if self.per_source_cost is not None else None
             while len(out) < max_items and queues:
                 for source in list(queues):
                     q = queues.pop(source)
                     if cost is None:
                         out.append(q.popleft())
                     else:
-                        have = credit.pop(source, 0) + self._quantum
-                        while q and len(out) < max_items and cost(q[0]) <= have:
-                            have -= cost(q[0])
+                        have = start = credit.pop(source, 0) + self._quantum
+                        while q and len(out) < max_items and (c := cost(q[0])) <= have:
+                            have -= c
                             out.append(q.popleft())
+                        self._depth_cost -= start - have
+                        if held is not None:
+                            if q:
+                                held[source] -= start - have
+                            else:
+                                held.pop(source, None)
                         if q:
                             credit[source] = have
                     if q:
@@ -129,6 +152,13 @@ class FairQueue(Generic[T]):
         """Items queued now, all sources together."""
         with self._ready:
             return self._depth
+
+    @property
+    def depth_cost(self) -> int:
+        """The cost of the items queued now (bytes, for an inbox), all sources together
+        (0 without a cost function)."""
+        with self._ready:
+            return self._depth_cost
 
     def __len__(self) -> int:
         return self.depth

@@ -21,6 +21,14 @@ ALE_EXACT_UP_TO = 512  # robots: 261,632 pairs, about 13 ms (ale, every tick); b
 ALE_SAMPLED_PAIRS = 1 << 18  # about the same work, whatever the swarm's size
 
 TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
+# robots scored per second of session time, at most: every tick up to 2,000 robots at 10 Hz,
+# twice a second at 10,000 (a 10,000-robot score is a few ms on a quiet core, tens loaded)
+SCORED_ROBOTS_PER_S = 20_000
+
+
+def score_interval_ns(robots: int) -> int:
+    """The least session time between two scores of an estimate of `robots` robots."""
+    return robots * 1_000_000_000 // SCORED_ROBOTS_PER_S
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +149,14 @@ class Scorer:
         self.truth = truth
         self._key: tuple[tuple[int, ...], int, int] | None = None
         self._rows = np.zeros(0, dtype=np.int64)
+
+    def due(self, est: Estimate, last: Scored | None) -> bool:
+        """Whether `est` is to be scored, `last` being the latest score (see
+        SCORED_ROBOTS_PER_S; in session time, so a replay scores the same ticks)."""
+        if last is None:
+            return True
+        age = est.t_ns - last.t_ns
+        return not 0 <= age < score_interval_ns(len(est.robot_ids))
 
     def __call__(self, est: Estimate) -> Scored | None:
         key = (est.robot_ids, len(self.truth), self.truth.generation)

@@ -36,6 +36,7 @@ WORLD_FRAME_ID = "world"
 SPHERE_M = 0.04
 TRUTH_SPHERE_M = 0.025
 EDGE_TTL_NS = 2_000_000_000  # a pair ranged within this before the estimate is drawn
+PENDING_RANGES = 1_000_000  # ranges noted as arrays before they are landed in the pair map
 
 _TIME = {
     "type": "object",
@@ -319,16 +320,52 @@ class SceneState:
 
     def __init__(self, frame: SwarmFrame | None = None) -> None:
         self.frame = frame
-        self.edges: dict[tuple[int, int], int] = {}  # (low id, high id) -> newest range, ns
+        self._edges: dict[tuple[int, int], int] = {}  # (low id, high id) -> newest range, ns
+        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._pending_n = 0
         self.truth: dict[int, tuple[float, float]] = {}
 
+    @property
+    def edges(self) -> dict[tuple[int, int], int]:
+        """(low id, high id) -> the newest range's time, ns, over every range noted."""
+        self._land()
+        return self._edges
+
+    @edges.setter
+    def edges(self, edges: dict[tuple[int, int], int]) -> None:
+        self._land()
+        self._edges = edges
+
     def note_range(self, t_ns: int, a: int, b: int) -> None:
-        self.edges[(a, b) if a < b else (b, a)] = t_ns
+        self._land()
+        self._edges[(a, b) if a < b else (b, a)] = t_ns
 
     def note_ranges(self, t_ns: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-        """`note_range` of each (k,) entry in order."""
-        lo, hi = np.minimum(a, b).tolist(), np.maximum(a, b).tolist()
-        self.edges.update(zip(zip(lo, hi, strict=True), t_ns.tolist(), strict=True))
+        """`note_range` of each (k,) entry in order (kept as arrays until a scene is drawn:
+        a picture every few seconds of 10,000 robots must not cost a dict entry a range)."""
+        self._pending.append((np.asarray(t_ns), np.asarray(a), np.asarray(b)))
+        self._pending_n += len(self._pending[-1][0])
+        if self._pending_n > PENDING_RANGES:
+            self._land()
+
+    def _land(self) -> None:
+        """The pending ranges into `_edges`: the last noted of each pair wins, as in order."""
+        if not self._pending:
+            return
+        t, a, b = (np.concatenate(c) for c in zip(*self._pending, strict=True))
+        self._pending, self._pending_n = [], 0
+        lo, hi = np.minimum(a, b).astype(np.uint64), np.maximum(a, b).astype(np.uint64)
+        key = (lo << np.uint64(32)) | hi  # node ids are uint32
+        # the last occurrence of each pair: the first of the reversed arrays
+        _, first = np.unique(key[::-1], return_index=True)
+        keep = len(t) - 1 - first
+        self._edges.update(
+            zip(
+                zip(lo[keep].tolist(), hi[keep].tolist(), strict=True),
+                t[keep].tolist(),
+                strict=True,
+            )
+        )
 
     def note_truth(self, robot_id: int, x_m: float, y_m: float) -> None:
         self.truth[robot_id] = (x_m, y_m)

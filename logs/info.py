@@ -131,7 +131,10 @@ def _collect(
         if topic == s.VEHICLES and p.get("is_uav"):
             uavs.add(int(p["robot_id"]))
     elif topic == s.ESTIMATES:
-        robots.update(int(r) for r in p.get("robot_ids", ()))
+        try:
+            robots.update(s.estimate_robot_ids(p))
+        except (KeyError, TypeError, ValueError, binascii.Error):
+            return
         uavs.update(int(r) for r in p.get("uav_ids", ()))
         if "method" in p:
             methods[str(p["method"])] = None

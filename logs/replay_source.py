@@ -92,12 +92,12 @@ _EVENT_TOPICS = (s.RANGES, s.VEHICLES, s.TRUTH)
 
 
 def decode_estimate(p: dict[str, Any]) -> RecordedEstimate:
-    pos = np.asarray(p["position_m"], dtype=np.float64).reshape(-1, 2)
+    ids, pos = s.estimate_arrays(p)
     return RecordedEstimate(
         t_ns=int(p["t_ns"]),
         tick=int(p["tick"]),
         method=str(p["method"]),
-        robot_ids=tuple(int(r) for r in p["robot_ids"]),
+        robot_ids=ids,
         position_m=pos,
         iterations=int(p["iterations"]),
         residual_m=float(p["residual_m"]),

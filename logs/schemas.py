@@ -18,7 +18,9 @@ JSON NaN/Infinity; bytes as base64):
   /ticks        {"t_ns", "iterations"}                       the engine ran `iterations` here
   /control      {"t_ns", "action": "reconfigure"|"reset"|..., "config": {...}}
   /estimates    {"t_ns", "tick", "method", "robot_ids": [int], "position_m": [[x, y]],
-                 "iterations", "residual_m", "n_edges", "newest_report_ns", "uav_ids": [int]}
+                 "iterations", "residual_m", "n_edges", "newest_report_ns", "uav_ids": [int]};
+                from ESTIMATE_ARRAYS_FROM robots "count", "robot_ids_b64" (uint32) and
+                "position_b64" ((x, y) float64 pairs, little-endian) replace the two lists
   /stats        {"t_ns", "stats": {...}}                     vehicle and link statistics
   /scene        foxglove.SceneUpdate of each estimate (a picture in Foxglove; see foxglove.py)
 """
@@ -53,19 +55,23 @@ TRANSFORMS = "/tf"
 RANGE_RECORD = struct.Struct("<IIdd")
 RANGE_RECORD_LAYOUT = "(source_id uint32, target_id uint32, range_m float64, std_m float64)"
 
+ESTIMATE_ARRAYS_FROM = 1000  # robots: /estimates holds base64 arrays instead of JSON lists
+
 _INT = {"type": "integer"}
 _NUM = {"type": "number"}
 _STR = {"type": "string"}
 
 
-def _object(name: str, props: dict[str, Any], description: str) -> dict[str, Any]:
+def _object(
+    name: str, props: dict[str, Any], description: str, optional: tuple[str, ...] = ()
+) -> dict[str, Any]:
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": name,
         "description": description,
         "type": "object",
         "properties": props,
-        "required": list(props),
+        "required": [k for k in props if k not in optional],
     }
 
 
@@ -145,13 +151,19 @@ SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
                     "type": "array",
                     "items": {"type": "array", "items": _NUM, "minItems": 2, "maxItems": 2},
                 },
+                "count": _INT,
+                "robot_ids_b64": {"type": "string", "contentEncoding": "base64"},
+                "position_b64": {"type": "string", "contentEncoding": "base64"},
                 "iterations": _INT,
                 "residual_m": _NUM,
                 "n_edges": _INT,
                 "newest_report_ns": _INT,
                 "uav_ids": {"type": "array", "items": _INT},
             },
-            "The engine's estimate after a tick; position_m rows follow robot_ids.",
+            "The engine's estimate after a tick; position_m rows follow robot_ids. From "
+            f"{ESTIMATE_ARRAYS_FROM} robots, arrays instead: robot_ids_b64 holds `count` "
+            "little-endian uint32 ids, position_b64 `count` (x, y) little-endian float64 pairs.",
+            optional=("robot_ids", "position_m", "count", "robot_ids_b64", "position_b64"),
         ),
     ),
     STATS: (
@@ -286,19 +298,54 @@ def encode_control(t_ns: int, action: str, config: dict[str, Any]) -> bytes:
 
 
 def estimate_payload(est: Estimate) -> dict[str, Any]:
+    """The /estimates message as a dict (arrays as base64 from ESTIMATE_ARRAYS_FROM robots:
+    a 10,000-robot estimate in JSON lists cost about 20 ms to encode, its arrays 1 ms)."""
     pos = np.asarray(est.position_m, dtype=float).reshape(-1, 2)
+    n = len(est.robot_ids)
+    head: dict[str, Any] = {"t_ns": int(est.t_ns), "tick": int(est.tick), "method": str(est.method)}
+    if n >= ESTIMATE_ARRAYS_FROM:
+        ids = np.asarray(est.robot_ids, dtype="<u4")  # the engine's ids are in 0..MAX_ID
+        head["count"] = n
+        head["robot_ids_b64"] = _b64(ids.tobytes())
+        head["position_b64"] = _b64(pos.astype("<f8").tobytes())
+    else:
+        head["robot_ids"] = [int(r) for r in est.robot_ids]
+        head["position_m"] = pos.tolist()
     return {
-        "t_ns": int(est.t_ns),
-        "tick": int(est.tick),
-        "method": str(est.method),
-        "robot_ids": [int(r) for r in est.robot_ids],
-        "position_m": pos.tolist(),
+        **head,
         "iterations": int(est.iterations),
         "residual_m": float(est.residual_m),
         "n_edges": int(est.n_edges),
         "newest_report_ns": int(est.newest_report_ns),
         "uav_ids": [int(r) for r in est.uav_ids],
     }
+
+
+def _b64(data: bytes) -> str:
+    return binascii.b2a_base64(data, newline=False).decode()
+
+
+def estimate_arrays(p: dict[str, Any]) -> tuple[tuple[int, ...], np.ndarray]:
+    """An /estimates payload's robot ids and (n, 2) positions, m (either form); KeyError,
+    ValueError or binascii.Error on a malformed one."""
+    if "robot_ids_b64" not in p:
+        ids = tuple(int(r) for r in p["robot_ids"])
+        return ids, np.asarray(p["position_m"], dtype=np.float64).reshape(-1, 2)
+    n = int(p["count"])
+    raw_ids = binascii.a2b_base64(p["robot_ids_b64"])
+    raw_pos = binascii.a2b_base64(p["position_b64"])
+    if len(raw_ids) != 4 * n or len(raw_pos) != 16 * n:
+        raise ValueError(f"count {n} does not match the arrays' lengths")
+    ids = tuple(np.frombuffer(raw_ids, dtype="<u4").astype(np.int64).tolist())
+    pos = np.frombuffer(raw_pos, dtype="<f8").astype(np.float64).reshape(n, 2)
+    return ids, pos
+
+
+def estimate_robot_ids(p: dict[str, Any]) -> tuple[int, ...]:
+    """An /estimates payload's robot ids (either form; () when it has none)."""
+    if "robot_ids_b64" not in p:
+        return tuple(int(r) for r in p.get("robot_ids", ()))
+    return estimate_arrays(p)[0]
 
 
 def encode_estimate(est: Estimate) -> bytes:

@@ -42,8 +42,16 @@ LATE_FRACTION = 0.25
 
 
 Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
-INBOX_PER_SOURCE = 4096
+# Bounded by bytes, not datagrams: a gateway's datagram carries many ranges, and losing one
+# loses them all. 16 MiB a sender: at the 50k ranges/s of 10,000 robots through 4 gateways
+# (0.45 MB/s a gateway) that is 35 s, hundreds of tick periods, so neither a tick nor a
+# stall of seconds drops anything; a sender that floods for longer loses only its own.
+INBOX_SOURCE_BYTES = 16 << 20
+INBOX_PER_SOURCE = 1 << 16  # datagrams a sender may have queued, however small
 INBOX_QUANTUM_BYTES = 1500  # each sender may have about one full datagram decoded per round
+# When ticks run over their period, this share of a period goes to the inbox before the
+# next tick: ranges keep landing (ticks are then late, and counted) instead of waiting.
+INGEST_SHARE = 0.3
 
 
 def datagram_bytes(frame: RawFrame) -> int:
@@ -53,7 +61,12 @@ def datagram_bytes(frame: RawFrame) -> int:
 def new_inbox() -> Inbox:
     """Fair by bytes, not datagrams: decoding costs by the frame, and a datagram may hold
     one frame or seventy."""
-    return FairQueue(INBOX_PER_SOURCE, cost=datagram_bytes, quantum=INBOX_QUANTUM_BYTES)
+    return FairQueue(
+        INBOX_PER_SOURCE,
+        cost=datagram_bytes,
+        quantum=INBOX_QUANTUM_BYTES,
+        per_source_cost=INBOX_SOURCE_BYTES,
+    )
 
 
 class LiveClock:
@@ -72,11 +85,17 @@ class LiveClock:
     def __iter__(self) -> Iterator[Any]:
         clock = time.monotonic
         due = clock() + self.period_s
+        owed = 0.0  # after a tick that ran into the next period: the inbox's turn until then
         while not self.stopped.is_set():
             now = clock()
             if now < due:
                 yield from self.inbox.get_batch(BATCH, due - now)
                 continue
+            if now < owed:
+                got = self.inbox.get_batch(BATCH, 0.0)
+                if got:
+                    yield from got
+                    continue
             behind = now - due
             if behind >= self.period_s:
                 missed = int(behind // self.period_s)
@@ -86,6 +105,8 @@ class LiveClock:
                 self.late_ticks += 1
             due += self.period_s
             yield Tick(time.time_ns(), budget_s=self.budget_s)
+            done = clock()
+            owed = done + INGEST_SHARE * self.period_s if done >= due else 0.0
 
 
 class EngineThread:

@@ -308,10 +308,12 @@ class Session:
         if self.recorder is not None:
             self.recorder.tick(t_ns, done)
         self.counters.ticks += 1
-        score = self.scorer(est)
+        score = self.latest_score
+        if self.scorer.due(est, score):  # else the latest score stands (its tick says which)
+            score = self.scorer(est)
+            if score is not None:
+                self.ale_history.append((t_ns, score.ale))
         self.latest, self.latest_score = est, score
-        if score is not None:
-            self.ale_history.append((t_ns, score.ale))
         if self.recorder is not None:
             self.recorder.estimate(est, est.std_m)
         if self.views:
