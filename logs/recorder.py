@@ -46,7 +46,7 @@ DRAIN_EVERY_S = 0.1
 
 CHUNK_SIZE_BYTES = 1 << 20
 MAX_PENDING = 50_000  # queued items that make raw_frame/tick encode inline
-SCENE_ROBOTS_PER_S = 2500  # robots drawn on /scene per second of session time, at most
+SCENE_ROBOTS_PER_S = 1000  # robots drawn on /scene per second of session time, at most
 
 
 def scene_interval_ns(robots: int) -> int:
@@ -271,8 +271,8 @@ class Recorder:
         """An estimate: /estimates (exact, JSON), /scene (foxglove.SceneUpdate: robots, the
         sensing graph and truth as recorded before it; ellipses if `std_m`, (n,) or (n, 2)
         m, is given) and /tf (foxglove.FrameTransform). The picture is drawn for at most
-        SCENE_ROBOTS_PER_S robots a second: each estimate up to about 250 robots at 10 Hz, one
-        every 4 s at 10,000 (a 10,000-robot scene costs about 0.2 s to encode)."""
+        SCENE_ROBOTS_PER_S robots a second: each estimate up to 100 robots at 10 Hz, one
+        every 10 s at 10,000 (a 10,000-robot scene costs 0.2 s or more to encode)."""
         self._ready(s.ESTIMATES, est.t_ns, s.encode_estimate(est))
         if self._writer is None:
             self._drop()

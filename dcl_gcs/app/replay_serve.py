@@ -141,6 +141,7 @@ class ReplayControl:
         start, self._events = recorded_events(open_session(self.src), self.options.overrides)
         # a fresh engine and ingest, as `replay_session` builds them: the re-run from the
         # start is the same as the first (tick numbers too)
+        self.session.forget_unlanded()
         self.session.engine = Localizer(engine_config_from_dict(start.config))
         self.session.ingest = Ingest(IngestConfig(signing_key=self.options.signing_key))
         self.finished = False

@@ -50,6 +50,8 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 REPORTS_EVERY_NS = 500_000_000
+LAND_COLUMNS_AT = 100_000  # ranges received as columns that are landed without waiting
+_COLUMNS = ("t_ns", "source_id", "target_id", "range_m", "std_m")
 DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve unless more are asked
 
 
@@ -180,6 +182,8 @@ class Session:
         self.epoch = 0  # bumped when the estimate's frame must jump (start, reset, method)
         self._reports: tuple[int, IngestReport | None] | None = None
         self._stream_links: dict[str, bool] = {}
+        self._columns: list[RangeColumns] = []  # received, not yet landed in the engine
+        self._columns_n = 0
         self.view = self.snapshot(0)
 
     # -- inputs ---------------------------------------------------------------------------
@@ -227,6 +231,8 @@ class Session:
                 else:
                     self.on_event(ev)  # a vehicle or a truth sample: the engine forgets no robot
                 continue
+            if self._columns:
+                self.land()
             if self.recorder is not None:
                 self.recorder.event(ev)
             for fn in listeners:
@@ -246,13 +252,34 @@ class Session:
             engine.add_ranges(ranges, checked=True)
 
     def _on_columns(self, cols: RangeColumns) -> None:
-        """Many range reports at once: recorded as one, checked and landed in array passes."""
+        """Many range reports at once: recorded as one now, checked and landed in the engine
+        with the columns that follow them (`land`), in array passes."""
         if self.recorder is not None:
             self.recorder.event(cols)
         if self.listeners:  # e.g. the live Foxglove scene's graph lines: reports, one by one
             for r in cols.reports():
                 for fn in self.listeners:
                     fn(r)
+        self._columns.append(cols)
+        self._columns_n += len(cols)
+        if self._columns_n >= LAND_COLUMNS_AT:
+            self.land()
+
+    def land(self) -> None:
+        """Hand the columns received since the last call to the engine, as one batch: what
+        landing each on arrival would do (robots in order of first appearance, each report
+        its edge's latest in arrival order), once for a tick's worth of datagrams. Called
+        before anything that reads or changes the engine (a tick, a control, a vehicle or a
+        lone report, a snapshot): the engine never sees the order differently."""
+        if not self._columns:
+            return
+        parts, self._columns, self._columns_n = self._columns, [], 0
+        if len(parts) == 1:
+            cols = parts[0]
+        else:
+            cols = RangeColumns(
+                *(np.concatenate([getattr(c, f) for c in parts]) for f in _COLUMNS), link=""
+            )
         bad = cols.problems()
         if bad.any():
             for r in cols.take(bad).reports():
@@ -270,8 +297,14 @@ class Session:
         engine.add_range_columns(cols, checked=True)
         self.counters.ranges += len(cols)
 
+    def forget_unlanded(self) -> None:
+        """Drop the columns not yet landed (a replay rewound to its start: a fresh engine)."""
+        self._columns, self._columns_n = [], 0
+
     def on_event(self, ev: Event) -> None:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
+        if self._columns and not isinstance(ev, TruthSample):
+            self.land()
         if self.recorder is not None:
             self.recorder.event(ev)
         for fn in self.listeners:
@@ -302,6 +335,7 @@ class Session:
         """Run the engine for one tick (cut short between chunks past `budget_s`), record
         the iterations it ran, and publish its estimate."""
         k = self.iterations_per_tick if iterations is None else iterations
+        self.land()
         est, done = self.engine.run_tick(k, t_ns, self.chunk_iterations, budget_s)
         if done < k and est.n_edges > 0:
             self.counters.cut_ticks += 1
@@ -327,6 +361,7 @@ class Session:
         ev.config; "reconfigure": method or gains change; "reset": forget robots and edges."""
         if ev.action not in ("start", "reconfigure", "reset"):
             raise ConfigError(f"unknown control action {ev.action!r}")
+        self.land()
         cfg = engine_config_from_dict(ev.config) if ev.action != "reset" else self.engine.config
         ipt = ev.config.get("iterations_per_tick")
         if ipt is not None:
@@ -381,6 +416,7 @@ class Session:
         """The state the API shows, copied (taken on the thread that drives the session).
         The link reports are refreshed at most every REPORTS_EVERY_NS of session time:
         they change on a scale of seconds, and building them costs more than a tick."""
+        self.land()
         eng = self.engine
         r = self._reports
         if r is None or not 0 <= now_ns - r[0] < REPORTS_EVERY_NS:
