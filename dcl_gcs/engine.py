@@ -30,6 +30,7 @@ log = logging.getLogger(__name__)
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
 MAX_ITERATIONS_PER_TICK = 1000  # the most one tick may ask (it is cut at its time budget)
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
+STATUS_LAZY_FROM = 2000  # robots from which the status waits STATUS_EVERY ticks, changed or not
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 BATCH_ARRAYS_FROM = 16  # add_ranges checks a batch with arrays from this many reports
 MAX_PENDING_REPORTS = 200_000  # reports waiting for a read are landed beyond this many
@@ -399,14 +400,19 @@ class Localizer:
 
     def _assess_status(self, problem: Problem) -> None:
         """Each robot's localizability status and std, recomputed only when the graph (edge
-        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests)."""
+        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests);
+        from STATUS_LAZY_FROM robots only every STATUS_EVERY ticks (a live swarm's edge set
+        changes every tick, and the tests cost more than the solve). Positions never depend
+        on it."""
         key = (
             self._edges.keys.tobytes(),
             tuple(self._ids),
             tuple(sorted(self._uav)),
             self.config.method,
         )
-        if key == self._status_key and self.tick % STATUS_EVERY:
+        if self.tick % STATUS_EVERY and (
+            key == self._status_key or len(self._ids) >= STATUS_LAZY_FROM
+        ):
             return
         uav = next((self._index[u] for u in sorted(self._uav)), None)
         stds = self._edges.std_m[self._edges.std_m > 0]

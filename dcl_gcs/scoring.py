@@ -21,9 +21,9 @@ ALE_EXACT_UP_TO = 512  # robots: 261,632 pairs, about 13 ms (ale, every tick); b
 ALE_SAMPLED_PAIRS = 1 << 18  # about the same work, whatever the swarm's size
 
 TRUTH_TRACK = 16  # truth samples kept per robot, to interpolate in time
-# robots scored per second of session time, at most: every tick up to 2,000 robots at 10 Hz,
-# twice a second at 10,000 (a 10,000-robot score is a few ms on a quiet core, tens loaded)
-SCORED_ROBOTS_PER_S = 20_000
+# robots scored per second of session time, at most: every tick up to 1,000 robots at 10 Hz,
+# once a second at 10,000 (a 10,000-robot score is a few ms on a quiet core, tens loaded)
+SCORED_ROBOTS_PER_S = 10_000
 
 
 def score_interval_ns(robots: int) -> int:
