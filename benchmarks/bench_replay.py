@@ -2,6 +2,10 @@
 what recording costs the live path (target <= 20%), measured in the same run.
 
     .venv/bin/python benchmarks/bench_replay.py [--seconds 60] [--repeat 3]
+    .venv/bin/python benchmarks/bench_replay.py --robots 200 --radius 0.15   # issue 14: >= 15x
+
+--robots other than 25 records a random formation (as bench_console's 200 robots) instead
+of the lattice.
 
 The replay runs as `dcl-gcs replay --verify` does (one BLAS thread, as `cli.main`
 sets); its speed is the best of --repeat runs, by wall clock and by the process's CPU time
@@ -32,8 +36,16 @@ def main() -> None:
         "--seconds", type=float, default=60.0, help="length of the session (default 60)"
     )
     ap.add_argument("--repeat", type=int, default=3, help="replays, the best kept (default 3)")
+    ap.add_argument("--robots", type=int, default=25, help="robots, UAV included (default 25)")
+    ap.add_argument("--radius", type=float, default=0.4, help="sensing radius, m (default 0.4)")
     args = ap.parse_args()
-    emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=0.01, seed=1)
+    if args.robots == 25:
+        emu = EmulatorConfig(robots=25, radius_m=args.radius, noise_std_m=0.01, seed=1)
+    else:
+        emu = EmulatorConfig(
+            formation="random", robots=args.robots, radius_m=args.radius, noise_std_m=0.01, seed=0
+        )
+    target = 20 if args.robots <= 25 else 15
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "session.mcap"
         t0 = time.perf_counter()
@@ -50,7 +62,7 @@ def main() -> None:
             wall = min(wall, time.perf_counter() - t0)
             cpu = min(cpu, time.process_time() - c0)
     print(
-        f"session: {args.seconds:.0f} s, 25 robots + UAV, 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB"
+        f"session: {args.seconds:.0f} s, {args.robots} robots (UAV included), 10 Hz: {session.counters.frames} datagrams, {session.counters.ranges} ranges, {session.counters.ticks} ticks, {size_mb:.1f} MB"
     )
     cost = live_rec / live_plain - 1
     print(
@@ -60,7 +72,7 @@ def main() -> None:
     speed = args.seconds / wall
     print(
         f"replay --verify: {wall:.2f} s for {args.seconds:.0f} s recorded = {speed:.1f}x real time "
-        f"[{'PASS' if speed >= 20 else 'FAIL'} >= 20x]; {result.compared} estimates compared, {result.mismatches} differ"
+        f"[{'PASS' if speed >= target else 'FAIL'} >= {target}x]; {result.compared} estimates compared, {result.mismatches} differ"
     )
     print(f"replay --verify CPU time: {cpu:.2f} s = {args.seconds / cpu:.1f}x real time")
 
