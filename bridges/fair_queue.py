@@ -30,7 +30,9 @@ class FairQueue(Generic[T]):
 
     put() never blocks: an item beyond its source's cap (`per_source_cap` items, or with
     `cost` items worth `per_source_cost`: at least one item is always taken), or from a new
-    source beyond `max_sources`, is dropped and counted in drops(). get_batch() takes up to max_items,
+    source beyond `max_sources`, is dropped and counted in drops(); with `drop_oldest`, a
+    full source's oldest items are dropped (counted) to make room instead, so that what
+    is queued stays fresh. get_batch() takes up to max_items,
     round-robin over the sources in the order they became non-empty: one item per source per
     round, or with `cost` (deficit round-robin) items worth up to `quantum` per source per
     round, so that a source of large datagrams (70 frames each) gets no more decoding time
@@ -43,6 +45,7 @@ class FairQueue(Generic[T]):
         cost: Callable[[T], int] | None = None,
         quantum: int = 1,
         per_source_cost: int | None = None,
+        drop_oldest: bool = False,
     ) -> None:
         if per_source_cap < 1:
             raise ConfigError(f"per_source_cap must be >= 1, got {per_source_cap}")
@@ -52,6 +55,7 @@ class FairQueue(Generic[T]):
             raise ConfigError("per_source_cost needs a cost function and must be >= 1")
         self.per_source_cap = per_source_cap
         self.per_source_cost = per_source_cost
+        self.drop_oldest = drop_oldest
         self.max_sources = max_sources
         self._queues: dict[Hashable, deque[T]] = {}  # insertion order = round-robin order
         self._cost = cost
@@ -65,7 +69,8 @@ class FairQueue(Generic[T]):
         self._woken = False
 
     def put(self, source: Hashable, item: T) -> bool:
-        """Queue `item` for `source`; False (and counted) if that source's queue is full."""
+        """Queue `item` for `source`; False (and counted) if that source's queue is full
+        (with drop_oldest, its oldest items make room instead, counted, and True)."""
         with self._ready:
             q = self._queues.get(source)
             if q is None:
@@ -73,22 +78,35 @@ class FairQueue(Generic[T]):
                     self._drop(source)
                     return False
                 q = self._queues[source] = deque()
-            elif len(q) >= self.per_source_cap:
+            c = 0 if self._cost is None else self._cost(item)
+            cap = self.per_source_cost
+            if self.drop_oldest:
+                while q and (
+                    len(q) >= self.per_source_cap
+                    or (cap is not None and self._held[source] + c > cap)
+                ):
+                    self._drop_oldest(source, q)
+            elif len(q) >= self.per_source_cap or (
+                cap is not None and q and self._held[source] + c > cap
+            ):
                 self._drop(source)
                 return False
-            if self._cost is not None:
-                c = self._cost(item)
-                cap = self.per_source_cost
-                if cap is not None:
-                    if q and self._held[source] + c > cap:
-                        self._drop(source)
-                        return False
-                    self._held[source] += c
-                self._depth_cost += c
+            if cap is not None:
+                self._held[source] += c
+            self._depth_cost += c
             q.append(item)
             self._depth += 1
             self._ready.notify()
             return True
+
+    def _drop_oldest(self, source: Hashable, q: deque[T]) -> None:
+        old = q.popleft()
+        c = 0 if self._cost is None else self._cost(old)
+        self._depth -= 1
+        self._depth_cost -= c
+        if self.per_source_cost is not None:
+            self._held[source] -= c
+        self._drop(source)
 
     def _drop(self, source: Hashable) -> None:
         if source not in self._drops and len(self._drops) >= self.max_sources:

@@ -43,11 +43,13 @@ LATE_FRACTION = 0.25
 
 Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
 # Bounded by bytes, not datagrams: a gateway's datagram carries many ranges, and losing one
-# loses them all. 16 MiB a sender: at the 50k ranges/s of 10,000 robots through 4 gateways
-# (0.45 MB/s a gateway) that is 35 s, hundreds of tick periods, so neither a tick nor a
-# stall of seconds drops anything; a sender that floods for longer loses only its own.
-INBOX_SOURCE_BYTES = 16 << 20
-INBOX_PER_SOURCE = 1 << 16  # datagrams a sender may have queued, however small
+# loses them all. 1 MiB a sender: at the 80k ranges/s of 10,000 robots through 4 gateways
+# (about 0.45 MB/s a gateway) that is 2 s, 20 tick periods at 10 Hz, so a tick or a stall
+# of a second drops nothing. A sender the engine cannot keep up with loses its OLDEST
+# datagrams (counted as inbox_full): a queue longer than the edges' lifetime (5 s) would
+# only hand the engine ranges that are stale on arrival.
+INBOX_SOURCE_BYTES = 1 << 20
+INBOX_PER_SOURCE = 4096  # datagrams a sender may have queued, however small
 INBOX_QUANTUM_BYTES = 1500  # each sender may have about one full datagram decoded per round
 # When ticks run over their period, this share of a period goes to the inbox before the
 # next tick: ranges keep landing (ticks are then late, and counted) instead of waiting.
@@ -66,6 +68,7 @@ def new_inbox() -> Inbox:
         cost=datagram_bytes,
         quantum=INBOX_QUANTUM_BYTES,
         per_source_cost=INBOX_SOURCE_BYTES,
+        drop_oldest=True,
     )
 
 
