@@ -129,3 +129,23 @@ def test_real_vehicles_keep_their_packets_while_one_source_floods_fake_headers()
     assert sum(v.lost for v in rep.vehicles) == 0
     assert q.drops().get(("10.0.0.1", 14550), 0) == 0
     assert q.drops()[("10.6.6.6", 666)] > 0 and rep.cut_short > 0
+
+
+def test_a_byte_bounded_source_holds_its_bytes_and_one_big_item_always_fits():
+    q: FairQueue[bytes] = FairQueue(100, cost=len, quantum=1500, per_source_cost=10)
+    assert [q.put("a", b"x" * 4) for _ in range(3)] == [True, True, False]
+    assert q.put("b", b"y" * 50) is True  # larger than the bound, alone: taken
+    assert q.depth_cost == 58 and q.drops() == {"a": 1}
+    assert q.get_batch(10, 0.0) == [b"xxxx", b"xxxx", b"y" * 50]  # a quantum is 1,500 B
+    assert q.depth_cost == 0
+    assert [q.put("a", b"x" * 4) for _ in range(2)] == [True, True]  # its bytes came back
+
+
+def test_drop_oldest_keeps_a_full_sources_newest_items_and_counts_the_rest():
+    q: FairQueue[bytes] = FairQueue(
+        100, cost=len, quantum=1500, per_source_cost=10, drop_oldest=True
+    )
+    for k in range(6):
+        assert q.put("gateway", bytes([k]) * 4) is True
+    assert q.drops() == {"gateway": 4} and q.depth == 2 and q.depth_cost == 8
+    assert q.get_batch(10, 0.0) == [bytes([4]) * 4, bytes([5]) * 4]

@@ -44,6 +44,7 @@ def test_gateway_columns_land_as_their_reports_would() -> None:
         for ev in ing.feed(dg.data, dg.t_ns, "udp").events:
             slow.on_event(ev)
     now = dgs[-1].t_ns
+    fast.land()  # columns wait for a tick (or anything that reads the engine) to land
     assert fast.engine.robot_ids == slow.engine.robot_ids
     assert fast.engine.edges(now) == slow.engine.edges(now)
     assert fast.counters.ranges == slow.counters.ranges > 1000
@@ -64,3 +65,28 @@ def test_listeners_hear_every_range_that_came_through_the_ingest(gateways: int) 
     for dg in make_swarm(cfg).datagrams(1.0):
         s.on_data(dg.data, dg.t_ns, "udp")
     assert len(heard) == s.counters.ranges > 50
+
+
+@pytest.mark.slow
+def test_columns_landed_at_each_tick_give_the_estimates_of_landing_each_datagram() -> None:
+    """A tick's worth of gateway datagrams goes to the engine as one batch: the same robots,
+    edges and estimates, bit for bit, as landing every datagram on arrival."""
+    from bridges.emulator import EmulatorConfig, make_swarm
+    from bridges.ingest import Ingest
+
+    cfg = EmulatorConfig(
+        formation="random", robots=120, side_m=6.0, radius_m=1.5, gateways=2, uavs=1
+    )
+    dgs = list(make_swarm(cfg).datagrams(1.5))
+    batched, each = Session(Localizer(), Ingest()), Session(Localizer(), Ingest())
+    next_tick = dgs[0].t_ns + 100_000_000
+    for dg in dgs:
+        while dg.t_ns >= next_tick:
+            a, b = batched.tick(next_tick), each.tick(next_tick)
+            assert a.robot_ids == b.robot_ids and (a.position_m == b.position_m).all()
+            next_tick += 100_000_000
+        batched.on_data(dg.data, dg.t_ns, "udp")
+        each.on_data(dg.data, dg.t_ns, "udp")
+        each.land()
+    assert batched.counters.ticks == each.counters.ticks > 10
+    assert batched.counters.ranges == each.counters.ranges > 500
