@@ -277,9 +277,8 @@ class Session:
         if len(parts) == 1:
             cols = parts[0]
         else:
-            cols = RangeColumns(
-                *(np.concatenate([getattr(c, f) for c in parts]) for f in _COLUMNS), link=""
-            )
+            t, a, b, z, sd = (np.concatenate([getattr(c, f) for c in parts]) for f in _COLUMNS)
+            cols = RangeColumns(t, a, b, z, sd)
         bad = cols.problems()
         if bad.any():
             for r in cols.take(bad).reports():

@@ -80,7 +80,7 @@ def test_array_truth_gives_the_rule_bit_for_bit_past_the_ring_and_out_of_order()
             truth.add(TruthSample(t, robot, x, y))
             kept.setdefault(robot, []).append((t, x, y))
     rows = truth.rows(tuple(range(40)))
-    for t_ns in rng.integers(-10**9, 11 * 10**9, 25).tolist():
+    for t_ns in rng.integers(-(10**9), 11 * 10**9, 25).tolist():
         got = truth.at_rows(rows, t_ns)
         want = np.array([_reference_at(kept[r], t_ns) for r in range(40)])
         assert np.array_equal(got, want)

@@ -145,3 +145,18 @@ def test_the_transform_places_the_swarm_in_its_anchored_frame():
     )
     world = _np.column_stack([pos, _np.zeros(3)]) @ m.T + [t["x"], t["y"], t["z"]]
     assert _np.allclose(world[:, :2], truth, atol=1e-9)
+
+
+def test_ranges_noted_as_arrays_give_the_pairs_newest_times_as_noting_each_would():
+    rng = np.random.default_rng(4)
+    lazy, eager = foxglove.SceneState(), {}
+    for k in range(30):
+        a, b = rng.integers(1, 12, 40), rng.integers(1, 12, 40)
+        t = np.full(40, 10**9 * k) + rng.integers(0, 5, 40)
+        lazy.note_ranges(t, a, b)
+        for tt, aa, bb in zip(t.tolist(), a.tolist(), b.tolist(), strict=True):
+            eager[(min(aa, bb), max(aa, bb))] = tt
+        if k == 10:
+            lazy.note_range(7, 3, 2)
+            eager[(2, 3)] = 7
+    assert lazy.edges == eager

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import replace
 from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
 
@@ -177,3 +178,45 @@ def test_metadata_values_are_json_not_python_repr(tmp_path):
     }
     assert got["numpy"] == {"n": "3", "xy": "[0.5, 1.0]"}
     assert summarize(path).methods == ("dcl-sparse",)
+
+
+def test_a_big_swarms_estimates_are_arrays_and_round_trip_bit_for_bit(tmp_path):
+    """From ESTIMATE_ARRAYS_FROM robots /estimates holds base64 arrays (a 10,000-robot list
+    in JSON cost 20 ms a tick); they read back to the same bits, ids above 2**31 too, and
+    `logs info` counts their robots."""
+    from logs import schemas as s
+
+    rng = np.random.default_rng(11)
+    n = s.ESTIMATE_ARRAYS_FROM
+    path = tmp_path / "big.mcap"
+    ests = [make_estimate(rng, 10**8 * k, k, n=n) for k in range(1, 4)]
+    ests[0] = replace(ests[0], robot_ids=tuple(range(2**32 - n, 2**32)))
+    ests[1].position_m[5, 0] = -0.0
+    with Recorder(path, {}) as rec:
+        for e in ests:
+            rec.estimate(e)
+    payloads = [m.payload for m in open_session(path).messages() if m.topic == s.ESTIMATES]
+    assert all("robot_ids_b64" in p and "position_m" not in p for p in payloads)
+    back = read_estimates(path)
+    for got, want in zip(back, ests, strict=True):
+        assert got.differences(want) == []
+        assert got.position_m.tobytes() == want.position_m.tobytes()
+    assert len(summarize(path).robots) >= n
+    small = make_estimate(rng, 0, 0, n=n - 1)
+    assert "position_m" in s.estimate_payload(small)  # below: JSON lists, as before
+
+
+def test_the_scene_is_drawn_at_a_bounded_rate_of_robots_per_second(tmp_path):
+    """Every estimate of a small swarm, one every SCENE interval of a big one; /tf with it."""
+    from logs import schemas as s
+    from logs.recorder import scene_interval_ns
+
+    rng = np.random.default_rng(2)
+    for n, expect in ((25, 20), (2000, 1 + (19 * 10**8) // scene_interval_ns(2000))):
+        path = tmp_path / f"scene{n}.mcap"
+        with Recorder(path, {}) as rec:
+            for k in range(20):
+                rec.estimate(make_estimate(rng, 10**8 * k, k, n=n))
+        topics = [m.topic for m in open_session(path).messages()]
+        assert topics.count(s.ESTIMATES) == 20
+        assert topics.count(s.SCENE) == topics.count(s.TRANSFORMS) == expect
