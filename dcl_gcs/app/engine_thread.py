@@ -51,8 +51,9 @@ Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only it
 INBOX_SOURCE_BYTES = 1 << 20
 INBOX_PER_SOURCE = 4096  # datagrams a sender may have queued, however small
 INBOX_QUANTUM_BYTES = 1500  # each sender may have about one full datagram decoded per round
-# When ticks run over their period, this share of a period goes to the inbox before the
-# next tick: ranges keep landing (ticks are then late, and counted) instead of waiting.
+# When a tick runs past the next one's time, the inbox gets as long as that tick took (at
+# least INGEST_SHARE of a period, at most until it is empty) before the next tick: ranges
+# keep landing (ticks are then late and skipped, counted) instead of waiting behind ticks.
 INGEST_SHARE = 0.3
 
 
@@ -75,7 +76,10 @@ def new_inbox() -> Inbox:
 class LiveClock:
     """The live source: received datagrams from the inbox, and a Tick every period of the
     wall clock. A tick that starts over LATE_FRACTION of a period after its time is late;
-    periods that passed entirely are skipped (both counted)."""
+    periods that passed entirely are skipped (both counted). After a tick that ended past
+    the next one's time, the inbox has as long as that tick took (at least INGEST_SHARE of
+    a period; less if it empties) before the next tick: ticks that cannot keep up do not
+    starve the ranges."""
 
     def __init__(self, inbox: Inbox, tick_hz: float, budget_fraction: float = 0.6) -> None:
         self.inbox = inbox
@@ -107,9 +111,11 @@ class LiveClock:
             if behind > LATE_FRACTION * self.period_s:
                 self.late_ticks += 1
             due += self.period_s
+            started = clock()
             yield Tick(time.time_ns(), budget_s=self.budget_s)
             done = clock()
-            owed = done + INGEST_SHARE * self.period_s if done >= due else 0.0
+            turn = max(INGEST_SHARE * self.period_s, done - started)
+            owed = done + turn if done >= due else 0.0
 
 
 class EngineThread:
