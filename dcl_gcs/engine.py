@@ -11,6 +11,7 @@ import logging
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,7 @@ log = logging.getLogger(__name__)
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
 MAX_ITERATIONS_PER_TICK = 1000  # the most one tick may ask (it is cut at its time budget)
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
+STATUS_LAZY_FROM = 2000  # robots from which the status waits STATUS_EVERY ticks, changed or not
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 BATCH_ARRAYS_FROM = 16  # add_ranges checks a batch with arrays from this many reports
 MAX_PENDING_REPORTS = 200_000  # reports waiting for a read are landed beyond this many
@@ -107,6 +109,45 @@ class EdgeView:
     range_m: float
     std_m: float
     age_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class EdgeTable:
+    """The engine's edges at `now_ns`, as arrays copied at that moment (safe to read from any
+    thread): a < b (m,) int64 robot ids, range_m, std_m (m,) m, t_ns (m,) of the latest
+    report. `views` builds the EdgeViews when first read, so a tick that
+    nobody looks at costs no object per edge."""
+
+    now_ns: int
+    a: np.ndarray
+    b: np.ndarray
+    range_m: np.ndarray
+    std_m: np.ndarray
+    t_ns: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.a.size)
+
+    @classmethod
+    def of(cls, store: EdgeStore, now_ns: int) -> EdgeTable:
+        return cls(
+            now_ns, store.a, store.b, store.range_m.copy(), store.std_m.copy(), store.t_ns.copy()
+        )
+
+    @cached_property
+    def views(self) -> tuple[EdgeView, ...]:
+        now = self.now_ns
+        return tuple(
+            EdgeView(a, b, z, s, (now - t) / 1e9)
+            for a, b, z, s, t in zip(
+                self.a.tolist(),
+                self.b.tolist(),
+                self.range_m.tolist(),
+                self.std_m.tolist(),
+                self.t_ns.tolist(),
+                strict=True,
+            )
+        )
 
 
 def _check(report: RangeReport) -> None:
@@ -306,18 +347,11 @@ class Localizer:
         return tuple(r for r in self._ids if r in self._uav)
 
     def edges(self, now_ns: int) -> list[EdgeView]:
-        e = self._flush()
-        return [
-            EdgeView(a, b, z, s, (now_ns - t) / 1e9)
-            for a, b, z, s, t in zip(
-                e.a.tolist(),
-                e.b.tolist(),
-                e.range_m.tolist(),
-                e.std_m.tolist(),
-                e.t_ns.tolist(),
-                strict=True,
-            )
-        ]
+        return list(self.edge_table(now_ns).views)
+
+    def edge_table(self, now_ns: int) -> EdgeTable:
+        """The edges now, as arrays (no object per edge until `views` is read)."""
+        return EdgeTable.of(self._flush(), now_ns)
 
     def estimate(self, now_ns: int) -> Estimate:
         """The current estimates, without iterating."""
@@ -366,14 +400,19 @@ class Localizer:
 
     def _assess_status(self, problem: Problem) -> None:
         """Each robot's localizability status and std, recomputed only when the graph (edge
-        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests)."""
+        set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests);
+        from STATUS_LAZY_FROM robots only every STATUS_EVERY ticks (a live swarm's edge set
+        changes every tick, and the tests cost more than the solve). Positions never depend
+        on it."""
         key = (
             self._edges.keys.tobytes(),
             tuple(self._ids),
             tuple(sorted(self._uav)),
             self.config.method,
         )
-        if key == self._status_key and self.tick % STATUS_EVERY:
+        if self.tick % STATUS_EVERY and (
+            key == self._status_key or len(self._ids) >= STATUS_LAZY_FROM
+        ):
             return
         uav = next((self._index[u] for u in sorted(self._uav)), None)
         stds = self._edges.std_m[self._edges.std_m > 0]

@@ -42,8 +42,19 @@ LATE_FRACTION = 0.25
 
 
 Inbox = FairQueue[RawFrame]  # per (link, peer): a flooding sender fills only its own queue
-INBOX_PER_SOURCE = 4096
+# Bounded by bytes, not datagrams: a gateway's datagram carries many ranges, and losing one
+# loses them all. 1 MiB a sender: at the 80k ranges/s of 10,000 robots through 4 gateways
+# (about 0.45 MB/s a gateway) that is 2 s, 20 tick periods at 10 Hz, so a tick or a stall
+# of a second drops nothing. A sender the engine cannot keep up with loses its OLDEST
+# datagrams (counted as inbox_full): a queue longer than the edges' lifetime (5 s) would
+# only hand the engine ranges that are stale on arrival.
+INBOX_SOURCE_BYTES = 1 << 20
+INBOX_PER_SOURCE = 4096  # datagrams a sender may have queued, however small
 INBOX_QUANTUM_BYTES = 1500  # each sender may have about one full datagram decoded per round
+# When a tick runs past the next one's time, the inbox gets as long as that tick took (at
+# least INGEST_SHARE of a period, at most until it is empty) before the next tick: ranges
+# keep landing (ticks are then late and skipped, counted) instead of waiting behind ticks.
+INGEST_SHARE = 0.3
 
 
 def datagram_bytes(frame: RawFrame) -> int:
@@ -53,13 +64,22 @@ def datagram_bytes(frame: RawFrame) -> int:
 def new_inbox() -> Inbox:
     """Fair by bytes, not datagrams: decoding costs by the frame, and a datagram may hold
     one frame or seventy."""
-    return FairQueue(INBOX_PER_SOURCE, cost=datagram_bytes, quantum=INBOX_QUANTUM_BYTES)
+    return FairQueue(
+        INBOX_PER_SOURCE,
+        cost=datagram_bytes,
+        quantum=INBOX_QUANTUM_BYTES,
+        per_source_cost=INBOX_SOURCE_BYTES,
+        drop_oldest=True,
+    )
 
 
 class LiveClock:
     """The live source: received datagrams from the inbox, and a Tick every period of the
     wall clock. A tick that starts over LATE_FRACTION of a period after its time is late;
-    periods that passed entirely are skipped (both counted)."""
+    periods that passed entirely are skipped (both counted). After a tick that ended past
+    the next one's time, the inbox has as long as that tick took (at least INGEST_SHARE of
+    a period; less if it empties) before the next tick: ticks that cannot keep up do not
+    starve the ranges."""
 
     def __init__(self, inbox: Inbox, tick_hz: float, budget_fraction: float = 0.6) -> None:
         self.inbox = inbox
@@ -72,11 +92,17 @@ class LiveClock:
     def __iter__(self) -> Iterator[Any]:
         clock = time.monotonic
         due = clock() + self.period_s
+        owed = 0.0  # after a tick that ran into the next period: the inbox's turn until then
         while not self.stopped.is_set():
             now = clock()
             if now < due:
                 yield from self.inbox.get_batch(BATCH, due - now)
                 continue
+            if now < owed:
+                got = self.inbox.get_batch(BATCH, 0.0)
+                if got:
+                    yield from got
+                    continue
             behind = now - due
             if behind >= self.period_s:
                 missed = int(behind // self.period_s)
@@ -85,7 +111,11 @@ class LiveClock:
             if behind > LATE_FRACTION * self.period_s:
                 self.late_ticks += 1
             due += self.period_s
+            started = clock()
             yield Tick(time.time_ns(), budget_s=self.budget_s)
+            done = clock()
+            turn = max(INGEST_SHARE * self.period_s, done - started)
+            owed = done + turn if done >= due else 0.0
 
 
 class EngineThread:
