@@ -66,6 +66,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
@@ -88,6 +89,8 @@ RESTART_MAX_NODES = 200  # ... of at most this many robots (folds are a sparse-s
 RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reproducible)
 FIT_LOSS = "plain"
 INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
+HINGE_MARGIN_FRACTION = 0.5  # hinge pairs within (1 + this) R are tested every step
+REGIONAL_FRACTION = 0.5  # at most this fraction unsettled: restart only their regions
 
 
 @dataclass(frozen=True)
@@ -110,11 +113,7 @@ class Topology:
     @cached_property
     def ground_adj(self) -> sp.csr_matrix:
         """(n, n) 0/1 adjacency of the ground graph."""
-        n = self.n_nodes
-        ones = np.ones(2 * self.ground_i.size)
-        r = np.concatenate([self.ground_i, self.ground_j])
-        c = np.concatenate([self.ground_j, self.ground_i])
-        return sp.csr_matrix((ones, (r, c)), shape=(n, n))
+        return _kept("ground_adj", self.n_nodes, self.ground_i, self.ground_j, _adjacency)
 
     @cached_property
     def terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
@@ -130,19 +129,27 @@ class Topology:
     def incidence(self) -> sp.csr_matrix:
         """(n, terms) +1 at i, -1 at j."""
         i, j, _, _, _ = self.terms
-        m = i.size
-        cols = np.arange(m)
-        data = np.concatenate([np.ones(m), -np.ones(m)])
-        return sp.csr_matrix(
-            (data, (np.concatenate([i, j]), np.concatenate([cols, cols]))),
-            shape=(self.n_nodes, m),
-        )
+        return _kept("incidence", self.n_nodes, i, j, _incidence)
 
     @cached_property
     def incidence_abs(self) -> sp.csr_matrix:
-        inc = self.incidence.copy()
-        inc.data = np.abs(inc.data)
-        return inc
+        i, j, _, _, _ = self.terms
+        return _kept("incidence_abs", self.n_nodes, i, j, _incidence_abs)
+
+    @cached_property
+    def range_incidence(self) -> sp.csr_matrix:
+        """(n, k) +1 at i, -1 at j of the range terms only."""
+        return _kept("range_incidence", self.n_nodes, self.range_i, self.range_j, _incidence)
+
+    @cached_property
+    def range_incidence_abs(self) -> sp.csr_matrix:
+        return _kept("range_abs", self.n_nodes, self.range_i, self.range_j, _incidence_abs)
+
+    @cached_property
+    def range_degree(self) -> np.ndarray:
+        """(n,) each robot's count of range terms (its plain stress weight)."""
+        ends = np.concatenate([self.range_i, self.range_j])
+        return np.bincount(ends, minlength=self.n_nodes).astype(float)
 
     @cached_property
     def dv_start(self) -> np.ndarray:
@@ -153,6 +160,41 @@ class Topology:
 
 
 _last: tuple[Problem, Topology] | None = None  # the Problem a tick's chunks share
+# sparse structure by (name, n, i, j): a service's ticks keep their edges while the ranges
+# change, and building these is a tenth of a 10,000-robot tick. Never written to.
+_structure: dict[str, tuple[bytes, sp.csr_matrix]] = {}
+
+
+def _kept(name, n, i, j, build):  # type: ignore[no-untyped-def]
+    """build(n, i, j), or the matrix last built for the same name, n, i and j (a cache:
+    the same bits either way)."""
+    key = f"{n} {i.dtype} {j.dtype} {i.size}".encode() + i.tobytes() + j.tobytes()
+    hit = _structure.get(name)
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    out = build(n, i, j)
+    _structure[name] = (key, out)
+    return out
+
+
+def _adjacency(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
+    ones = np.ones(2 * i.size)
+    return sp.csr_matrix((ones, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
+
+
+def _incidence(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
+    m = i.size
+    cols = np.arange(m)
+    data = np.concatenate([np.ones(m), -np.ones(m)])
+    return sp.csr_matrix(
+        (data, (np.concatenate([i, j]), np.concatenate([cols, cols]))), shape=(n, m)
+    )
+
+
+def _incidence_abs(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
+    inc = _incidence(n, i, j)
+    inc.data = np.abs(inc.data)
+    return inc
 
 
 def _topology_of(p: Problem) -> Topology:
@@ -194,29 +236,30 @@ def topology(p: Problem) -> Topology:
 # -- 1. the distributed start ------------------------------------------------------------
 def flood_distances(top: Topology, sources: list[int]) -> tuple[np.ndarray, int]:
     """Bellman-Ford over the ground graph, as the robots run it: (n, len(sources)) path
-    lengths (inf if unreachable) and the number of rounds until nothing changed."""
+    lengths (inf if unreachable) and the number of rounds until nothing changed.
+
+    The robots' fixed point is the shortest path length, so it is computed here by
+    Dijkstra (the same sums along the same paths: the same bits) rather than round by
+    round (a hundred rounds over every arc at 10,000 robots); the rounds are the depth of
+    the shortest-path tree, plus the round that changes nothing."""
     n = top.n_nodes
-    d = np.full((n, len(sources)), np.inf)
-    d[sources, np.arange(len(sources))] = 0.0
     if top.ground_i.size == 0:
+        d = np.full((n, len(sources)), np.inf)
+        d[sources, np.arange(len(sources))] = 0.0
         return d, 0
-    src = np.concatenate([top.ground_i, top.ground_j])
-    dst = np.concatenate([top.ground_j, top.ground_i])
-    w = np.concatenate([top.ground_z, top.ground_z])
-    order = np.lexsort((src, dst))  # arcs grouped by receiving robot
-    src, dst, w = src[order], dst[order], w[:, None][order]
-    heads = np.flatnonzero(np.r_[True, dst[1:] != dst[:-1]])
-    receivers = dst[heads]
-    rounds = 0
-    while rounds < n:
-        rounds += 1
-        best_in = np.minimum.reduceat(d[src] + w, heads, axis=0)
-        new = d.copy()
-        new[receivers] = np.minimum(d[receivers], best_in)
-        if np.array_equal(new, d):
+    adj = sp.csr_matrix((top.ground_z, (top.ground_i, top.ground_j)), shape=(n, n))
+    dist, pred = dijkstra(adj, directed=False, indices=sources, return_predecessors=True)
+    # hops back to the source by pointer doubling (log2 of the depth passes)
+    rows = np.arange(len(sources))[:, None]
+    up = np.where(pred >= 0, pred, np.arange(n)[None, :])
+    depth = (pred >= 0).astype(np.int64)
+    while True:
+        further = depth[rows, up]
+        if not further.any():
             break
-        d = new
-    return d, rounds
+        depth = depth + further
+        up = up[rows, up]
+    return np.asarray(dist.T.copy()), int(depth.max()) + 1
 
 
 def _uav_ranges(top: Topology, origin: int) -> np.ndarray:
@@ -311,26 +354,63 @@ def term_weights(
 
 
 def step(
-    top: Topology, xy: np.ndarray, alpha: float, term_weight: np.ndarray | None = None
+    top: Topology,
+    xy: np.ndarray,
+    alpha: float,
+    term_weight: np.ndarray | None = None,
+    near: np.ndarray | None = None,
 ) -> np.ndarray:
     """One synchronous majorization iteration. xy: (2, n), updated in place.
-    term_weight: (terms,) IRLS weights in place of the plain ones (`term_weights`)."""
-    i, j, t, w, k = top.terms
+    term_weight: (terms,) IRLS weights in place of the plain ones (`term_weights`).
+    near: (h',) ascending indices of the hinge pairs that may be closer than R (the others
+    are known to be farther: `near_hinges`); None tests them all.
+
+    The range terms go through their (n, k) incidence; of the hinge terms only the active
+    ones (closer than R: few, once the estimate has spread) are gathered and summed."""
+    *_, w, k = top.terms
     if term_weight is not None:
         w = term_weight
+    n = top.n_nodes
     x, y = xy[0], xy[1]
-    dx = x[j] - x[i]
-    dy = y[j] - y[i]
+    ri, rj = top.range_i, top.range_j
+    dx = x[rj] - x[ri]
+    dy = y[rj] - y[ri]
     d = np.sqrt(dx * dx + dy * dy)
-    active = w.copy()
-    if t.size > k:
-        active[k:] = np.where(d[k:] < t[k:], w[k:], 0.0)
-    g = active * (1.0 - t / np.maximum(d, _EPS))
+    g = w[:k] * (1.0 - top.range_z / np.maximum(d, _EPS))
     g = np.where(d > _EPS, g, 0.0)
-    denom = top.incidence_abs @ active + _EPS
-    x += alpha * (top.incidence @ (g * dx)) / denom
-    y += alpha * (top.incidence @ (g * dy)) / denom
+    inc = top.range_incidence
+    ux = inc @ (g * dx)
+    uy = inc @ (g * dy)
+    denom = top.range_degree if term_weight is None else top.range_incidence_abs @ w[:k]
+    hi, hj, wh = top.hinge_i, top.hinge_j, w[k:]
+    if near is not None:
+        hi, hj, wh = hi[near], hj[near], wh[near]
+    if hi.size:
+        hx = x[hj] - x[hi]
+        hy = y[hj] - y[hi]
+        close = np.flatnonzero(hx * hx + hy * hy < top.radius_m * top.radius_m)
+        if close.size:
+            ai, aj, wa = hi[close], hj[close], wh[close]
+            hx, hy = hx[close], hy[close]
+            dh = np.sqrt(hx * hx + hy * hy)
+            gh = wa * (1.0 - top.radius_m / np.maximum(dh, _EPS))
+            gh = np.where(dh > _EPS, gh, 0.0)
+            ux = ux + np.bincount(ai, gh * hx, n) - np.bincount(aj, gh * hx, n)
+            uy = uy + np.bincount(ai, gh * hy, n) - np.bincount(aj, gh * hy, n)
+            denom = denom + np.bincount(ai, wa, n) + np.bincount(aj, wa, n)
+    denom = denom + _EPS
+    x += alpha * ux / denom
+    y += alpha * uy / denom
     return xy
+
+
+def near_hinges(top: Topology, xy: np.ndarray, reach_m: float) -> np.ndarray:
+    """(h',) ascending indices of the hinge pairs closer than reach_m at xy (2, n): while
+    no robot has moved by half of reach_m - R in all, no other pair can be active."""
+    x, y = xy[0], xy[1]
+    hx = x[top.hinge_j] - x[top.hinge_i]
+    hy = y[top.hinge_j] - y[top.hinge_i]
+    return np.flatnonzero(hx * hx + hy * hy < reach_m * reach_m)
 
 
 # -- 4. flip repair ------------------------------------------------------------------------
@@ -416,18 +496,111 @@ def is_settled(top: Topology, x_m: np.ndarray) -> bool:
     )
 
 
+def unsettled(top: Topology, x_m: np.ndarray) -> np.ndarray:
+    """(n,) True for each robot that fails the settled test on its own terms
+    (`settle.unsettled_nodes`: its ranges and its 2-hop hinge pairs). Distributed: each
+    robot tests itself; no message at all."""
+    return _settle_state(top, x_m)[0]
+
+
+def _settle_state(top: Topology, x_m: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(`unsettled`, `is_settled`) of x_m (n, 2), from one pass."""
+    return settle.settle_state(
+        x_m, top.range_i, top.range_j, top.range_z, top.hinge_i, top.hinge_j, top.radius_m, True
+    )
+
+
 def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
-    """(n, 2): x0_m if it is settled (no DV floods at all); else x0_m or the DV start,
-    whichever the robots' summed local cost says is better."""
+    """(n, 2): x0_m where its robots are settled (no DV floods at all when all are); else
+    the DV start where it is cheaper.
+
+    With at most REGIONAL_FRACTION of the robots unsettled (`unsettled`), only the regions
+    they make (each unsettled robot and its ground neighbours, by connected component) may
+    take the DV start, aligned to x0_m on the settled robots, each where its robots' summed
+    local cost says it is better: a settled swarm keeps its frame and a robot that joins
+    it or folds restarts alone. Otherwise (a cold start), the whole swarm takes x0_m or
+    the DV start, whichever the summed local cost says is better (distances only, so the
+    frames need not agree)."""
+    return _start(top, x0_m)[0]
+
+
+def _start(top: Topology, x0_m: np.ndarray) -> tuple[np.ndarray, bool]:
+    """`start_point` and whether it is settled (`is_settled`)."""
     x0 = np.asarray(x0_m, dtype=float)
     if x0.shape != (top.n_nodes, 2):
         raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
-    return settle.choose_start(
-        x0,
-        lambda x: is_settled(top, x),
-        lambda: top.dv_start.copy(),
-        lambda x: _sum(local_costs(top, x)),
+    if not np.isfinite(x0).all():
+        x = np.asarray(top.dv_start.copy())
+    else:
+        bad, settled = _settle_state(top, x0)
+        if not bad.any():  # every robot settled (so is the swarm: `settled` says it too)
+            return x0.copy(), settled
+        if bad.mean() > REGIONAL_FRACTION:
+            x = settle.choose_start(
+                x0,
+                lambda x: settled,
+                lambda: top.dv_start.copy(),
+                lambda x: _sum(local_costs(top, x)),
+            )
+        else:
+            x = restart_regions(top, x0, bad)
+        if np.array_equal(x, x0):
+            return x, settled
+    return x, is_settled(top, x)
+
+
+def restart_regions(top: Topology, x0_m: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """(n, 2): x0_m (n, 2) with each region around the unsettled robots bad (n,) moved to
+    the DV start (aligned to x0_m on the settled robots) if that lowers the region's
+    summed local cost. A region: a connected component of the unsettled robots and their
+    ground neighbours; its robots sum their costs and agree on one bit."""
+    n = top.n_nodes
+    gi, gj = top.ground_i, top.ground_j
+    grown = bad.copy()
+    grown[gj[bad[gi]]] = True
+    grown[gi[bad[gj]]] = True
+    members = np.flatnonzero(grown)
+    at = np.full(n, -1)
+    at[members] = np.arange(members.size)
+    inside = grown[gi] & grown[gj]
+    sub = sp.csr_matrix(
+        (np.ones(int(inside.sum())), (at[gi[inside]], at[gj[inside]])),
+        shape=(members.size, members.size),
     )
+    n_regions, label = connected_components(sub, directed=False)
+    dv = _align_on(top.dv_start, x0_m, ~bad)
+    mixed = x0_m.copy()
+    mixed[members] = dv[members]
+    ti, tj, *_ = top.terms
+    touching = np.flatnonzero(grown[ti] | grown[tj])  # the terms the regions' costs sum
+    now = np.bincount(label, _costs_on(top, x0_m, touching)[members], n_regions)
+    then = np.bincount(label, _costs_on(top, mixed, touching)[members], n_regions)
+    take = members[(then < now)[label]]
+    out = x0_m.copy()
+    out[take] = dv[take]
+    return out
+
+
+def _costs_on(top: Topology, x: np.ndarray, terms: np.ndarray) -> np.ndarray:
+    """(n,) `local_costs` summed over the given term indices (h',) only."""
+    i, j, t, w, k = top.terms
+    ii, jj = i[terms], j[terms]
+    d = np.linalg.norm(x[jj] - x[ii], axis=1)
+    r = d - t[terms]
+    hinge = terms >= k
+    r[hinge] = np.minimum(r[hinge], 0.0)
+    sq = w[terms] * r * r
+    n = top.n_nodes
+    return 0.5 * (np.bincount(ii, sq, n) + np.bincount(jj, sq, n))
+
+
+def _align_on(x_m: np.ndarray, ref_m: np.ndarray, on: np.ndarray) -> np.ndarray:
+    """(n, 2): x_m (n, 2) moved by the rigid motion (reflection allowed) that best fits its
+    rows `on` (n,) to ref_m's (orthogonal Procrustes; the UAV gathers 6 sums)."""
+    a, b = x_m[on], ref_m[on]
+    ma, mb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ma).T @ (b - mb))
+    return np.asarray((x_m - ma) @ (u @ vt) + mb)
 
 
 def _sum(v: np.ndarray) -> float:
@@ -447,8 +620,7 @@ def solve(
     each); the cheapest (`fit_cost`), finished, replaces it if it costs less."""
     k = cfg.iterations if iterations is None else iterations
     top = _topology_of(p)
-    x = start_point(top, x0_m)
-    settled = is_settled(top, x)
+    x, settled = _start(top, x0_m)
     est = _refine(top, p, x, k, cfg, settled)
     # a full solve only (the engine's ticks pass their iterations and never restart)
     full = iterations is None and k >= RESTART_MIN_ITERATIONS
@@ -481,15 +653,23 @@ def _refine(
     # robust loss starts at a settled warm start, else after the first half of the budget.
     robust_from = 0 if cfg.loss != "plain" and settled else k // 2
     tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
+    margin = HINGE_MARGIN_FRACTION * p.radius_m
+    near, moved = None, 0.0  # the hinge pairs that may be active; how far robots moved since
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
-            step(top, xy, alpha, tw)
+            if near is None or moved >= 0.5 * margin:
+                near, moved = near_hinges(top, xy, p.radius_m + margin), 0.0
+            before = xy.copy()
+            step(top, xy, alpha, tw, near)
+            # each end of a pair moved at most this far: their distance changed by twice it
+            moved += 2.0 * float(np.sqrt(np.max(np.sum((xy - before) ** 2, axis=0))))
             done = it + 1
-            if done >= robust_from and done % REWEIGHT_EVERY == 0:
+            if done >= robust_from and done % REWEIGHT_EVERY == 0 and done < k:
                 late = done >= k // 2 and cfg.loss != "plain" and is_settled(top, xy.T)
                 tw = term_weights(top, xy.T, cfg.loss, late)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
+                near = None
             if done % CHECK_EVERY == 0 or done == k:
                 peak = float(np.max(np.abs(xy))) if xy.size else 0.0
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):

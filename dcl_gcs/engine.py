@@ -148,7 +148,8 @@ class Localizer:
         self.residual_m = 0.0
         self._status: tuple[str, ...] = ()
         self._std_m: np.ndarray | None = None
-        self._edge_weight: dict[tuple[int, int], float] = {}
+        self._edge_weight: dict[tuple[int, int], float] | None = {}
+        self._weighted: tuple[Problem, np.ndarray, np.ndarray] | None = None
         self._measured_weight: np.ndarray | None = None
         self._status_key: tuple[object, ...] = ()
 
@@ -387,19 +388,23 @@ class Localizer:
             self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
 
     def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
-        """Keep the robust loss's weight of each measured edge, by robot ids."""
-        self._edge_weight = {}
+        """Keep the robust loss's weight of each measured edge; the mapping by robot ids is
+        made when asked for (`edge_weights`), not once per solve chunk."""
+        self._edge_weight = None
         self._measured_weight = None if weight is None else weight[~problem.gated]
-        if weight is None:
-            return
-        keep = np.flatnonzero(~problem.gated)
-        for e in keep.tolist():
-            a, b = self._ids[int(problem.edge_i[e])], self._ids[int(problem.edge_j[e])]
-            self._edge_weight[(min(a, b), max(a, b))] = float(weight[e])
+        self._weighted = None if weight is None else (problem, weight, np.array(self._ids))
 
     def edge_weights(self) -> dict[tuple[int, int], float]:
         """The last solve's robust weight in (0, 1] of each measured edge (ids a < b); an
         edge below OUTLIER_WEIGHT is an outlier. Empty for a plain-loss method."""
+        if self._edge_weight is None:
+            self._edge_weight = {}
+            if self._weighted is not None:
+                problem, weight, ids = self._weighted
+                keep = np.flatnonzero(~problem.gated)
+                a, b = ids[problem.edge_i[keep]], ids[problem.edge_j[keep]]
+                lo, hi = np.minimum(a, b).tolist(), np.maximum(a, b).tolist()
+                self._edge_weight = dict(zip(zip(lo, hi), weight[keep].tolist(), strict=True))
         return dict(self._edge_weight)
 
     def step(self, k: int, now_ns: int) -> Estimate:
