@@ -61,6 +61,7 @@ decision per swarm, so a disjoint union of trials would couple them.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -165,7 +166,13 @@ _last: tuple[Problem, Topology] | None = None  # the Problem a tick's chunks sha
 _structure: dict[str, tuple[bytes, sp.csr_matrix]] = {}
 
 
-def _kept(name, n, i, j, build):  # type: ignore[no-untyped-def]
+def _kept(
+    name: str,
+    n: int,
+    i: np.ndarray,
+    j: np.ndarray,
+    build: Callable[[int, np.ndarray, np.ndarray], sp.csr_matrix],
+) -> sp.csr_matrix:
     """build(n, i, j), or the matrix last built for the same name, n, i and j (a cache:
     the same bits either way)."""
     key = f"{n} {i.dtype} {j.dtype} {i.size}".encode() + i.tobytes() + j.tobytes()

@@ -404,7 +404,9 @@ class Localizer:
                 keep = np.flatnonzero(~problem.gated)
                 a, b = ids[problem.edge_i[keep]], ids[problem.edge_j[keep]]
                 lo, hi = np.minimum(a, b).tolist(), np.maximum(a, b).tolist()
-                self._edge_weight = dict(zip(zip(lo, hi), weight[keep].tolist(), strict=True))
+                self._edge_weight = dict(
+                    zip(zip(lo, hi, strict=True), weight[keep].tolist(), strict=True)
+                )
         return dict(self._edge_weight)
 
     def step(self, k: int, now_ns: int) -> Estimate:
