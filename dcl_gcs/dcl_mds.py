@@ -91,7 +91,9 @@ RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reprod
 FIT_LOSS = "plain"
 INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
 HINGE_MARGIN_FRACTION = 0.5  # hinge pairs within (1 + this) R are tested every step
-REGIONAL_FRACTION = 0.5  # at most this fraction unsettled: restart only their regions
+REGIONAL_FRACTION = 0.5
+MOMENTUM = 0.8  # heavy-ball momentum of the refinement, for swarms of at least ...
+MOMENTUM_MIN_NODES = 1000  # ... this many robots (long hop diameters converge slowly)  # at most this fraction unsettled: restart only their regions
 
 
 @dataclass(frozen=True)
@@ -662,12 +664,19 @@ def _refine(
     tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
     margin = HINGE_MARGIN_FRACTION * p.radius_m
     near, moved = None, 0.0  # the hinge pairs that may be active; how far robots moved since
+    vel: np.ndarray | None = None  # each robot's last move (momentum)
+    momentum = MOMENTUM if top.n_nodes >= MOMENTUM_MIN_NODES else 0.0
     with np.errstate(over="ignore", invalid="ignore"):
         for it in range(k):
             if near is None or moved >= 0.5 * margin:
                 near, moved = near_hinges(top, xy, p.radius_m + margin), 0.0
             before = xy.copy()
             step(top, xy, alpha, tw, near)
+            if momentum > 0.0:
+                if vel is not None:
+                    ahead = np.sum((xy - before) * vel, axis=0) > 0.0
+                    xy += momentum * vel * ahead
+                vel = xy - before
             # each end of a pair moved at most this far: their distance changed by twice it
             moved += 2.0 * float(np.sqrt(np.max(np.sum((xy - before) ** 2, axis=0))))
             done = it + 1
@@ -676,7 +685,7 @@ def _refine(
                 tw = term_weights(top, xy.T, cfg.loss, late)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
-                near = None
+                near, vel = None, None
             if done % CHECK_EVERY == 0 or done == k:
                 peak = float(np.max(np.abs(xy))) if xy.size else 0.0
                 if not np.isfinite(peak) or peak > 1e3 * scale + float(np.abs(x).max()):
