@@ -224,3 +224,87 @@ def test_a_ticks_chunks_share_its_topology_and_dv_start_with_the_same_bits(monke
     monkeypatch.setattr(dcl_mds, "_topology_of", lambda p: calls.append(1) or fresh(p))
     assert np.array_equal(ticks(), shared)
     assert len(calls) >= 4  # the patched path really ran, once per chunk
+
+
+def _settled_swarm(seed=4):
+    sc = make_scenario("random", 80, radius_m=0.3, noise_std_m=0.01, seed=seed)
+    p = problem_of(sc)
+    return sc, p, dcl_mds.topology(p)
+
+
+def test_a_settled_warm_start_runs_no_floods(monkeypatch):
+    sc, p, top = _settled_swarm()
+    assert not dcl_mds.unsettled(top, sc.truth_m).any()
+
+    def no_floods(*_):
+        raise AssertionError("a settled start flooded")
+
+    monkeypatch.setattr(dcl_mds, "flood_distances", no_floods)
+    assert np.array_equal(dcl_mds.start_point(top, sc.truth_m), sc.truth_m)
+    dcl_mds.solve(p, sc.truth_m, CFG, 10)
+
+
+def test_a_robot_off_a_settled_swarm_restarts_alone_from_the_dv_start():
+    """A robot that joins (or folds in) a settled swarm: only its region (it and its
+    ground neighbours) may take the DV start; the rest keep their bits and frame."""
+    sc, p, top = _settled_swarm()
+    x0 = sc.truth_m.copy()
+    robot = 11
+    x0[robot] = [5.0, -4.0]  # a new robot's random start, far off
+    bad = dcl_mds.unsettled(top, x0)
+    assert bad[robot] and bad.mean() < dcl_mds.REGIONAL_FRACTION
+    x = dcl_mds.start_point(top, x0)
+    region = bad.copy()
+    region[top.ground_adj[np.flatnonzero(bad)].indices] = True
+    assert np.array_equal(x[~region], x0[~region])
+    assert np.linalg.norm(x[robot] - sc.truth_m[robot]) < sc.radius_m  # near its place
+    est = dcl_mds.solve(p, x0, CFG, 200).estimate_m
+    assert np.linalg.norm(est[robot] - sc.truth_m[robot]) < 0.05
+
+
+def test_a_step_over_the_near_hinge_pairs_gives_the_same_bits():
+    sc, _, top = _settled_swarm()
+    rng = np.random.default_rng(2)
+    xy = (sc.truth_m + rng.normal(0, 0.05, sc.truth_m.shape)).T.copy()
+    near = dcl_mds.near_hinges(top, xy, 1.5 * top.radius_m)
+    assert 0 < near.size < top.hinge_i.size
+    full = dcl_mds.step(top, xy.copy(), 0.5)
+    assert np.array_equal(dcl_mds.step(top, xy.copy(), 0.5, None, near), full)
+
+
+def test_flood_rounds_are_the_bellman_ford_rounds():
+    sc = make_scenario("random", 120, radius_m=0.16, seed=5)
+    top = dcl_mds.topology(problem_of(sc))
+    d, rounds = dcl_mds.flood_distances(top, [0, 9])
+    # the robots' rounds: relax every arc until nothing changes
+    ref = np.full_like(d, np.inf)
+    ref[[0, 9], [0, 1]] = 0.0
+    src = np.concatenate([top.ground_i, top.ground_j])
+    dst = np.concatenate([top.ground_j, top.ground_i])
+    w = np.concatenate([top.ground_z, top.ground_z])[:, None]
+    count = 0
+    while True:
+        count += 1
+        new = ref.copy()
+        np.minimum.at(new, dst, ref[src] + w)
+        if np.array_equal(new, ref):
+            break
+        ref = new
+    assert np.array_equal(d, ref) and rounds == count
+
+
+@pytest.mark.slow
+def test_momentum_reaches_the_same_fit_in_fewer_iterations_on_a_large_swarm(monkeypatch):
+    from dcl_gcs.scenario import ggr_threshold
+
+    n = dcl_mds.MOMENTUM_MIN_NODES
+    side = float(np.sqrt(n * 4.0))  # bench_formations' scale density
+    sc = make_scenario("random", n, side, ggr_threshold(n, side), 0.05, "boundary", seed=n)
+    p = problem_of(sc)
+    short = SolverConfig(iterations=200)
+    fast = aligned_rmse(sc.truth_m, dcl_mds.solve(p, initial_estimates(sc), short).estimate_m)
+    monkeypatch.setattr(dcl_mds, "MOMENTUM", 0.0)
+    slow = aligned_rmse(sc.truth_m, dcl_mds.solve(p, initial_estimates(sc), short).estimate_m)
+    long = aligned_rmse(sc.truth_m, dcl_mds.solve(p, initial_estimates(sc), CFG).estimate_m)
+    assert fast < 0.8 * slow
+    assert fast <= 1.05 * long  # the plain method's converged fit, in a tenth of its budget
