@@ -85,7 +85,9 @@ def bench(n: int, ticks: int, method: str) -> dict[str, Any]:
     return out
 
 
-def converge(n: int, seconds: float, method: str, every: int, refresh: int) -> dict[str, Any]:
+def converge(
+    n: int, seconds: float, method: str, every: int, refresh: int, crlb_m: float | None
+) -> dict[str, Any]:
     """Cold start to RMSE within 1.5x the CRLB, ticked as the service ticks (see above)."""
     from bench_formations import SCALE_DENSITY, SCALE_RADIUS_FACTOR, sparse_crlb_rmse
 
@@ -99,7 +101,7 @@ def converge(n: int, seconds: float, method: str, every: int, refresh: int) -> d
     radius = SCALE_RADIUS_FACTOR * ggr_threshold(n, side)
     sc = make_scenario("random", n, side, radius, 0.05, "boundary", seed=n)
     g = measure(sc, True)
-    bound = sparse_crlb_rmse(sc.truth_m, g.edge_i, g.edge_j, 0.05)
+    bound = crlb_m if crlb_m else sparse_crlb_rmse(sc.truth_m, g.edge_i, g.edge_j, 0.05)
     true_m = np.linalg.norm(sc.truth_m[g.edge_i] - sc.truth_m[g.edge_j], axis=1)
     rng = np.random.default_rng(0)
     ids = np.arange(n) + 1000
@@ -148,11 +150,19 @@ def main() -> None:
     ap.add_argument("--converge-s", type=float, default=None)
     ap.add_argument("--every", type=int, default=50)
     ap.add_argument("--refresh-ticks", type=int, default=20)
+    ap.add_argument("--crlb-m", type=float, default=None, help="the formation's known bound")
     args = ap.parse_args()
     res = Path(__file__).parent / "results"
     res.mkdir(exist_ok=True)
     if args.converge_s is not None:
-        c = converge(args.robots[0], args.converge_s, args.method, args.every, args.refresh_ticks)
+        c = converge(
+            args.robots[0],
+            args.converge_s,
+            args.method,
+            args.every,
+            args.refresh_ticks,
+            args.crlb_m,
+        )
         done = f"{c['converged_s']:.1f} s" if c["converged_s"] is not None else "not within"
         print(
             f"{args.method} {c['robots']:,} robots from a cold start: RMSE within 1.5x the "

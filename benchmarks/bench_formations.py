@@ -17,7 +17,7 @@
 Every target is printed PASS or FAIL; exit 1 if any fails.
 
     .venv/bin/python benchmarks/bench_formations.py [--formations 200] [--workers 2]
-        [--sizes 2000,10000] [--skip-suite] [--skip-scale]
+        [--sizes 2000,10000] [--skip-suite] [--skip-scale] [--crlb-m BOUND]
 """
 
 from __future__ import annotations
@@ -138,7 +138,10 @@ def suite(count: int, workers: int, failed: list[str]) -> None:
     check("suite worst", float(ratio.max()) <= 1.2, f"{ratio.max():.3f}x <= 1.2x", failed)
 
 
-def scale(sizes: list[int], failed: list[str]) -> None:
+def scale(sizes: list[int], failed: list[str], crlb_m: float | None = None) -> None:
+    """dcl-mds from the random start at each size against the CRLB; crlb_m: the bound of a
+    previous run of the same formation (one size only), which saves its sparse LU (minutes
+    at 10,000 robots)."""
     from dcl_gcs.methods import get_method
     from dcl_gcs.metrics import aligned_rmse
     from dcl_gcs.scenario import ggr_threshold, make_scenario
@@ -164,7 +167,7 @@ def scale(sizes: list[int], failed: list[str]) -> None:
         secs = time.perf_counter() - t0
         got = aligned_rmse(sc.truth_m, res.estimate_m)
         g = measured_graph(sc)
-        bound = sparse_crlb_rmse(sc.truth_m, g.edge_i, g.edge_j, 0.05)
+        bound = crlb_m if crlb_m else sparse_crlb_rmse(sc.truth_m, g.edge_i, g.edge_j, 0.05)
         print(
             f"== scale: {n} robots, side {side:.0f} m, R {sc.radius_m:.2f} m: dcl-mds RMSE "
             f"{got:.4f} m after {res.iterations} iterations ({secs:.0f} s), CRLB {bound:.4f} m"
@@ -227,12 +230,13 @@ def main() -> int:
     ap.add_argument("--sizes", default="2000,10000")
     ap.add_argument("--skip-suite", action="store_true")
     ap.add_argument("--skip-scale", action="store_true")
+    ap.add_argument("--crlb-m", type=float, default=None, help="a known bound (one size)")
     args = ap.parse_args()
     failed: list[str] = []
     if not args.skip_suite:
         suite(args.formations, args.workers, failed)
     if not args.skip_scale:
-        scale([int(s) for s in args.sizes.split(",") if s.strip()], failed)
+        scale([int(s) for s in args.sizes.split(",") if s.strip()], failed, args.crlb_m)
     if failed:
         print(f"FAILED: {', '.join(failed)}")
         return 1

@@ -14,9 +14,16 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    anchors at known frame positions (UAV (0, 0), L1 on the +x axis, L2 above it) and solves
    the 2x2 linear multilateration, then moves onto its exact UAV circle |x_i| = r_i.
    Without a UAV, robot 0 plays the origin and r_i is its path length too.
-2. Which start: a settled warm start (`is_settled`) is kept with no flood at all; else
-   every robot sends the UAV its local cost under the warm start x0 and under the DV start (distances only, so the frames need not agree); the UAV keeps the cheaper
-   and broadcasts one bit. A converged warm start keeps its frame tick after tick.
+2. Which start: each robot tests itself (`unsettled`: the RMS residual of its ranges and
+   its closest 2-hop non-neighbour, `dcl_gcs.settle`). With every robot settled the warm
+   start x0 is kept with no flood at all, so a converged estimate keeps its frame tick
+   after tick. With at most REGIONAL_FRACTION unsettled, only their regions (each
+   unsettled robot and its ground neighbours, by connected component) may take the DV
+   start, aligned to x0 on the settled robots: a region's robots sum their local costs
+   under both and agree on one bit (`restart_regions`): a robot that joins a settled swarm,
+   or a local fold, restarts alone. Otherwise (a cold start) every robot sends the UAV its
+   local cost under x0 and under the DV start (distances only, so the frames need not
+   agree); the UAV keeps the cheaper and broadcasts one bit.
 3. Refinement, one synchronous iteration (all robots at once):
        x_i += alpha * sum_e w_e (1 - t_e / d_e) (x_j - x_i) / sum_e w_e
    over i's active terms: every measured range (t = z_ij, w = 1) and every hinge pair
@@ -29,7 +36,10 @@ its 1-hop neighbours, and the UAV (which ranges to, and so talks to, every robot
    objective `central` minimises; only the hinge differs (2-hop pairs here, all pairs there).
    Robust loss (`cfg.loss`, default soft-L1): the range weights w are reweighted by IRLS
    every REWEIGHT_EVERY iterations (`term_weights`), from a settled start or after half
-   the budget.
+   the budget. From MOMENTUM_MIN_NODES robots each robot adds MOMENTUM times its own last
+   move while the new step goes the same way (heavy ball with a per-robot restart, no
+   message): a Jacobi-like step needs iterations that grow with the square of the hop
+   diameter, and at 10,000 robots 2,000 plain iterations left 1.5x the CRLB.
 4. Flip repair, every FLIP_EVERY iterations: each robot tries two mirror images of itself
    (across the line UAV-centroid of its neighbours, which keeps its UAV range, and across
    its neighbours' principal axis, which keeps ranges to near-collinear neighbours) and
