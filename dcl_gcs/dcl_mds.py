@@ -62,8 +62,10 @@ Communication per iteration, each robot (floats; d = its ground degree):
 |            | + 1 flip gain every FLIP_EVERY    |                                  |
 
 Per solve call (one service tick) dcl-mds adds 2 floats per robot to the UAV for the
-settled test and, only when not settled, its start: about 3 * h floats per robot over
-h Bellman-Ford rounds (h is at most the hop diameter), 3 floats to the UAV, 2 bits back.
+swarm's settled flag (the per-robot test needs no message) and, only while some robot is
+unsettled, its start: about 3 * h floats per robot over h Bellman-Ford rounds (h is at most
+the hop diameter), 3 floats to the UAV (or 1 float within a region and 6 sums for the
+alignment), 2 bits back.
 Not batchable: the start picks landmarks per connected swarm, and the start choice is one
 decision per swarm, so a disjoint union of trials would couple them.
 """
