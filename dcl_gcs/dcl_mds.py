@@ -283,10 +283,10 @@ def flood_distances(top: Topology, sources: list[int]) -> tuple[np.ndarray, int]
     return np.asarray(dist.T.copy()), int(depth.max()) + 1
 
 
-def _uav_ranges(top: Topology, origin: int) -> np.ndarray:
-    """(n,) each robot's range to the origin node: measured where it has one, else a path."""
-    r, _ = flood_distances(top, [origin])
-    r = r[:, 0]
+def _uav_ranges(top: Topology, origin: int, paths_m: np.ndarray | None = None) -> np.ndarray:
+    """(n,) each robot's range to the origin node: measured where it has one, else a path
+    (paths_m (n,): the origin's flood, when already done)."""
+    r = (flood_distances(top, [origin])[0][:, 0] if paths_m is None else paths_m).copy()
     touch_i = top.range_i == origin
     touch_j = top.range_j == origin
     r[top.range_j[touch_i]] = top.range_z[touch_i]
@@ -303,12 +303,12 @@ def dv_start(top: Topology) -> np.ndarray:
     if n < 2:
         return x
     u = top.uav if top.uav is not None else 0
-    r = _uav_ranges(top, u)
+    to_u = flood_distances(top, [u])[0][:, 0]  # one flood serves both (per source: same bits)
+    r = _uav_ranges(top, u, to_u)
     r_others = r.copy()
     r_others[u] = -1.0
     l1 = int(np.argmax(r_others))
-    paths, _ = flood_distances(top, [u, l1])
-    to_u, to_1 = paths[:, 0], paths[:, 1]
+    to_1 = flood_distances(top, [l1])[0][:, 0]
     ok = np.isfinite(to_u) & (to_u > _EPS)
     c = float(r[ok].sum() / to_u[ok].sum()) if ok.any() else 1.0
     d1 = np.minimum(c * to_1, r + r[l1])
