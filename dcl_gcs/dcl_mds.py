@@ -103,9 +103,9 @@ RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reprod
 FIT_LOSS = "plain"
 INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
 HINGE_MARGIN_FRACTION = 0.5  # hinge pairs within (1 + this) R are tested every step
-REGIONAL_FRACTION = 0.5
+REGIONAL_FRACTION = 0.5  # at most this fraction unsettled: restart only their regions
 MOMENTUM = 0.8  # heavy-ball momentum of the refinement, for swarms of at least ...
-MOMENTUM_MIN_NODES = 1000  # ... this many robots (long hop diameters converge slowly)  # at most this fraction unsettled: restart only their regions
+MOMENTUM_MIN_NODES = 1000  # ... this many robots (long hop diameters converge slowly)
 
 
 @dataclass(frozen=True)
