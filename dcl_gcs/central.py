@@ -45,6 +45,7 @@ from scipy.sparse.csgraph import shortest_path
 from dcl_gcs import settle
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.metrics import align_rigid
+from dcl_gcs import normal_equations
 from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, residual_rms
 
@@ -71,6 +72,9 @@ KD_TREE_FROM = 150  # robots from which the close non-neighbours come from a k-d
 LARGE_FROM = 1000  # robots from which LM stops on a geometric step and gain tolerance
 LARGE_STEP_FRACTION = 1e-4  # ... a step that moves no robot by more than this x R
 LARGE_GAIN_TOL = 1e-7  # ... or gains less than this relative cost
+LARGE_WINDOW = 4  # ... or the last this many steps together ...
+LARGE_WINDOW_GAIN = 1e-3  # ... gained less than this relative cost
+LARGE_ROUND_GAIN = 1e-2  # an active-set / IRLS round that gains less ends the solve
 
 
 def measured_edges(p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -87,6 +91,12 @@ def non_neighbour_pairs(p: Problem) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     keep = ~np.isin(a * n + b, lo * n + hi)
     return a[keep].astype(np.int64), b[keep].astype(np.int64)
+
+
+def _edge_keys(p: Problem) -> np.ndarray:
+    """(m,) sorted keys lo * n + hi of the measured edges (lo < hi)."""
+    i, j, _ = measured_edges(p)
+    return np.sort(np.minimum(i, j) * p.n_nodes + np.maximum(i, j))
 
 
 def close_non_neighbours(
@@ -108,9 +118,9 @@ def close_non_neighbours(
         pairs.sort(axis=1)
         order = np.lexsort((pairs[:, 1], pairs[:, 0]))
         a, b = pairs[order, 0], pairs[order, 1]
-        n = p.n_nodes
-        i, j, _ = measured_edges(p)
-        keep = ~np.isin(a * n + b, np.minimum(i, j) * n + np.maximum(i, j))
+        keys = _edge_keys(p)
+        at = np.minimum(np.searchsorted(keys, a * p.n_nodes + b), max(keys.size - 1, 0))
+        keep = keys[at] != a * p.n_nodes + b if keys.size else np.ones(a.size, dtype=bool)
         a, b = a[keep], b[keep]
     d = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
     close = d < r
@@ -201,17 +211,27 @@ def _finite(d: np.ndarray, radius_m: float) -> np.ndarray:
     return np.where(finite, d, max(big, radius_m))
 
 
-def landmark_mds(p: Problem, landmarks: int = LANDMARKS) -> np.ndarray:
+def landmark_mds(
+    p: Problem,
+    landmarks: int = LANDMARKS,
+    adj: sp.csr_matrix | None = None,
+    fallback: sp.csr_matrix | None = None,
+    first: int = 0,
+) -> np.ndarray:
     """(n, 2) landmark MDS (de Silva and Tenenbaum 2004) of the shortest-path distances:
-    `landmarks` nodes picked farthest-first over the graph (from node 0), classical MDS of
-    their (l, l) distances, every node placed from its (l,) distances to them. Costs l
-    Dijkstra runs and O(l n) memory instead of n of each and O(n^2)."""
+    `landmarks` nodes picked farthest-first over the graph (from node `first`), classical
+    MDS of their (l, l) distances, every node placed from its (l,) distances to them. Costs
+    l Dijkstra runs and O(l n) memory instead of n of each and O(n^2).
+
+    adj: the (n, n) weighted graph (default: every measured edge of p). fallback: a graph
+    that gives the distances of the nodes adj does not reach from `first` (the landmarks
+    then stay in that component)."""
     n = p.n_nodes
-    adj = _adjacency(p)
+    adj = _adjacency(p) if adj is None else adj
     rows: list[np.ndarray] = []
     picked: list[int] = []
     nearest = np.full(n, np.inf)
-    k = 0
+    k = first
     for _ in range(min(landmarks, n)):
         picked.append(k)
         row = shortest_path(adj, method="D", directed=False, indices=[k])[0]
@@ -221,9 +241,15 @@ def landmark_mds(p: Problem, landmarks: int = LANDMARKS) -> np.ndarray:
         k = int(np.argmax(np.where(np.isfinite(nearest), nearest, -np.inf)))
         if nearest[k] <= 0:  # every node is a landmark or in another component
             unreached = [v for v in range(n) if v not in set(picked) and nearest[v] < 0]
-            if not unreached:
+            if not unreached or fallback is not None:
                 break
             k = unreached[0]
+    if fallback is not None:
+        far = ~np.isfinite(rows[0])
+        if far.any():
+            other = shortest_path(fallback, method="D", directed=False, indices=picked)
+            for row, extra in zip(rows, other, strict=True):
+                row[far] = extra[far]
     d = _finite(np.array(rows), p.radius_m)  # (l, n)
     sq = d * d
     lm = sq[:, picked]  # (l, l)
@@ -238,14 +264,42 @@ def landmark_mds(p: Problem, landmarks: int = LANDMARKS) -> np.ndarray:
     return np.asarray(coords)
 
 
+def large_start(p: Problem) -> np.ndarray:
+    """(n, 2) the MDS-MAP start of a large swarm: landmark MDS of the shortest paths of
+    the ground graph, landmarks in its largest component (the nodes outside it placed from
+    their shortest paths over every measured edge), scaled so that its measured ground
+    edges fit their ranges in least squares.
+
+    Measured on random swarms of one robot per m^2, R 1.5 m (mean degree 7, a UAV at a
+    corner ranging to all), aligned RMSE of the start: 10,000 robots 31.9 m with the UAV's
+    edges in the paths (the map folds onto a line), 8.4 m without; shortest paths on such a
+    sparse graph are about 1.5x the true distances, which the scale takes out."""
+    n = p.n_nodes
+    ei, ej, z = measured_edges(p)
+    ground = np.ones(ei.size, dtype=bool)
+    if p.emitter_edge is not None:
+        ground = ~p.emitter_edge[~p.gated]
+    adj = sp.csr_matrix((np.maximum(z[ground], _EPS), (ei[ground], ej[ground])), shape=(n, n))
+    from scipy.sparse.csgraph import connected_components
+
+    _, label = connected_components(adj, directed=False)
+    main = int(np.argmax(np.bincount(label)))
+    first = int(np.argmax(label == main))
+    x = landmark_mds(p, adj=adj, fallback=_adjacency(p), first=first)
+    d = np.sqrt(np.sum((x[ej[ground]] - x[ei[ground]]) ** 2, axis=1))
+    dd = float(np.sum(d * d))
+    scale = float(np.sum(d * z[ground])) / dd if dd > 0 else 1.0
+    return np.asarray(x * (scale if np.isfinite(scale) and scale > 0 else 1.0))
+
+
 def mds_map(p: Problem) -> np.ndarray:
-    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances (landmark MDS
-    from LANDMARK_FROM robots)."""
+    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances (from
+    LANDMARK_FROM robots `large_start`)."""
     n = p.n_nodes
     if n == 0:
         return np.empty((0, 2))
     if n >= LANDMARK_FROM:
-        return landmark_mds(p)
+        return large_start(p)
     adj = _adjacency(p)
     d = shortest_path(adj, method="D", directed=False)
     finite = np.isfinite(d)
@@ -301,17 +355,22 @@ class _Residuals:
             ranges = ranges * self.sqrt_w
         return np.concatenate([ranges, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)])
 
-    def jac(self, flat: np.ndarray) -> sp.csr_matrix:
-        """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
+    def units(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ux, uy), each (residuals,): every row of the Jacobian is [-ux, -uy, ux, uy] at
+        the columns of its robots i and j; inactive hinges give zeros."""
         dx, dy, dist = self._geometry(flat)
         k = self.m_edges
         scale = 1.0 / np.maximum(dist, _EPS)
         scale[k:] *= np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
         if self.sqrt_w is not None:
             scale[:k] *= self.sqrt_w
-        ux, uy = dx * scale, dy * scale
+        return dx * scale, dy * scale
+
+    def jac(self, flat: np.ndarray) -> sp.csr_matrix:
+        """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
+        ux, uy = self.units(flat)
         vals = np.column_stack([-ux, -uy, ux, uy]).ravel()
-        return sp.csr_matrix((vals, self._cols, self._indptr), shape=(dist.size, 2 * self.n))
+        return sp.csr_matrix((vals, self._cols, self._indptr), shape=(ux.size, 2 * self.n))
 
 
 def _half_sq(r: np.ndarray) -> float:
@@ -334,6 +393,17 @@ def is_settled(p: Problem, x_m: np.ndarray) -> bool:
     return settle.is_settled(x_m, ei, ej, z, a, b, p.radius_m)
 
 
+def _ranges_settled(p: Problem, x_m: np.ndarray) -> bool:
+    """The settled test of a large swarm: the range residuals alone (`dcl_gcs.settle`).
+
+    A warm start whose ranges fit keeps its frame even with folds left (LM works on them
+    from there): MDS-MAP and the two costs of `choose_start` took 0.9 s of each unsettled
+    tick at 10,000 robots."""
+    ei, ej, z = measured_edges(p)
+    none = np.empty(0, dtype=np.int64)
+    return settle.is_settled(x_m, ei, ej, z, none, none, p.radius_m)
+
+
 def _active_hinges(
     x_m: np.ndarray, a: np.ndarray, b: np.ndarray, radius_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -354,45 +424,105 @@ def _damped_step(a: sp.csc_matrix, g: np.ndarray, damp: np.ndarray) -> np.ndarra
     return step if np.isfinite(step).all() else None
 
 
-def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
-    """(n, 2): Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update)
-    from x_m on res, at most max_nfev residual evaluations. Normal equations J^T J are
-    formed sparse and solved by SuperLU; the rigid-motion null space is damped away.
+class _SuperLuSystem:
+    """The normal equations by scipy.sparse products and SuperLU (below LARGE_FROM robots:
+    the bits every recording and golden figure was made with)."""
 
-    Each step is a factorization (about 50 ms at 5,000 robots): from LARGE_FROM robots LM
-    also stops after a step that moved no coordinate by more than LARGE_STEP_FRACTION * R,
-    or gained less than LARGE_GAIN_TOL of the cost (below LARGE_FROM: the same bits as
-    before, LM_TOL only)."""
+    def __init__(self, res: _Residuals) -> None:
+        self.res = res
+        self.a: sp.csc_matrix | None = None
+
+    def linearize(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g, diag): the gradient J^T r (2n,) and the diagonal of J^T J (2n,) at x."""
+        jac = self.res.jac(x)
+        jt = jac.T.tocsr()
+        g = jt @ r
+        self.a = (jt @ jac).tocsc()
+        return g, self.a.diagonal()
+
+    def step(self, g: np.ndarray, damp: np.ndarray) -> np.ndarray | None:
+        assert self.a is not None  # linearize comes first (internal invariant)
+        return _damped_step(self.a, g, damp)
+
+    def close(self) -> None:
+        self.a = None
+
+
+class _LdlSystem:
+    """The normal equations by fixed-pattern assembly and LDL^T with the symbolic analysis
+    kept (`dcl_gcs.normal_equations`), from LARGE_FROM robots."""
+
+    def __init__(self, res: _Residuals) -> None:
+        self.res = res
+        self.normals = normal_equations.pair_normals(res.n, res.i, res.j)
+        self.data = np.empty(0)
+
+    def close(self) -> None:
+        normal_equations.keep(self.normals)
+
+    def linearize(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ux, uy = self.res.units(x)
+        self.data, g = self.normals.assemble(ux, uy, r)
+        return g, self.normals.diagonal(self.data)
+
+    def step(self, g: np.ndarray, damp: np.ndarray) -> np.ndarray | None:
+        return self.normals.solve(self.data, damp, -g)
+
+
+def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
+    """(n, 2): `lm_run(res, x_m, max_nfev).x_m`."""
+    return lm_run(res, x_m, max_nfev)[0]
+
+
+def lm_run(
+    res: _Residuals, x_m: np.ndarray, max_nfev: int
+) -> tuple[np.ndarray, int, float, float]:
+    """(x (n, 2), evaluations used, cost at x_m, cost at x): Levenberg-Marquardt
+    (Marquardt's diagonal scaling, Nielsen's damping update) from x_m on res, at most
+    max_nfev residual evaluations; the rigid-motion null space is damped away.
+
+    Below LARGE_FROM robots the normal equations go to SuperLU and LM stops on LM_TOL
+    (the bits of every recording). From LARGE_FROM robots they go to a kept LDL^T
+    (`_LdlSystem`), and LM also stops after a step that moved no coordinate by more than
+    LARGE_STEP_FRACTION * R, gained less than LARGE_GAIN_TOL of the cost, or ended
+    LARGE_WINDOW steps that together gained less than LARGE_WINDOW_GAIN of it: on a sparse
+    swarm a few robots in a fold otherwise zigzag for hundreds of steps (measured at 2,000
+    robots: 700 steps moving one robot about 1 cm each, 7 cm net, gaining 3e-3 of the cost).
+    """
     x = np.asarray(x_m, dtype=float).ravel().copy()
     r = res.fun(x)
     f = _half_sq(r)
+    f0 = f
     nfev = 1
     large = res.n >= LARGE_FROM
     gain_tol = LARGE_GAIN_TOL if large else LM_TOL
     step_tol = LARGE_STEP_FRACTION * res.radius_m if large else 0.0
+    system: _SuperLuSystem | _LdlSystem = _LdlSystem(res) if large else _SuperLuSystem(res)
+    history = [f]
     lam = 1e-3  # relative to the diagonal of J^T J (Marquardt)
     nu = 2.0
+
+    def done() -> tuple[np.ndarray, int, float, float]:
+        system.close()
+        return x.reshape(-1, 2), nfev, f0, f
+
     while nfev < max_nfev and f > 0.0:
-        jac = res.jac(x)
-        jt = jac.T.tocsr()
-        g = jt @ r
+        g, diag = system.linearize(x, r)
         if float(np.max(np.abs(g))) <= LM_TOL:
             break
-        a = (jt @ jac).tocsc()
-        diag = a.diagonal()
         dscale = np.maximum(diag, _EPS * (1.0 + float(diag.max())))
         accepted = False
         while nfev < max_nfev:
-            step = _damped_step(a, g, lam * dscale)
+            step = system.step(g, lam * dscale)
             if step is None:
                 lam *= nu
                 nu *= 2.0
                 if lam > 1e16:
-                    return x.reshape(-1, 2)
+                    return done()
                 continue
             predicted = 0.5 * float(np.sum(step * (lam * dscale * step - g)))
             if predicted <= gain_tol * f:  # converged: only rounding left to gain
-                return x.reshape(-1, 2)
+                return done()
             x_new = x + step
             r_new = res.fun(x_new)
             nfev += 1
@@ -407,17 +537,23 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
                 small_gain = f - f_new <= gain_tol * f
                 small_step = small_step or float(np.max(np.abs(step))) <= step_tol
                 x, r, f = x_new, r_new, f_new
+                history.append(f)
+                stalled = (
+                    large
+                    and len(history) > LARGE_WINDOW
+                    and history[-1 - LARGE_WINDOW] - f <= LARGE_WINDOW_GAIN * f
+                )
                 accepted = True
-                if small_step or small_gain:
-                    return x.reshape(-1, 2)
+                if small_step or small_gain or stalled:
+                    return done()
                 break
             lam *= nu
             nu *= 2.0
             if lam > 1e16:
-                return x.reshape(-1, 2)
+                return done()
         if not accepted:
             break
-    return x.reshape(-1, 2)
+    return done()
 
 
 def edge_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
@@ -438,13 +574,24 @@ def _lm_round(
 ) -> np.ndarray:
     """pairs: the non-neighbour pairs (None: the hinges active at x_m by k-d tree)."""
     if pairs is None:
-        ha, hb = close_non_neighbours(p, x_m)
+        hinges = close_non_neighbours(p, x_m)
     else:
-        ha, hb = _active_hinges(x_m, pairs[0], pairs[1], p.radius_m)
-    res = _Residuals(p, ha, hb, HINGE_WEIGHT, edge_weight)
+        hinges = _active_hinges(x_m, pairs[0], pairs[1], p.radius_m)
+    return _lm_on(p, x_m, hinges, max_nfev, edge_weight)[0]
+
+
+def _lm_on(
+    p: Problem,
+    x_m: np.ndarray,
+    hinges: tuple[np.ndarray, np.ndarray],
+    max_nfev: int,
+    edge_weight: np.ndarray | None,
+) -> tuple[np.ndarray, int, float, float]:
+    """`lm_run` with the range edges of p and the hinge pairs (a, b) active at x_m."""
+    res = _Residuals(p, hinges[0], hinges[1], HINGE_WEIGHT, edge_weight)
     if res.i.size == 0:
-        return x_m
-    return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
+        return x_m, 0, 0.0, 0.0
+    return lm_run(res, x_m, max(int(max_nfev), 1))
 
 
 def refine(
@@ -471,9 +618,10 @@ def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """(n, 2): x0_m if it is settled; else the MDS-MAP estimate aligned to x0_m, or x0_m
     itself if it costs less."""
     x0 = check_start(p, x0_m)
+    settled = _ranges_settled if p.n_nodes >= LARGE_FROM else is_settled
     return settle.choose_start(
         x0,
-        lambda x: is_settled(p, x),
+        lambda x: settled(p, x),
         lambda: mds_map(p),
         lambda x: cost(p, x),
         align=align_rigid,
@@ -499,12 +647,19 @@ def solve(
     if p.n_nodes < 2 or not (~p.gated).any():
         return SolveResult(x, budget, residual_rms(x, p))
     prev_w: np.ndarray | None = None
+    large = p.n_nodes >= LARGE_FROM
     if iterations is not None:
+        left = iterations
         for _ in range(TICK_IRLS_ROUNDS if cfg.loss != "plain" and iterations > 0 else 1):
             w = edge_weights(p, x, cfg.loss)
-            if iterations <= 0 or _same(w, prev_w):
+            if left <= 0 or _same(w, prev_w):
                 break
-            x, prev_w = _lm_round(p, x, None, iterations, w), w
+            x, used, f0, f1 = _lm_on(p, x, close_non_neighbours(p, x), left, w)
+            prev_w = w
+            if large:  # one budget for the tick's rounds; a round that gains nothing ends them
+                left -= used
+                if f0 - f1 <= LARGE_ROUND_GAIN * f0:
+                    break
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
         for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
@@ -517,7 +672,9 @@ def solve(
             ):
                 break
             prev, prev_w = active, w
-            x = _lm_round(p, x, None, max(cfg.iterations, 1), w)
+            x, _, f0, f1 = _lm_on(p, x, active, max(cfg.iterations, 1), w)
+            if large and f0 - f1 <= LARGE_ROUND_GAIN * f0:
+                break
         x = repair_folds(p, x, cfg) if repair else x
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")
