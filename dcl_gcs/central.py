@@ -23,6 +23,17 @@ tick after tick, a tick costs only the LM evaluations, and a random start is rep
 MDS-MAP. `iterations` bounds the function evaluations of LM per call; None runs to
 convergence (at most `cfg.iterations` evaluations per round, MAX_ROUNDS active-set rounds).
 
+Large swarms (from LARGE_FROM robots; below it every bit is as before). The start is
+`large_start` (landmark MDS of the ground graph, scaled to the ranges, robots outside its
+main component placed from the UAV's ranges); each LM step solves the normal equations by
+fixed-pattern assembly and sparse LDL^T with the symbolic factorization kept
+(`dcl_gcs.normal_equations`, qdldl) instead of a fresh SuperLU; LM stops once a few
+evaluations gain next to nothing, at most LARGE_MAX_ROUNDS rounds run, a round gaining under
+LARGE_ROUND_GAIN ends them, and a tick's rounds share its evaluation budget; a warm start
+whose ranges fit is kept (no MDS-MAP). At 2,000 robots (the `simulate` case of issue 14)
+this took the solve from 2,067 SuperLU factorizations to about 200 LDL^T ones, and the
+aligned RMSE from 8.4 to 2.9 m (docs/BENCHMARKS.md).
+
 Bit-for-bit determinism. Every reduction here runs in numpy's or scipy.sparse's own
 single-threaded loops (fixed order) or in SuperLU on small supernodes: no multithreaded
 dense BLAS/LAPACK call (OpenBLAS `dgemm`, `dpotrf`, `dsyevd` give different bits with 1 and
@@ -42,10 +53,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import shortest_path
 
-from dcl_gcs import settle
+from dcl_gcs import normal_equations, settle
 from dcl_gcs.errors import ConfigError, DivergenceError
 from dcl_gcs.metrics import align_rigid
-from dcl_gcs import normal_equations
 from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, residual_rms
 
@@ -72,9 +82,10 @@ KD_TREE_FROM = 150  # robots from which the close non-neighbours come from a k-d
 LARGE_FROM = 1000  # robots from which LM stops on a geometric step and gain tolerance
 LARGE_STEP_FRACTION = 1e-4  # ... a step that moves no robot by more than this x R
 LARGE_GAIN_TOL = 1e-7  # ... or gains less than this relative cost
-LARGE_WINDOW = 4  # ... or the last this many steps together ...
-LARGE_WINDOW_GAIN = 1e-3  # ... gained less than this relative cost
+LARGE_WINDOW = 6  # ... or the last this many evaluations together ...
+LARGE_WINDOW_GAIN = 3e-4  # ... gained less than this relative cost
 LARGE_ROUND_GAIN = 1e-2  # an active-set / IRLS round that gains less ends the solve
+LARGE_MAX_ROUNDS = 6  # active-set / IRLS rounds of a large solve run to convergence
 
 
 def measured_edges(p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -271,9 +282,10 @@ def large_start(p: Problem) -> np.ndarray:
     edges fit their ranges in least squares.
 
     Measured on random swarms of one robot per m^2, R 1.5 m (mean degree 7, a UAV at a
-    corner ranging to all), aligned RMSE of the start: 10,000 robots 31.9 m with the UAV's
-    edges in the paths (the map folds onto a line), 8.4 m without; shortest paths on such a
-    sparse graph are about 1.5x the true distances, which the scale takes out."""
+    corner ranging to all; seed 1), aligned RMSE of the start against landmark MDS over
+    every edge: 2,000 robots 3.6 vs 7.2 m, 10,000 robots 8.1 vs 31.9 m (paths through the
+    UAV fold that map onto a line). Shortest paths on such a sparse graph are about 1.5x
+    the true distances, which the scale takes out."""
     n = p.n_nodes
     ei, ej, z = measured_edges(p)
     ground = np.ones(ei.size, dtype=bool)
@@ -289,7 +301,57 @@ def large_start(p: Problem) -> np.ndarray:
     d = np.sqrt(np.sum((x[ej[ground]] - x[ei[ground]]) ** 2, axis=1))
     dd = float(np.sum(d * d))
     scale = float(np.sum(d * z[ground])) / dd if dd > 0 else 1.0
-    return np.asarray(x * (scale if np.isfinite(scale) and scale > 0 else 1.0))
+    x = x * (scale if np.isfinite(scale) and scale > 0 else 1.0)
+    return _place_outside(p, x, label != main)
+
+
+def _place_outside(p: Problem, x_m: np.ndarray, outside: np.ndarray) -> np.ndarray:
+    """(n, 2): x_m with the robots outside the main ground component (outside: (n,) bool)
+    placed from the UAV's ranges, the UAV itself multilaterated from the main component
+    when it is outside. Their paths through the UAV put them far out (at 3,000 robots the
+    1% of them doubled the start's RMSE); on the UAV's circle, spread over the bearings of
+    the main component, they start where the swarm is."""
+    ei, ej, z = measured_edges(p)
+    if p.emitter_edge is None or not outside.any():
+        return x_m
+    emit = p.emitter_edge[~p.gated]
+    if not emit.any():
+        return x_m
+    x = x_m.copy()
+    uav = int(np.argmax(np.bincount(np.concatenate([ei[emit], ej[emit]]), minlength=p.n_nodes)))
+    other = np.where(ei[emit] == uav, ej[emit], ei[emit])
+    zu = z[emit]
+    inside = ~outside[other]
+    if outside[uav] and inside.sum() >= 3:
+        x[uav] = _multilaterate(x[other[inside]], zu[inside])
+    main = ~outside
+    main[uav] = False
+    if not main.any():
+        return x
+    rel = x[main] - x[uav]
+    base = float(np.arctan2(np.mean(rel[:, 1]), np.mean(rel[:, 0])))
+    bearing = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - base)))
+    lo, hi = np.quantile(bearing, [0.05, 0.95])
+    sel = outside[other] & (other != uav)
+    frac = np.mod(np.arange(int(sel.sum())) * 0.6180339887498949, 1.0)  # golden spread
+    ang = base + lo + frac * (hi - lo)
+    x[other[sel]] = x[uav] + zu[sel, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+    return x
+
+
+def _multilaterate(anchors_m: np.ndarray, ranges_m: np.ndarray) -> np.ndarray:
+    """(2,) the linear least-squares point at ranges_m (k,) from anchors_m (k, 2), k >= 3
+    (the circle equations |u - a|^2 = r^2 minus their mean are linear in u; numpy's own
+    sums, a 2 x 2 solve by hand)."""
+    c = anchors_m - anchors_m.mean(axis=0)
+    sq = np.sum(anchors_m * anchors_m, axis=1)
+    b = 0.5 * ((sq - sq.mean()) - (ranges_m * ranges_m - np.mean(ranges_m * ranges_m)))
+    a11, a12, a22 = (float(np.sum(c[:, k] * c[:, m])) for k, m in ((0, 0), (0, 1), (1, 1)))
+    b1, b2 = float(np.sum(c[:, 0] * b)), float(np.sum(c[:, 1] * b))
+    det = a11 * a22 - a12 * a12
+    if abs(det) <= _EPS * (1.0 + a11 * a22):
+        return np.asarray(anchors_m.mean(axis=0))
+    return np.array([(a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det])
 
 
 def mds_map(p: Problem) -> np.ndarray:
@@ -474,9 +536,7 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
     return lm_run(res, x_m, max_nfev)[0]
 
 
-def lm_run(
-    res: _Residuals, x_m: np.ndarray, max_nfev: int
-) -> tuple[np.ndarray, int, float, float]:
+def lm_run(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> tuple[np.ndarray, int, float, float]:
     """(x (n, 2), evaluations used, cost at x_m, cost at x): Levenberg-Marquardt
     (Marquardt's diagonal scaling, Nielsen's damping update) from x_m on res, at most
     max_nfev residual evaluations; the rigid-motion null space is damped away.
@@ -485,7 +545,8 @@ def lm_run(
     (the bits of every recording). From LARGE_FROM robots they go to a kept LDL^T
     (`_LdlSystem`), and LM also stops after a step that moved no coordinate by more than
     LARGE_STEP_FRACTION * R, gained less than LARGE_GAIN_TOL of the cost, or ended
-    LARGE_WINDOW steps that together gained less than LARGE_WINDOW_GAIN of it: on a sparse
+    LARGE_WINDOW evaluations (rejected steps count) that together gained less than
+    LARGE_WINDOW_GAIN of it: on a sparse
     swarm a few robots in a fold otherwise zigzag for hundreds of steps (measured at 2,000
     robots: 700 steps moving one robot about 1 cm each, 7 cm net, gaining 3e-3 of the cost).
     """
@@ -527,7 +588,14 @@ def lm_run(
             r_new = res.fun(x_new)
             nfev += 1
             f_new = _half_sq(r_new)
-            if np.isfinite(f_new) and f_new < f:
+            better = bool(np.isfinite(f_new) and f_new < f)
+            history.append(f_new if better else f)  # per evaluation: rejected ones count
+            stalled = (
+                large
+                and len(history) > LARGE_WINDOW
+                and history[-1 - LARGE_WINDOW] - history[-1] <= LARGE_WINDOW_GAIN * history[-1]
+            )
+            if better:
                 rho = (f - f_new) / predicted if predicted > 0 else 1.0
                 lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
                 nu = 2.0
@@ -537,16 +605,12 @@ def lm_run(
                 small_gain = f - f_new <= gain_tol * f
                 small_step = small_step or float(np.max(np.abs(step))) <= step_tol
                 x, r, f = x_new, r_new, f_new
-                history.append(f)
-                stalled = (
-                    large
-                    and len(history) > LARGE_WINDOW
-                    and history[-1 - LARGE_WINDOW] - f <= LARGE_WINDOW_GAIN * f
-                )
                 accepted = True
                 if small_step or small_gain or stalled:
                     return done()
                 break
+            if stalled:
+                return done()
             lam *= nu
             nu *= 2.0
             if lam > 1e16:
@@ -662,7 +726,8 @@ def solve(
                     break
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
-        for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
+        rounds = MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)
+        for _ in range(min(rounds, LARGE_MAX_ROUNDS) if large else rounds):
             active = close_non_neighbours(p, x)
             w = edge_weights(p, x, cfg.loss)
             if (

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import threading
 from collections import OrderedDict
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -39,20 +40,43 @@ class PairNormals:
         self.n = n
         self.i = np.asarray(i, dtype=np.int64)
         self.j = np.asarray(j, dtype=np.int64)
-        cols = np.column_stack([2 * self.i, 2 * self.i + 1, 2 * self.j, 2 * self.j + 1])
-        lo = np.concatenate([np.minimum(cols[:, a], cols[:, b]) for a, b in _PAIRS])
-        hi = np.concatenate([np.maximum(cols[:, a], cols[:, b]) for a, b in _PAIRS])
-        size = 2 * n
-        diag = np.arange(size, dtype=np.int64)  # every diagonal slot, so damping always lands
-        key = np.concatenate([hi * size + lo, diag * size + diag])  # column-major order
-        uniq, slot = np.unique(key, return_inverse=True)
-        self._slot = slot[: lo.size]  # (10 m,) the slot of each contribution
-        self.nnz = int(uniq.size)
-        col, row = uniq // size, uniq % size
-        self._indices = row.astype(np.int32)
-        self._indptr = np.searchsorted(col, np.arange(size + 1)).astype(np.int32)
-        self._diag_slot = np.searchsorted(uniq, diag * size + diag)
-        self._solver: object | None = None
+        lo, hi = np.minimum(self.i, self.j), np.maximum(self.i, self.j)
+        pair, row_pair = np.unique(lo * n + hi, return_inverse=True)  # sorted by (lo, hi)
+        plo, phi = pair // n, pair % n
+        by_col = np.lexsort((plo, phi))  # each column's pairs in row order
+        below = np.bincount(phi, minlength=n)  # robots a < b sharing a block with b
+        first = np.concatenate([[0], np.cumsum(below)[:-1]])
+        rank = np.empty(pair.size, dtype=np.int64)
+        rank[by_col] = np.arange(pair.size) - first[phi[by_col]]
+        # column 2b: rows 2a, 2a+1 of each block, then 2b; column 2b+1: the same, then 2b+1
+        counts = np.column_stack([2 * below + 1, 2 * below + 2]).ravel()
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        cx, cy = indptr[0:-1:2], indptr[1::2]  # (n,) the starts of columns 2b and 2b+1
+        self.nnz = int(indptr[-1])
+        indices = np.empty(self.nnz, dtype=np.int64)
+        xx, xy = cx[phi] + 2 * rank, cy[phi] + 2 * rank  # slots (2a, 2b), (2a, 2b+1)
+        indices[xx], indices[xx + 1] = 2 * plo, 2 * plo + 1
+        indices[xy], indices[xy + 1] = 2 * plo, 2 * plo + 1
+        b = np.arange(n, dtype=np.int64)
+        d00, d01, d11 = cx + 2 * below, cy + 2 * below, cy + 2 * below + 1
+        indices[d00], indices[d01], indices[d11] = 2 * b, 2 * b, 2 * b + 1
+        self._indices = indices.astype(np.int32)
+        self._indptr = indptr.astype(np.int32)
+        self._diag_slot = np.column_stack([d00, d11]).ravel()
+        q = row_pair.reshape(-1)
+        swap = self.i > self.j
+        s_xx, s_xy, s_yx, s_yy = xx[q], xy[q], xx[q] + 1, xy[q] + 1
+        ends = {0: self.i, 2: self.j}
+        slots = {
+            (0, 2): s_xx,
+            (0, 3): np.where(swap, s_yx, s_xy),
+            (1, 2): np.where(swap, s_xy, s_yx),
+            (1, 3): s_yy,
+        }
+        for c, e in ends.items():
+            slots[(c, c)], slots[(c, c + 1)], slots[(c + 1, c + 1)] = d00[e], d01[e], d11[e]
+        self._slot = np.concatenate([slots[ab] for ab in _PAIRS])  # (10 m,) per contribution
+        self._solver: Any = None  # a qdldl.Solver once factorized
 
     def assemble(
         self, ux: np.ndarray, uy: np.ndarray, r: np.ndarray
@@ -84,8 +108,8 @@ class PairNormals:
             if self._solver is None:
                 self._solver = qdldl.Solver(mat, upper=True)
             else:
-                self._solver.update(mat, upper=True)  # type: ignore[attr-defined]
-            x = np.asarray(self._solver.solve(rhs))  # type: ignore[attr-defined]
+                self._solver.update(mat, upper=True)
+            x = np.asarray(self._solver.solve(rhs))
         except (RuntimeError, ValueError):
             self._solver = None
             return None
