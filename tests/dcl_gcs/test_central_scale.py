@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from dcl_gcs import central, normal_equations
+from dcl_gcs import central, mds_start, normal_equations
 from dcl_gcs.graph import measure
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.metrics import aligned_rmse
@@ -97,7 +97,7 @@ def test_a_singular_system_is_refused_not_solved():
 def test_the_large_swarm_start_is_not_folded_by_the_uav_edges():
     """Landmark MDS over paths through the UAV folds a big sparse swarm onto a line."""
     p, truth = swarm(2000, seed=0)
-    start = central.large_start(p)
+    start = mds_start.large_start(p)
     through_uav = central.landmark_mds(p)
     assert aligned_rmse(truth, start) < 0.6 * aligned_rmse(truth, through_uav)
 
