@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-_EPS = 1e-12
 # the 10 (row, column) pairs, row <= column, of a 4 x 4 block over (2i, 2i+1, 2j, 2j+1)
 _PAIRS = [(a, b) for a in range(4) for b in range(a, 4)]
 
