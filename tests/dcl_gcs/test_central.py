@@ -157,8 +157,8 @@ def test_landmark_mds_of_a_small_swarm_is_finite():
 
 
 def test_large_swarm_stop_rule_reaches_the_same_minimum(monkeypatch):
-    """The large-swarm stop (a step under 1e-4 R) ends where running to LM_TOL does, to
-    well under the range noise."""
+    """The large-swarm path (kept LDL^T, a step under 1e-4 R or a stalled window ends LM)
+    ends where SuperLU run to LM_TOL does, to well under the range noise."""
     from dcl_gcs.metrics import aligned_rmse
 
     p, truth = _big_problem(300)
