@@ -23,6 +23,17 @@ tick after tick, a tick costs only the LM evaluations, and a random start is rep
 MDS-MAP. `iterations` bounds the function evaluations of LM per call; None runs to
 convergence (at most `cfg.iterations` evaluations per round, MAX_ROUNDS active-set rounds).
 
+Large swarms (from LARGE_FROM robots; below it every bit is as before). The start is
+`mds_start.large_start` (landmark MDS of the ground graph, scaled to the ranges, robots
+outside its main component placed from the UAV's ranges); each LM step solves the normal equations by
+fixed-pattern assembly and sparse LDL^T with the symbolic factorization kept
+(`dcl_gcs.normal_equations`, qdldl) instead of a fresh SuperLU; LM stops once a few
+evaluations gain next to nothing, at most LARGE_MAX_ROUNDS rounds run, a round gaining under
+LARGE_ROUND_GAIN ends them, and a tick's rounds share its evaluation budget; a warm start
+whose ranges fit is kept (no MDS-MAP). At 2,000 robots (the `simulate` case of issue 14)
+this took the solve from 2,067 SuperLU factorizations to about 200 LDL^T ones, and the
+aligned RMSE from 8.4 to 2.9 m (docs/BENCHMARKS.md).
+
 Bit-for-bit determinism. Every reduction here runs in numpy's or scipy.sparse's own
 single-threaded loops (fixed order) or in SuperLU on small supernodes: no multithreaded
 dense BLAS/LAPACK call (OpenBLAS `dgemm`, `dpotrf`, `dsyevd` give different bits with 1 and
@@ -42,8 +53,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from scipy.sparse.csgraph import shortest_path
 
-from dcl_gcs import settle
+from dcl_gcs import normal_equations, settle
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.mds_start import adjacency, large_start, measured_edges, top_eigenvectors
+from dcl_gcs.mds_start import landmark_mds as landmark_mds
 from dcl_gcs.metrics import align_rigid
 from dcl_gcs.robust import robust_sigma, weights
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, residual_rms
@@ -52,9 +65,6 @@ log = logging.getLogger(__name__)
 
 HINGE_WEIGHT = 1.0
 MAX_ROUNDS = 6
-EIGEN_BLOCK = 6  # subspace size of the MDS eigen solver (converges as (l_7 / l_2)^k)
-EIGEN_MAX_ITER = 300
-EIGEN_TOL = 1e-10
 LM_TOL = 1e-12  # relative cost change, relative step, gradient: LM stops below any
 IRLS_ROUNDS = 8  # extra reweighting rounds of a robust solve run to convergence
 IRLS_TOL = 1e-4  # ... until no edge weight changes by more than this
@@ -66,17 +76,14 @@ REPAIR_NFEV = 30  # LM evaluations refining each flip
 REPAIR_MIN_GAIN = 1e-9  # relative cost a repair must gain
 _EPS = 1e-12
 LANDMARK_FROM = 1000  # robots from which MDS-MAP is landmark MDS (no n x n distances)
-LANDMARKS = 32  # landmarks of landmark MDS (farthest-point choice over the graph)
 KD_TREE_FROM = 150  # robots from which the close non-neighbours come from a k-d tree
 LARGE_FROM = 1000  # robots from which LM stops on a geometric step and gain tolerance
 LARGE_STEP_FRACTION = 1e-4  # ... a step that moves no robot by more than this x R
 LARGE_GAIN_TOL = 1e-7  # ... or gains less than this relative cost
-
-
-def measured_edges(p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i, j, z_m) of the measured (ungated) edges, each (m,)."""
-    keep = ~p.gated
-    return p.edge_i[keep], p.edge_j[keep], p.target_m[keep]
+LARGE_WINDOW = 6  # ... or the last this many evaluations together ...
+LARGE_WINDOW_GAIN = 3e-4  # ... gained less than this relative cost
+LARGE_ROUND_GAIN = 1e-2  # an active-set / IRLS round that gains less ends the solve
+LARGE_MAX_ROUNDS = 6  # active-set / IRLS rounds of a large solve run to convergence
 
 
 def non_neighbour_pairs(p: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -87,6 +94,12 @@ def non_neighbour_pairs(p: Problem) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     keep = ~np.isin(a * n + b, lo * n + hi)
     return a[keep].astype(np.int64), b[keep].astype(np.int64)
+
+
+def _edge_keys(p: Problem) -> np.ndarray:
+    """(m,) sorted keys lo * n + hi of the measured edges (lo < hi)."""
+    i, j, _ = measured_edges(p)
+    return np.sort(np.minimum(i, j) * p.n_nodes + np.maximum(i, j))
 
 
 def close_non_neighbours(
@@ -108,9 +121,9 @@ def close_non_neighbours(
         pairs.sort(axis=1)
         order = np.lexsort((pairs[:, 1], pairs[:, 0]))
         a, b = pairs[order, 0], pairs[order, 1]
-        n = p.n_nodes
-        i, j, _ = measured_edges(p)
-        keep = ~np.isin(a * n + b, np.minimum(i, j) * n + np.maximum(i, j))
+        keys = _edge_keys(p)
+        at = np.minimum(np.searchsorted(keys, a * p.n_nodes + b), max(keys.size - 1, 0))
+        keep = keys[at] != a * p.n_nodes + b if keys.size else np.ones(a.size, dtype=bool)
         a, b = a[keep], b[keep]
     d = np.sqrt(np.sum((x[b] - x[a]) ** 2, axis=1))
     close = d < r
@@ -118,135 +131,15 @@ def close_non_neighbours(
 
 
 # -- MDS-MAP --------------------------------------------------------------------------------
-def _orthonormal(w: np.ndarray) -> np.ndarray:
-    """(n, k) modified Gram-Schmidt of the columns of w (n, k); a null column becomes a unit
-    vector orthogonal to the others (deterministic: the first canonical one that works)."""
-    n, k = w.shape
-    q = np.zeros((n, k))
-    for c in range(k):
-        v = w[:, c].copy()
-        for _ in range(2):  # twice is enough (Kahan)
-            for d in range(c):
-                v -= np.sum(q[:, d] * v) * q[:, d]
-        norm = float(np.sqrt(np.sum(v * v)))
-        if norm <= _EPS * (1.0 + float(np.sqrt(np.sum(w * w)))):
-            for e in range(n):
-                v = np.zeros(n)
-                v[e] = 1.0
-                for d in range(c):
-                    v -= q[e, d] * q[:, d]
-                norm = float(np.sqrt(np.sum(v * v)))
-                if norm > 0.5:
-                    break
-        q[:, c] = v / norm
-    return q
-
-
-def top_eigenvectors(b: np.ndarray, k: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """The k largest eigenvalues (k,) and eigenvectors (n, k) of a symmetric b (n, n).
-
-    Block subspace iteration with Rayleigh-Ritz, started from pivoted columns of b, with
-    products in numpy's own loops (`einsum`, no BLAS): same bits for the same b whatever the
-    BLAS threads. Stops when the top-k Ritz residual is below EIGEN_TOL * |b|.
-    """
-    n = b.shape[0]
-    k = min(k, n)
-    if n <= EIGEN_BLOCK:
-        vals, vecs = np.linalg.eigh(b)  # tiny: LAPACK runs unblocked on one thread
-        top = np.argsort(vals)[::-1][:k]
-        return vals[top], vecs[:, top]
-    p = EIGEN_BLOCK
-    diag = np.diag(b).copy()
-    cols = []
-    energy = np.abs(diag)
-    for _ in range(p):  # greedy pivots: the columns that add the most energy
-        c = int(np.argmax(energy))
-        cols.append(c)
-        energy[c] = -np.inf
-    v = _orthonormal(b[:, cols])
-    scale = float(np.sqrt(np.sum(b * b))) or 1.0
-    vals = np.zeros(p)
-    for _ in range(EIGEN_MAX_ITER):
-        w = np.einsum("ij,jk->ik", b, v)
-        h = np.einsum("ik,il->kl", v, w)
-        h = 0.5 * (h + h.T)
-        vals, rot = np.linalg.eigh(h)  # (p, p): unblocked LAPACK
-        order = np.argsort(vals)[::-1]
-        vals, rot = vals[order], rot[:, order]
-        ritz = np.einsum("ik,kl->il", v, rot)
-        wr = np.einsum("ik,kl->il", w, rot)
-        resid = wr[:, :k] - ritz[:, :k] * vals[:k]
-        if float(np.sqrt(np.sum(resid * resid))) <= EIGEN_TOL * scale:
-            v = ritz
-            break
-        v = _orthonormal(wr)
-    vecs = v[:, :k].copy()
-    for c in range(k):  # a sign convention, so the output is a function of b alone
-        if vecs[int(np.argmax(np.abs(vecs[:, c]))), c] < 0:
-            vecs[:, c] = -vecs[:, c]
-    return vals[:k], vecs
-
-
-def _adjacency(p: Problem) -> sp.csr_matrix:
-    n = p.n_nodes
-    i, j, z = measured_edges(p)
-    w = np.maximum(z, _EPS)  # csgraph drops explicit zeros
-    return sp.csr_matrix((w, (i, j)), shape=(n, n))
-
-
-def _finite(d: np.ndarray, radius_m: float) -> np.ndarray:
-    """d with the distances between components set to twice the largest finite one."""
-    finite = np.isfinite(d)
-    big = 2.0 * float(d[finite].max()) if finite.any() else 1.0
-    return np.where(finite, d, max(big, radius_m))
-
-
-def landmark_mds(p: Problem, landmarks: int = LANDMARKS) -> np.ndarray:
-    """(n, 2) landmark MDS (de Silva and Tenenbaum 2004) of the shortest-path distances:
-    `landmarks` nodes picked farthest-first over the graph (from node 0), classical MDS of
-    their (l, l) distances, every node placed from its (l,) distances to them. Costs l
-    Dijkstra runs and O(l n) memory instead of n of each and O(n^2)."""
-    n = p.n_nodes
-    adj = _adjacency(p)
-    rows: list[np.ndarray] = []
-    picked: list[int] = []
-    nearest = np.full(n, np.inf)
-    k = 0
-    for _ in range(min(landmarks, n)):
-        picked.append(k)
-        row = shortest_path(adj, method="D", directed=False, indices=[k])[0]
-        rows.append(row)
-        nearest = np.minimum(nearest, np.where(np.isfinite(row), row, -1.0))
-        nearest[picked] = -np.inf
-        k = int(np.argmax(np.where(np.isfinite(nearest), nearest, -np.inf)))
-        if nearest[k] <= 0:  # every node is a landmark or in another component
-            unreached = [v for v in range(n) if v not in set(picked) and nearest[v] < 0]
-            if not unreached:
-                break
-            k = unreached[0]
-    d = _finite(np.array(rows), p.radius_m)  # (l, n)
-    sq = d * d
-    lm = sq[:, picked]  # (l, l)
-    lm = 0.5 * (lm + lm.T)
-    centred = lm - lm.mean(axis=0) - lm.mean(axis=1)[:, None] + lm.mean()
-    vals, vecs = top_eigenvectors(-0.5 * centred, 2)
-    keep = vals > _EPS
-    pinv = np.zeros((2, len(picked)))
-    pinv[keep] = (vecs[:, keep] / np.sqrt(vals[keep])).T
-    mean = lm.mean(axis=1)
-    coords = -0.5 * np.einsum("kl,ln->nk", pinv, sq - mean[:, None])
-    return np.asarray(coords)
-
-
 def mds_map(p: Problem) -> np.ndarray:
-    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances (landmark MDS
-    from LANDMARK_FROM robots)."""
+    """(n, 2) MDS-MAP estimate: classical MDS of the shortest-path distances (from
+    LANDMARK_FROM robots `large_start`)."""
     n = p.n_nodes
     if n == 0:
         return np.empty((0, 2))
     if n >= LANDMARK_FROM:
-        return landmark_mds(p)
-    adj = _adjacency(p)
+        return large_start(p)
+    adj = adjacency(p)
     d = shortest_path(adj, method="D", directed=False)
     finite = np.isfinite(d)
     big = 2.0 * float(d[finite].max()) if finite.any() else 1.0
@@ -301,17 +194,22 @@ class _Residuals:
             ranges = ranges * self.sqrt_w
         return np.concatenate([ranges, self.weight * np.maximum(self.radius_m - dist[k:], 0.0)])
 
-    def jac(self, flat: np.ndarray) -> sp.csr_matrix:
-        """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
+    def units(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ux, uy), each (residuals,): every row of the Jacobian is [-ux, -uy, ux, uy] at
+        the columns of its robots i and j; inactive hinges give zeros."""
         dx, dy, dist = self._geometry(flat)
         k = self.m_edges
         scale = 1.0 / np.maximum(dist, _EPS)
         scale[k:] *= np.where(dist[k:] < self.radius_m, -self.weight, 0.0)
         if self.sqrt_w is not None:
             scale[:k] *= self.sqrt_w
-        ux, uy = dx * scale, dy * scale
+        return dx * scale, dy * scale
+
+    def jac(self, flat: np.ndarray) -> sp.csr_matrix:
+        """(residuals, 2n) sparse Jacobian; inactive hinges give zero rows."""
+        ux, uy = self.units(flat)
         vals = np.column_stack([-ux, -uy, ux, uy]).ravel()
-        return sp.csr_matrix((vals, self._cols, self._indptr), shape=(dist.size, 2 * self.n))
+        return sp.csr_matrix((vals, self._cols, self._indptr), shape=(ux.size, 2 * self.n))
 
 
 def _half_sq(r: np.ndarray) -> float:
@@ -334,6 +232,17 @@ def is_settled(p: Problem, x_m: np.ndarray) -> bool:
     return settle.is_settled(x_m, ei, ej, z, a, b, p.radius_m)
 
 
+def _ranges_settled(p: Problem, x_m: np.ndarray) -> bool:
+    """The settled test of a large swarm: the range residuals alone (`dcl_gcs.settle`).
+
+    A warm start whose ranges fit keeps its frame even with folds left (LM works on them
+    from there): MDS-MAP and the two costs of `choose_start` took 0.9 s of each unsettled
+    tick at 10,000 robots."""
+    ei, ej, z = measured_edges(p)
+    none = np.empty(0, dtype=np.int64)
+    return settle.is_settled(x_m, ei, ej, z, none, none, p.radius_m)
+
+
 def _active_hinges(
     x_m: np.ndarray, a: np.ndarray, b: np.ndarray, radius_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -354,50 +263,116 @@ def _damped_step(a: sp.csc_matrix, g: np.ndarray, damp: np.ndarray) -> np.ndarra
     return step if np.isfinite(step).all() else None
 
 
-def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
-    """(n, 2): Levenberg-Marquardt (Marquardt's diagonal scaling, Nielsen's damping update)
-    from x_m on res, at most max_nfev residual evaluations. Normal equations J^T J are
-    formed sparse and solved by SuperLU; the rigid-motion null space is damped away.
+class _SuperLuSystem:
+    """The normal equations by scipy.sparse products and SuperLU (below LARGE_FROM robots:
+    the bits every recording and golden figure was made with)."""
 
-    Each step is a factorization (about 50 ms at 5,000 robots): from LARGE_FROM robots LM
-    also stops after a step that moved no coordinate by more than LARGE_STEP_FRACTION * R,
-    or gained less than LARGE_GAIN_TOL of the cost (below LARGE_FROM: the same bits as
-    before, LM_TOL only)."""
+    def __init__(self, res: _Residuals) -> None:
+        self.res = res
+        self.a: sp.csc_matrix | None = None
+
+    def linearize(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g, diag): the gradient J^T r (2n,) and the diagonal of J^T J (2n,) at x."""
+        jac = self.res.jac(x)
+        jt = jac.T.tocsr()
+        g = jt @ r
+        self.a = (jt @ jac).tocsc()
+        return g, self.a.diagonal()
+
+    def step(self, g: np.ndarray, damp: np.ndarray) -> np.ndarray | None:
+        assert self.a is not None  # linearize comes first (internal invariant)
+        return _damped_step(self.a, g, damp)
+
+    def close(self) -> None:
+        self.a = None
+
+
+class _LdlSystem:
+    """The normal equations by fixed-pattern assembly and LDL^T with the symbolic analysis
+    kept (`dcl_gcs.normal_equations`), from LARGE_FROM robots."""
+
+    def __init__(self, res: _Residuals) -> None:
+        self.res = res
+        self.normals = normal_equations.pair_normals(res.n, res.i, res.j)
+        self.data = np.empty(0)
+
+    def close(self) -> None:
+        normal_equations.keep(self.normals)
+
+    def linearize(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ux, uy = self.res.units(x)
+        self.data, g = self.normals.assemble(ux, uy, r)
+        return g, self.normals.diagonal(self.data)
+
+    def step(self, g: np.ndarray, damp: np.ndarray) -> np.ndarray | None:
+        return self.normals.solve(self.data, damp, -g)
+
+
+def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.ndarray:
+    """(n, 2): `lm_run(res, x_m, max_nfev).x_m`."""
+    return lm_run(res, x_m, max_nfev)[0]
+
+
+def lm_run(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> tuple[np.ndarray, int, float, float]:
+    """(x (n, 2), evaluations used, cost at x_m, cost at x): Levenberg-Marquardt
+    (Marquardt's diagonal scaling, Nielsen's damping update) from x_m on res, at most
+    max_nfev residual evaluations; the rigid-motion null space is damped away.
+
+    Below LARGE_FROM robots the normal equations go to SuperLU and LM stops on LM_TOL
+    (the bits of every recording). From LARGE_FROM robots they go to a kept LDL^T
+    (`_LdlSystem`), and LM also stops after a step that moved no coordinate by more than
+    LARGE_STEP_FRACTION * R, gained less than LARGE_GAIN_TOL of the cost, or ended
+    LARGE_WINDOW evaluations (rejected steps count) that together gained less than
+    LARGE_WINDOW_GAIN of it: on a sparse
+    swarm a few robots in a fold otherwise zigzag for hundreds of steps (measured at 2,000
+    robots: 700 steps moving one robot about 1 cm each, 7 cm net, gaining 3e-3 of the cost).
+    """
     x = np.asarray(x_m, dtype=float).ravel().copy()
     r = res.fun(x)
     f = _half_sq(r)
+    f0 = f
     nfev = 1
     large = res.n >= LARGE_FROM
     gain_tol = LARGE_GAIN_TOL if large else LM_TOL
     step_tol = LARGE_STEP_FRACTION * res.radius_m if large else 0.0
+    system: _SuperLuSystem | _LdlSystem = _LdlSystem(res) if large else _SuperLuSystem(res)
+    history = [f]
     lam = 1e-3  # relative to the diagonal of J^T J (Marquardt)
     nu = 2.0
+
+    def done() -> tuple[np.ndarray, int, float, float]:
+        system.close()
+        return x.reshape(-1, 2), nfev, f0, f
+
     while nfev < max_nfev and f > 0.0:
-        jac = res.jac(x)
-        jt = jac.T.tocsr()
-        g = jt @ r
+        g, diag = system.linearize(x, r)
         if float(np.max(np.abs(g))) <= LM_TOL:
             break
-        a = (jt @ jac).tocsc()
-        diag = a.diagonal()
         dscale = np.maximum(diag, _EPS * (1.0 + float(diag.max())))
         accepted = False
         while nfev < max_nfev:
-            step = _damped_step(a, g, lam * dscale)
+            step = system.step(g, lam * dscale)
             if step is None:
                 lam *= nu
                 nu *= 2.0
                 if lam > 1e16:
-                    return x.reshape(-1, 2)
+                    return done()
                 continue
             predicted = 0.5 * float(np.sum(step * (lam * dscale * step - g)))
             if predicted <= gain_tol * f:  # converged: only rounding left to gain
-                return x.reshape(-1, 2)
+                return done()
             x_new = x + step
             r_new = res.fun(x_new)
             nfev += 1
             f_new = _half_sq(r_new)
-            if np.isfinite(f_new) and f_new < f:
+            better = bool(np.isfinite(f_new) and f_new < f)
+            history.append(f_new if better else f)  # per evaluation: rejected ones count
+            stalled = (
+                large
+                and len(history) > LARGE_WINDOW
+                and history[-1 - LARGE_WINDOW] - history[-1] <= LARGE_WINDOW_GAIN * history[-1]
+            )
+            if better:
                 rho = (f - f_new) / predicted if predicted > 0 else 1.0
                 lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
                 nu = 2.0
@@ -408,16 +383,18 @@ def levenberg_marquardt(res: _Residuals, x_m: np.ndarray, max_nfev: int) -> np.n
                 small_step = small_step or float(np.max(np.abs(step))) <= step_tol
                 x, r, f = x_new, r_new, f_new
                 accepted = True
-                if small_step or small_gain:
-                    return x.reshape(-1, 2)
+                if small_step or small_gain or stalled:
+                    return done()
                 break
+            if stalled:
+                return done()
             lam *= nu
             nu *= 2.0
             if lam > 1e16:
-                return x.reshape(-1, 2)
+                return done()
         if not accepted:
             break
-    return x.reshape(-1, 2)
+    return done()
 
 
 def edge_weights(p: Problem, x_m: np.ndarray, loss: str) -> np.ndarray | None:
@@ -438,13 +415,24 @@ def _lm_round(
 ) -> np.ndarray:
     """pairs: the non-neighbour pairs (None: the hinges active at x_m by k-d tree)."""
     if pairs is None:
-        ha, hb = close_non_neighbours(p, x_m)
+        hinges = close_non_neighbours(p, x_m)
     else:
-        ha, hb = _active_hinges(x_m, pairs[0], pairs[1], p.radius_m)
-    res = _Residuals(p, ha, hb, HINGE_WEIGHT, edge_weight)
+        hinges = _active_hinges(x_m, pairs[0], pairs[1], p.radius_m)
+    return _lm_on(p, x_m, hinges, max_nfev, edge_weight)[0]
+
+
+def _lm_on(
+    p: Problem,
+    x_m: np.ndarray,
+    hinges: tuple[np.ndarray, np.ndarray],
+    max_nfev: int,
+    edge_weight: np.ndarray | None,
+) -> tuple[np.ndarray, int, float, float]:
+    """`lm_run` with the range edges of p and the hinge pairs (a, b) active at x_m."""
+    res = _Residuals(p, hinges[0], hinges[1], HINGE_WEIGHT, edge_weight)
     if res.i.size == 0:
-        return x_m
-    return levenberg_marquardt(res, x_m, max(int(max_nfev), 1))
+        return x_m, 0, 0.0, 0.0
+    return lm_run(res, x_m, max(int(max_nfev), 1))
 
 
 def refine(
@@ -471,9 +459,10 @@ def start_point(p: Problem, x0_m: np.ndarray) -> np.ndarray:
     """(n, 2): x0_m if it is settled; else the MDS-MAP estimate aligned to x0_m, or x0_m
     itself if it costs less."""
     x0 = check_start(p, x0_m)
+    settled = _ranges_settled if p.n_nodes >= LARGE_FROM else is_settled
     return settle.choose_start(
         x0,
-        lambda x: is_settled(p, x),
+        lambda x: settled(p, x),
         lambda: mds_map(p),
         lambda x: cost(p, x),
         align=align_rigid,
@@ -499,15 +488,23 @@ def solve(
     if p.n_nodes < 2 or not (~p.gated).any():
         return SolveResult(x, budget, residual_rms(x, p))
     prev_w: np.ndarray | None = None
+    large = p.n_nodes >= LARGE_FROM
     if iterations is not None:
+        left = iterations
         for _ in range(TICK_IRLS_ROUNDS if cfg.loss != "plain" and iterations > 0 else 1):
             w = edge_weights(p, x, cfg.loss)
-            if iterations <= 0 or _same(w, prev_w):
+            if left <= 0 or _same(w, prev_w):
                 break
-            x, prev_w = _lm_round(p, x, None, iterations, w), w
+            x, used, f0, f1 = _lm_on(p, x, close_non_neighbours(p, x), left, w)
+            prev_w = w
+            if large:  # one budget for the tick's rounds; a round that gains nothing ends them
+                left -= used
+                if f0 - f1 <= LARGE_ROUND_GAIN * f0:
+                    break
     else:
         prev: tuple[np.ndarray, np.ndarray] | None = None
-        for _ in range(MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)):
+        rounds = MAX_ROUNDS + (IRLS_ROUNDS if cfg.loss != "plain" else 0)
+        for _ in range(min(rounds, LARGE_MAX_ROUNDS) if large else rounds):
             active = close_non_neighbours(p, x)
             w = edge_weights(p, x, cfg.loss)
             if (
@@ -517,7 +514,9 @@ def solve(
             ):
                 break
             prev, prev_w = active, w
-            x = _lm_round(p, x, None, max(cfg.iterations, 1), w)
+            x, _, f0, f1 = _lm_on(p, x, active, max(cfg.iterations, 1), w)
+            if large and f0 - f1 <= LARGE_ROUND_GAIN * f0:
+                break
         x = repair_folds(p, x, cfg) if repair else x
     if not np.isfinite(x).all():
         raise DivergenceError("central LM left the finite range (degenerate ranges?)")
