@@ -105,6 +105,7 @@ def union(problems: Sequence[Problem]) -> tuple[Problem, np.ndarray]:
     return big, offsets
 
 
+STD_MAX_ROBOTS = 1000  # robot_std is a dense pseudo-inverse: 1-2 s at 1,000 robots, 33 s at 2,000
 CHUNK_EDGES = 12_000
 
 
@@ -211,10 +212,13 @@ def trial_localizability(
 def trial_quality(
     scenario: Scenario, result: TrialResult, cfg: SolverConfig
 ) -> tuple[Localizability, np.ndarray]:
-    """Each robot's status and position std (n,) (inf where unbounded) in a trial's
-    estimate, on the edges its method used; the range sigma is the scenario's reported one."""
+    """Each robot's status and position std (n,) (inf where unbounded; NaN, and no robot
+    `uncertain`, beyond STD_MAX_ROBOTS) in a trial's estimate, on the edges its method used;
+    the range sigma is the scenario's reported one."""
     problem = scenario_problem(scenario, get_method(result.method), cfg)
     sigma = scenario.errors.reported_std_m if scenario.errors is not None else scenario.noise_std_m
     loc = assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
+    if problem.n_nodes > STD_MAX_ROBOTS:
+        return loc, np.full(problem.n_nodes, np.nan)
     std = robot_std(problem, result.estimate_m, loc.rigid, sigma or None)
     return mark_uncertain(loc, std, sigma or loc.sigma_m), std

@@ -16,7 +16,8 @@ Std = dict[tuple[str, int], list[float | None]]
 
 def statuses(results: list[TrialResult], scenarios: list[Any], cfg: Any) -> tuple[Status, Std]:
     """(method, seed) -> each robot's localizability status, and its position std (m,
-    None where the ranges do not bound it); diverged runs left out."""
+    None where the ranges do not bound it, or beyond trials.STD_MAX_ROBOTS robots); diverged
+    runs left out."""
     by_seed = {s.seed: s for s in scenarios}
     status: Status = {}
     std: Std = {}

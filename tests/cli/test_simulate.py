@@ -71,6 +71,16 @@ def test_status_per_robot_and_warning_on_a_split_graph(capsys):
     assert len(run["std_m"]) == 25 and all(s is not None and s >= 0 for s in run["std_m"])
 
 
+def test_beyond_the_std_cap_statuses_stay_and_stds_are_null(capsys, monkeypatch):
+    """A swarm larger than trials.STD_MAX_ROBOTS (a dense pseudo-inverse) gets its statuses
+    but no std, and no robot is called `uncertain` for want of one."""
+    monkeypatch.setattr("dcl_gcs.trials.STD_MAX_ROBOTS", 24)
+    argv = ["simulate", "--seeds", "0", "--iterations", "50", "--methods", "central", "--json"]
+    assert main([*argv, "--radius", "0.4"]) == 0
+    run = json.loads(capsys.readouterr().out)["runs"][0]
+    assert run["status"] == ["localized"] * 25 and run["std_m"] == [None] * 25
+
+
 def test_error_models_from_the_command_line(capsys, tmp_path):
     argv = ["simulate", "--seeds", "0", "--methods", "central", "--formation", "random"]
     argv += ["--side", "20", "--radius", "8", "--json"]
