@@ -59,6 +59,7 @@ function colourOf(state) {
   return c;
 }
 S.est = new Map(); // id -> the latest tick's RobotEstimate
+S.uavs = new Set(); // ids of the latest tick's UAVs
 
 // -- events log -----------------------------------------------------------------------------
 function logEvent(text) {
@@ -73,8 +74,18 @@ function logEvent(text) {
 
 // -- map ------------------------------------------------------------------------------------
 const map = $("map"), mctx = map.getContext("2d");
+// CSS sizes of the canvases, kept by a ResizeObserver: reading clientWidth in a frame would
+// force a layout of whatever the tick's text changes dirtied.
+const sizes = new Map(); // canvas -> [w, h]
+const resized = new ResizeObserver((entries) => {
+  for (const e of entries) sizes.set(e.target, [e.contentRect.width, e.contentRect.height]);
+  chartsAt = -Infinity;
+  schedule();
+});
+const MAX_DPR = 2; // a 4K screen's canvas at 3x costs 2.25x the pixels of 2x, for no visible gain
 function sizeCanvas(c) {
-  const dpr = window.devicePixelRatio || 1, w = c.clientWidth, h = c.clientHeight;
+  if (!sizes.has(c)) { sizes.set(c, [c.clientWidth, c.clientHeight]); resized.observe(c); }
+  const dpr = Math.min(window.devicePixelRatio || 1, MAX_DPR), [w, h] = sizes.get(c);
   if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
     c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
   }
@@ -116,15 +127,15 @@ function drawMap() {
   const v = S.view || fitView(pos, truth, w, h);
   lastView = v;
   const X = (x) => w / 2 + (x - v.cx) * v.scale, Y = (y) => h / 2 - (y - v.cy) * v.scale;
-  const info = S.est;
-  const isUav = (id) => (info.get(id) || {}).kind === "UAV";
+  const info = S.est, uavIds = S.uavs;
+  const outliers = S.outliers && S.outliers.size ? S.outliers : null;
   // edges: one path per style (outliers, from the graph view, dashed red)
   if ($("show-edges").checked) {
     const plain = new Path2D(), uav = new Path2D(), out = new Path2D();
     for (const [a, b] of msg.edges) {
       const pa = pos.get(a), pb = pos.get(b);
       if (!pa || !pb) continue;
-      const path = S.outliers && S.outliers.has(a + ":" + b) ? out : isUav(a) || isUav(b) ? uav : plain;
+      const path = outliers && outliers.has(a + ":" + b) ? out : uavIds.has(a) || uavIds.has(b) ? uav : plain;
       path.moveTo(X(pa[0]), Y(pa[1])); path.lineTo(X(pb[0]), Y(pb[1]));
     }
     ctx.lineWidth = 1;
@@ -135,14 +146,18 @@ function drawMap() {
   }
   // trails of the robots that move
   const trailS = Number($("trail-s").value);
+  let trails = 0;
   if (trailS > 0) {
-    const span = spanOf(pos), path = new Path2D();
+    const path = new Path2D();
     for (const [id, tr] of S.trails) {
-      if (tr.length < 2 || !pos.has(id) || !moving(tr, (info.get(id) || {}).std_m, span)) continue;
-      tr.forEach(([, x, y], k) => (k ? path.lineTo(X(x), Y(y)) : path.moveTo(X(x), Y(y))));
+      if (!tr.moving || !pos.has(id)) continue;
+      trails++;
+      path.moveTo(X(tr[0][1]), Y(tr[0][2]));
+      for (let k = 1; k < tr.length; k++) path.lineTo(X(tr[k][1]), Y(tr[k][2]));
     }
     ctx.strokeStyle = "rgba(31,119,180,0.45)"; ctx.stroke(path);
   }
+  map.dataset.trails = String(trails);
   if (truth.length) {
     const path = new Path2D();
     for (const t of truth) { path.moveTo(X(t.x_m) + 6, Y(t.y_m)); path.arc(X(t.x_m), Y(t.y_m), 6, 0, 2 * Math.PI); }
@@ -258,8 +273,12 @@ function spanOf(pos) {
 }
 // A robot moves when its trail spans more than 3 of its std (or 1% of the swarm): only those draw one.
 function moving(tr, std, span) {
-  let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
-  for (const [, x, y] of tr) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  if (tr.length < 2) return false;
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (let k = 0; k < tr.length; k++) {
+    const x = tr[k][1], y = tr[k][2];
+    if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
+  }
   return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), 0.01 * span);
 }
 
@@ -289,11 +308,19 @@ function rows() {
 // The table is updated in place: one kept row per robot, only the cells whose text changed
 // are written, and rows move only when the order changed. What the stream and the polls bring
 // shows at most every TABLE_EVERY_MS (a sort or a selection shows at once).
+// Of a long table, only the rows in view and ROWS_AROUND on either side are written (at 200
+// robots about a third); the others are written when scrolled into view.
 const TABLE_EVERY_MS = 500;
+const ROWS_AROUND = 30;
 const rowEls = new Map(); // id -> <tr>
+const tableWrap = $("vehicles").parentElement;
+const tableView = { top: 0, height: 600, rowH: 0, data: [] };
+new ResizeObserver(([e]) => { tableView.height = e.contentRect.height; showRows(); }).observe(tableWrap);
+tableWrap.addEventListener("scroll", () => { tableView.top = tableWrap.scrollTop; showRows(); }, { passive: true });
 let tableAt = -Infinity, tableTimer = null;
 function scheduleTable() {
   if (tableTimer !== null) return;
+  if (document.visibilityState === "hidden") { S.stale = true; return; }
   const wait = Math.max(0, TABLE_EVERY_MS - (performance.now() - tableAt));
   tableTimer = setTimeout(renderTable, wait);
 }
@@ -309,6 +336,33 @@ function rowEl(id) {
   return tr;
 }
 function setText(el, text) { if (el.textContent !== text) el.textContent = text; }
+function writeRow(tr) {
+  const r = tr.dcl, c = tr.cells;
+  tr.stale = false;
+  setText(c[0], String(r.id)); setText(c[1], r.kind); setText(c[2], r.state);
+  setText(c[3], fmt(r.x, 2)); setText(c[4], fmt(r.y, 2)); setText(c[5], fmt(r.std, 3));
+  setText(c[6], String(r.degree)); setText(c[7], r.packets == null ? "–" : String(r.packets));
+  setText(c[8], fmt(r.loss, 1)); setText(c[9], fmt(r.rate, 1)); setText(c[10], fmt(r.seen, 1));
+  setText(c[11], r.signing);
+  const st = "st " + r.state;
+  if (c[2].className !== st) c[2].className = st;
+}
+// The rows [from, to] of a table of n rows that are in view, with ROWS_AROUND on either side.
+function rowsInView(n) {
+  const v = tableView;
+  if (!v.rowH) {
+    const first = $("vehicles").tBodies[0].rows[0];
+    v.rowH = first ? first.offsetHeight : 0; // once: the rows keep their height
+    if (!v.rowH) return [0, n - 1];
+  }
+  const from = Math.floor(v.top / v.rowH) - 1 - ROWS_AROUND;
+  return [Math.max(from, 0), Math.min(Math.ceil((v.top + v.height) / v.rowH) + ROWS_AROUND, n - 1)];
+}
+// After a scroll or resize: write the rows that came into view since the last update.
+function showRows() {
+  const v = tableView, [from, to] = rowsInView(v.data.length);
+  for (let k = from; k <= to; k++) { const tr = rowEls.get(v.data[k].id); if (tr && tr.stale) writeRow(tr); }
+}
 function markSelected(tr, on) {
   if (on === tr.classList.contains("selected")) return;
   if (on) { tr.className = "selected"; tr.setAttribute("aria-selected", "true"); }
@@ -335,19 +389,17 @@ function updateTable() {
   const tb = $("vehicles").tBodies[0];
   const keep = new Set();
   let down = 0;
-  for (const r of data) {
-    const tr = rowEl(r.id), c = tr.cells;
+  const [from, to] = rowsInView(data.length);
+  data.forEach((r, k) => {
+    const fresh = !rowEls.has(r.id), tr = rowEl(r.id);
     keep.add(r.id);
     if (r.state === "down") down++;
-    setText(c[0], String(r.id)); setText(c[1], r.kind); setText(c[2], r.state);
-    setText(c[3], fmt(r.x, 2)); setText(c[4], fmt(r.y, 2)); setText(c[5], fmt(r.std, 3));
-    setText(c[6], String(r.degree)); setText(c[7], r.packets == null ? "–" : String(r.packets));
-    setText(c[8], fmt(r.loss, 1)); setText(c[9], fmt(r.rate, 1)); setText(c[10], fmt(r.seen, 1));
-    setText(c[11], r.signing);
-    const st = "st " + r.state;
-    if (c[2].className !== st) c[2].className = st;
+    tr.dcl = r; // what the row shows once written
+    if (fresh || (k >= from && k <= to)) writeRow(tr);
+    else tr.stale = true;
     markSelected(tr, r.id === S.selected);
-  }
+  });
+  tableView.data = data;
   for (const [id, tr] of rowEls) if (!keep.has(id)) { tr.remove(); rowEls.delete(id); }
   let same = tb.children.length === data.length;
   for (let k = 0; same && k < data.length; k++) same = tb.children[k] === rowEls.get(data[k].id);
@@ -452,10 +504,13 @@ function drawCharts() {
 $("log-scale").addEventListener("change", () => { chartsAt = -Infinity; schedule(); });
 
 // -- drawing, coalesced to animation frames -------------------------------------------------
+// At most one draw per animation frame, of the newest tick (older ones still feed the trails,
+// charts and events); none while the tab is hidden (it draws again when shown).
 let lastFrame = null, chartsAt = -Infinity;
-const CHARTS_EVERY_MS = 400; // the charts move on a scale of seconds: redraw them less often
+const CHARTS_EVERY_MS = 500; // the charts move on a scale of seconds: redraw them at 2 Hz
 function schedule() {
   if (S.dirty) return;
+  if (document.visibilityState === "hidden") { S.stale = true; return; }
   S.dirty = true;
   requestAnimationFrame((ts) => {
     S.dirty = false;
@@ -468,6 +523,13 @@ function schedule() {
   });
 }
 window.addEventListener("resize", () => { chartsAt = -Infinity; schedule(); });
+document.addEventListener("visibilitychange", () => {
+  if (document.visibilityState === "hidden" || !S.stale) return;
+  S.stale = false;
+  chartsAt = -Infinity;
+  schedule();
+  scheduleTable();
+});
 
 // -- stream ---------------------------------------------------------------------------------
 function onTick(msg) {
@@ -481,6 +543,7 @@ function onTick(msg) {
   }
   S.tick = msg;
   S.est = new Map(msg.robots.map((r) => [r.id, r]));
+  S.uavs = new Set(msg.robots.filter((r) => r.kind === "UAV").map((r) => r.id));
   $("method").textContent = msg.method;
   $("tick").textContent = msg.tick;
   $("robot-count").textContent = msg.robots.length;
@@ -504,7 +567,10 @@ function onTick(msg) {
       const last = tr[tr.length - 1];
       if (last && Math.hypot(x - last[1], y - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
       tr.push([t, x, y]);
-      while (tr.length && tr[0][0] < t - trailS) tr.shift();
+      let old = 0;
+      while (old < tr.length && tr[old][0] < t - trailS) old++;
+      if (old) tr.splice(0, old);
+      tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
       S.trails.set(id, tr);
     }
   }
