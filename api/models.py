@@ -180,6 +180,39 @@ class TickMessage(BaseModel):
     type: Literal["tick"]
 
 
+class PlacedColumns(BaseModel):
+    ids: list[int]
+    x_m: list[float | None]
+    y_m: list[float | None]
+
+
+class TickColumns(BaseModel):
+    """The stream's lean form, one per tick (`/api/v1/stream?format=columns`, built by
+    `api.columns.ColumnStream`): per-robot columns in `ids` order; `edges` flat
+    [a0, b0, a1, b1, ...] robot ids, null when unchanged since the last message that had them
+    (sent when they change and at least once a second)."""
+
+    type: Literal["tick"]
+    format: Literal["columns"]
+    t_ns: int
+    tick: int
+    method: str
+    iterations: int
+    residual_m: float
+    ale: float | None
+    rmse_m: float | None
+    ids: list[int]
+    x_m: list[float | None]
+    y_m: list[float | None]
+    std_m: list[float | None] | None = Field(description="null where the engine did not assess it")
+    status: list[RobotStatus | None] | None
+    up: list[bool]
+    uav: list[int] = Field(description="ids of the UAVs among `ids`")
+    edges: list[int] | None
+    aligned: PlacedColumns | None
+    truth: PlacedColumns | None
+
+
 class AlePoint(BaseModel):
     t_ns: int
     ale: float

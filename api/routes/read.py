@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Response, status
 from fastapi.responses import PlainTextResponse
@@ -70,9 +70,11 @@ def session(b: BackendDep) -> SessionInfoView:
     return b.session()
 
 
-def stream_schema() -> dict[str, Any]:
-    """The JSON Schema of the WebSocket stream's message (`api.views.TickMessage`)."""
-    return models.TickMessage.model_json_schema()
+def stream_schema(format: Literal["tick", "columns"] = "tick") -> dict[str, Any]:
+    """The JSON Schema of the WebSocket stream's message (`api.views.TickMessage`), or with
+    `format=columns` of its lean form (`api.columns`)."""
+    model = models.TickColumns if format == "columns" else models.TickMessage
+    return model.model_json_schema()
 
 
 def exposition(s: StateDep) -> PlainTextResponse:

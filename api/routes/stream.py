@@ -1,5 +1,7 @@
 """The WebSocket stream: one `TickMessage` (JSON) per tick, from the hub; its JSON Schema
-is served at `GET /api/v1/stream/schema`.
+is served at `GET /api/v1/stream/schema`. `?format=columns` streams the lean form the console
+page reads instead (`api.columns`; its schema at `/api/v1/stream/schema?format=columns`); an
+unknown format closes the handshake with 1008.
 
 With protected reads a client gives the token as `?token=` (what a browser can do) or as an
 `Authorization: Bearer` header; a wrong or missing one closes the handshake with 1008. Host
@@ -12,7 +14,7 @@ import asyncio
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from api.hub import Subscriber
+from api.hub import FORMATS, Subscriber
 from api.routes.deps import state_of
 from api.security import token_matches
 
@@ -28,11 +30,12 @@ def _given_token(ws: WebSocket) -> str | None:
 async def stream(ws: WebSocket) -> None:
     state = state_of(ws.app)
     sec = state.security
-    if sec.protect_reads and not token_matches(_given_token(ws), sec.token):
+    form = ws.query_params.get("format", "tick")
+    if form not in FORMATS or (sec.protect_reads and not token_matches(_given_token(ws), sec.token)):
         await ws.close(code=1008)
         return
     await ws.accept()
-    sub = state.hub.subscribe()
+    sub = state.hub.subscribe(form)
     try:
         await _pump(ws, sub)
     finally:

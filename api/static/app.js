@@ -60,6 +60,7 @@ function colourOf(state) {
 }
 S.est = new Map(); // id -> the latest tick's RobotEstimate
 S.uavs = new Set(); // ids of the latest tick's UAVs
+S.edges = []; // the sensing graph, flat [a0, b0, a1, b1, ...] robot ids (from the stream)
 
 // -- events log -----------------------------------------------------------------------------
 function logEvent(text) {
@@ -132,8 +133,9 @@ function drawMap() {
   // edges: one path per style (outliers, from the graph view, dashed red)
   if ($("show-edges").checked) {
     const plain = new Path2D(), uav = new Path2D(), out = new Path2D();
-    for (const [a, b] of msg.edges) {
-      const pa = pos.get(a), pb = pos.get(b);
+    const edges = S.edges;
+    for (let k = 0; k < edges.length; k += 2) {
+      const a = edges[k], b = edges[k + 1], pa = pos.get(a), pb = pos.get(b);
       if (!pa || !pb) continue;
       const path = outliers && outliers.has(a + ":" + b) ? out : uavIds.has(a) || uavIds.has(b) ? uav : plain;
       path.moveTo(X(pa[0]), Y(pa[1])); path.lineTo(X(pb[0]), Y(pb[1]));
@@ -285,7 +287,8 @@ function moving(tr, std, span) {
 // -- vehicle table --------------------------------------------------------------------------
 function degrees() {
   const d = new Map();
-  if (S.tick) for (const [a, b] of S.tick.edges) { d.set(a, (d.get(a) || 0) + 1); d.set(b, (d.get(b) || 0) + 1); }
+  const e = S.edges;
+  for (let k = 0; k < e.length; k++) d.set(e[k], (d.get(e[k]) || 0) + 1);
   return d;
 }
 function rows() {
@@ -311,6 +314,7 @@ function rows() {
 // Of a long table, only the rows in view and ROWS_AROUND on either side are written (at 200
 // robots about a third); the others are written when scrolled into view.
 const TABLE_EVERY_MS = 500;
+const TABLE_WAITS_FOR_TICK_MS = 150;
 const ROWS_AROUND = 30;
 const rowEls = new Map(); // id -> <tr>
 const tableWrap = $("vehicles").parentElement;
@@ -322,7 +326,12 @@ function scheduleTable() {
   if (tableTimer !== null) return;
   if (document.visibilityState === "hidden") { S.stale = true; return; }
   const wait = Math.max(0, TABLE_EVERY_MS - (performance.now() - tableAt));
-  tableTimer = setTimeout(renderTable, wait);
+  // once due, the table is written in the next frame the map draws (one frame's rendering for
+  // both), or in a frame of its own if no tick comes meanwhile
+  tableTimer = setTimeout(() => {
+    tableDue = true;
+    tableTimer = setTimeout(askFrame, TABLE_WAITS_FOR_TICK_MS);
+  }, wait);
 }
 function rowEl(id) {
   let tr = rowEls.get(id);
@@ -370,6 +379,7 @@ function markSelected(tr, on) {
 }
 function renderTable() {
   tableAt = performance.now();
+  tableDue = false;
   try { updateTable(); } finally { keepPerf(S.perf.tableMs, performance.now() - tableAt); }
 }
 function keepPerf(list, ms) {
@@ -506,21 +516,33 @@ $("log-scale").addEventListener("change", () => { chartsAt = -Infinity; schedule
 // -- drawing, coalesced to animation frames -------------------------------------------------
 // At most one draw per animation frame, of the newest tick (older ones still feed the trails,
 // charts and events); none while the tab is hidden (it draws again when shown).
-let lastFrame = null, chartsAt = -Infinity;
+let lastFrame = null, chartsAt = -Infinity, frameAsked = false, tableDue = false;
 const CHARTS_EVERY_MS = 500; // the charts move on a scale of seconds: redraw them at 2 Hz
 function schedule() {
-  if (S.dirty) return;
   if (document.visibilityState === "hidden") { S.stale = true; return; }
   S.dirty = true;
-  requestAnimationFrame((ts) => {
+  askFrame();
+}
+function askFrame() {
+  if (frameAsked) return;
+  frameAsked = true;
+  requestAnimationFrame(frame);
+}
+// One animation frame's work: the map (when a tick or the user changed it), the charts (at most
+// every CHARTS_EVERY_MS) and the table (when due); its time is what S.perf.renderMs keeps.
+function frame(ts) {
+  frameAsked = false;
+  if (!S.dirty && !tableDue) return;
+  const t0 = performance.now();
+  if (S.dirty) {
     S.dirty = false;
-    const t0 = performance.now();
     drawMap();
     if (ts - chartsAt > CHARTS_EVERY_MS) { drawCharts(); chartsAt = ts; }
-    keepPerf(S.perf.renderMs, performance.now() - t0);
-    if (lastFrame !== null) keepPerf(S.perf.frames, ts - lastFrame);
-    lastFrame = ts;
-  });
+  }
+  if (tableDue) renderTable();
+  keepPerf(S.perf.renderMs, performance.now() - t0);
+  if (lastFrame !== null) keepPerf(S.perf.frames, ts - lastFrame);
+  lastFrame = ts;
 }
 window.addEventListener("resize", () => { chartsAt = -Infinity; schedule(); });
 document.addEventListener("visibilitychange", () => {
@@ -532,6 +554,8 @@ document.addEventListener("visibilitychange", () => {
 });
 
 // -- stream ---------------------------------------------------------------------------------
+const TRAILS_JUDGED_EVERY_S = 1;
+S.trailsJudgedAt = -Infinity;
 function onTick(msg) {
   if (S.prev.method !== null && S.prev.method !== msg.method) logEvent(`method changed: ${S.prev.method} → ${msg.method}`);
   S.prev.method = msg.method;
@@ -562,6 +586,8 @@ function onTick(msg) {
   if (trailS > 0) {
     const [pos] = positions(msg);
     const span = spanOf(pos);
+    // whether each trail moves, judged once a second of tick time (it spans seconds)
+    const judge = !(t >= S.trailsJudgedAt && t - S.trailsJudgedAt < TRAILS_JUDGED_EVERY_S);
     for (const [id, [x, y]] of pos) {
       let tr = S.trails.get(id) || [];
       const last = tr[tr.length - 1];
@@ -570,22 +596,38 @@ function onTick(msg) {
       let old = 0;
       while (old < tr.length && tr[old][0] < t - trailS) old++;
       if (old) tr.splice(0, old);
-      tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
+      if (judge) tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
       S.trails.set(id, tr);
     }
+    if (judge) S.trailsJudgedAt = t;
   }
   scheduleTable(); // positions, states and degrees: at most every TABLE_EVERY_MS
   schedule();
+}
+// The stream's lean form (`?format=columns`) as the page keeps a tick: robots and placed points
+// as objects; the edges (flat [a0, b0, a1, b1, ...] ids) come when they change and once a
+// second, and stay in S.edges meanwhile.
+const PLACED = (p) => p && p.ids.map((id, k) => ({ id, x_m: p.x_m[k], y_m: p.y_m[k] }));
+function fromColumns(m) {
+  if (m.edges !== null) S.edges = m.edges;
+  const uav = new Set(m.uav), std = m.std_m, st = m.status;
+  m.robots = m.ids.map((id, k) => ({
+    id, x_m: m.x_m[k], y_m: m.y_m[k], kind: uav.has(id) ? "UAV" : "UGV", up: m.up[k],
+    status: st ? st[k] : null, std_m: std ? std[k] : null,
+  }));
+  m.aligned = PLACED(m.aligned);
+  m.truth = PLACED(m.truth);
+  return m;
 }
 let ws = null;
 function connect() {
   const proto = location.protocol === "https:" ? "wss" : "ws";
   const t = token();
-  ws = new WebSocket(`${proto}://${location.host}${API}/stream${t ? "?token=" + encodeURIComponent(t) : ""}`);
+  ws = new WebSocket(`${proto}://${location.host}${API}/stream?format=columns${t ? "&token=" + encodeURIComponent(t) : ""}`);
   ws.onopen = () => { $("conn").textContent = "live"; $("conn").className = "ok"; };
   ws.onmessage = (ev) => {
     const t0 = performance.now();
-    onTick(JSON.parse(ev.data));
+    onTick(fromColumns(JSON.parse(ev.data)));
     keepPerf(S.perf.tickMs, performance.now() - t0);
   };
   ws.onclose = () => { $("conn").textContent = "reconnecting…"; $("conn").className = "bad"; setTimeout(connect, 1000); };

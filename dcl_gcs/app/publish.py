@@ -1,12 +1,13 @@
 """What each tick sends out: the WebSocket message (built and encoded on the event loop, once
-per tick for every client, so that the tick does not wait for it), the downlink frames and
-the periodic link statistics record (taken on the engine thread)."""
+per tick and form for every client of that form, so that the tick does not wait for it), the
+downlink frames and the periodic link statistics record (taken on the engine thread)."""
 
 from __future__ import annotations
 
 import asyncio
 from collections.abc import Callable, Mapping
 
+from api.columns import ColumnStream
 from api.hub import Hub
 from api.shaping import tick_message
 from api.views import TickMessage
@@ -43,6 +44,7 @@ class Publisher:
         self.frame_from_uav = frame_from_uav
         self.stats_every_ns = int(stats_every_s * 1e9)
         self._last_stats_ns = 0
+        self.columns = ColumnStream()
         self.on_tick: list[Callable[[TickMessage], None]] = []
         session.subscribers.append(self)
 
@@ -70,14 +72,17 @@ class Publisher:
         up: Mapping[int, bool],
         edges: tuple[EdgeView, ...],
     ) -> None:
-        """On the event loop: one message, encoded once, queued for every client."""
-        if not (self.hub.subscribers or self.on_tick):  # the last one left meanwhile
-            return
-        msg = tick_message(est, score, up, edges)
-        if self.hub.subscribers:
-            self.hub.publish(msg.to_json())
-        for fn in self.on_tick:
-            fn(msg)
+        """On the event loop: one message per form that someone reads, encoded once, queued
+        for every client of that form."""
+        hub = self.hub
+        if hub.wants("tick") or self.on_tick:
+            msg = tick_message(est, score, up, edges)
+            if hub.wants("tick"):
+                hub.publish(msg.to_json())
+            for fn in self.on_tick:
+                fn(msg)
+        if hub.wants("columns"):
+            hub.publish(self.columns.message(est, score, up, edges), "columns")
 
     def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
         ingest = self.session.ingest
