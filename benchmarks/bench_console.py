@@ -161,7 +161,7 @@ def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
 
         async def stream() -> None:
             nonlocal received
-            url = base.replace("http", "ws") + "/api/v1/stream"
+            url = base.replace("http", "ws") + "/api/v1/stream?format=columns"  # as the page
             async with websockets.connect(url, max_size=None) as ws:
                 while asyncio.get_running_loop().time() < stop:
                     try:
@@ -186,7 +186,7 @@ def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
 class TickProbe:
     """Engine CPU of each tick (on the engine thread, around `Session.tick`), the event
     loop's CPU to build and encode each WebSocket message (`Publisher._send`), and each
-    message's size. The test harness's own tick listener (which decodes every message) is
+    message's size (pages and headless clients read the lean form, `?format=columns`). The test harness's own tick listener (which decodes every message) is
     removed: without a page the service builds no message, as in production."""
 
     def __init__(self, svc: LiveService) -> None:
@@ -213,10 +213,10 @@ class TickProbe:
             if self.on:
                 self.build_cpu_ms.append((time.thread_time() - c0) * 1e3)
 
-        def sized(text: str) -> None:
+        def sized(text: str, format: str = "tick") -> None:
             if self.on:
                 self.message_bytes.append(len(text))
-            publish(text)
+            publish(text, format)
 
         session.tick = timed_tick  # type: ignore[method-assign]
         publisher._send = timed_send  # type: ignore[method-assign]

@@ -208,6 +208,7 @@ function drawMap() {
   const label = step >= 1 ? `${step} m` : `${+(step * 100).toPrecision(3)} cm`;
   ctx.fillText(label, 16 + px, h - 10);
   map.dataset.robots = String(pos.size);
+  map.dataset.tick = String(msg.tick);
   map.dataset.selected = S.selected === null ? "" : String(S.selected);
   map.dataset.scaleBarM = String(step);
   setText($("map-title"), useTruth ? "Estimates aligned to truth (rings: truth)" : "Estimated positions (swarm frame)");
@@ -533,6 +534,7 @@ function askFrame() {
 function frame(ts) {
   frameAsked = false;
   if (!S.dirty && !tableDue) return;
+  if (document.visibilityState === "hidden") { S.stale = true; return; }
   const t0 = performance.now();
   if (S.dirty) {
     S.dirty = false;

@@ -43,3 +43,19 @@ def test_publish_from_another_thread() -> None:
         assert got == ["m0", "m1", "m2"] and hub.published == 3
 
     asyncio.run(go())
+
+
+def test_each_client_gets_the_form_it_reads() -> None:
+    async def go() -> None:
+        hub = Hub()
+        assert not hub.wants("tick") and not hub.wants("columns")
+        full, lean = hub.subscribe(), hub.subscribe("columns")
+        assert hub.wants("tick") and hub.wants("columns")
+        hub.publish("full")
+        hub.publish("lean", "columns")
+        assert [full.queue.get_nowait()] == ["full"] and full.queue.empty()
+        assert [lean.queue.get_nowait()] == ["lean"] and lean.queue.empty()
+        hub.unsubscribe(full)
+        assert not hub.wants("tick") and hub.wants("columns")
+
+    asyncio.run(go())

@@ -5,7 +5,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import pytest
 from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
 
 from api.app import create_app
 from api.hub import Hub
@@ -105,6 +107,23 @@ def test_the_stream_sends_what_the_hub_publishes() -> None:
         while hub.subscribers and time.monotonic() < deadline:  # the client leaving is seen
             time.sleep(0.01)
         assert not hub.subscribers
+
+
+def test_the_stream_in_its_lean_form() -> None:
+    hub = Hub()
+    c = TestClient(create_app(FakeBackend(), hub, ApiSecurity(token=TOKEN)), base_url=BASE)
+    with c.websocket_connect(WS + "?format=columns") as ws:
+        (sub,) = hub.subscribers
+        assert sub.format == "columns"
+        ws.portal.call(hub.publish, '{"type": "tick"}')  # the default form: not for this client
+        ws.portal.call(hub.publish, '{"format": "columns"}', "columns")
+        assert ws.receive_json() == {"format": "columns"}
+        ws.close()
+    with pytest.raises(WebSocketDisconnect) as closed, c.websocket_connect(WS + "?format=xml") as ws:
+        ws.receive_json()
+    assert closed.value.code == 1008
+    schema = c.get("/api/v1/stream/schema", params={"format": "columns"}).json()
+    assert schema["title"] == "TickColumns" and "edges" in schema["required"]
 
 
 def test_the_page_and_its_files() -> None:

@@ -235,6 +235,37 @@ def test_a_silent_robot_turns_down(page: Any, console: tuple[LiveService, Group]
     assert api_get(console[0], f"/api/v1/robots/{rid}")["up"] is False
 
 
+HIDE = """() => { Object.defineProperty(document, "visibilityState", { configurable: true, get: () => "hidden" });
+    document.dispatchEvent(new Event("visibilitychange")); }"""
+SHOW = """() => { delete document.visibilityState; document.dispatchEvent(new Event("visibilitychange")); }"""
+TICKS = "window.dclConsole.perf.tickMs.length"
+FRAMES = "window.dclConsole.perf.renderMs.length"
+
+
+def test_a_hidden_tab_draws_nothing_until_shown(page: Any) -> None:
+    """A tab in the background keeps its stream (ticks arrive) but draws no frame; shown
+    again, it draws the newest tick at once."""
+    page.wait_for_function(f"{FRAMES} > 0 && document.getElementById('map').dataset.tick")
+    page.evaluate(HIDE)
+    ticks = page.evaluate(TICKS)  # a frame asked before it was hidden may still come
+    page.wait_for_function(f"{TICKS} >= {ticks + 2}", timeout=10_000)
+    page.evaluate("() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    frames, ticks = page.evaluate(FRAMES), page.evaluate(TICKS)
+    drawn = page.get_attribute("#map", "data-tick")
+    page.wait_for_function(f"{TICKS} >= {ticks + 5}", timeout=10_000)
+    assert page.evaluate(FRAMES) == frames
+    newest = page.evaluate("window.dclConsole.tick.tick")
+    assert int(drawn) < newest  # ticks came on
+    assert page.get_attribute("#map", "data-tick") == drawn  # the map still shows an old tick
+    page.evaluate(SHOW)
+    page.wait_for_function(
+        "document.getElementById('map').dataset.tick === String(window.dclConsole.tick.tick)"
+        f" && {FRAMES} > {frames}",
+        timeout=10_000,
+    )
+    assert int(page.get_attribute("#map", "data-tick")) > int(drawn)
+
+
 def test_method_change_needs_the_token(page: Any) -> None:
     assert page.is_disabled("#config-form button[type=submit]")
     assert "token" in page.text_content("#control-reason")
