@@ -118,6 +118,7 @@ function niceStep(raw) {
   return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
 }
 const LABELS_UP_TO = 80; // robot ids are written on the map up to this many robots
+const TRAIL_STEP_PX = 1;
 function drawMap() {
   const msg = S.tick;
   const [w, h, ctx] = sizeCanvas(map);
@@ -154,8 +155,15 @@ function drawMap() {
     for (const [id, tr] of S.trails) {
       if (!tr.moving || !pos.has(id)) continue;
       trails++;
-      path.moveTo(X(tr[0][1]), Y(tr[0][2]));
-      for (let k = 1; k < tr.length; k++) path.lineTo(X(tr[k][1]), Y(tr[k][2]));
+      // a point closer than TRAIL_STEP_PX to the last one drawn is left out (the line stays
+      // within that of the full one): a slow robot's 100 points are then a few segments
+      let lx = X(tr[0][1]), ly = Y(tr[0][2]);
+      path.moveTo(lx, ly);
+      for (let k = 1, last = tr.length - 1; k <= last; k++) {
+        const x = X(tr[k][1]), y = Y(tr[k][2]);
+        if (k < last && Math.abs(x - lx) < TRAIL_STEP_PX && Math.abs(y - ly) < TRAIL_STEP_PX) continue;
+        path.lineTo(x, y); lx = x; ly = y;
+      }
     }
     ctx.strokeStyle = "rgba(31,119,180,0.45)"; ctx.stroke(path);
   }
@@ -313,10 +321,10 @@ function rows() {
 // are written, and rows move only when the order changed. What the stream and the polls bring
 // shows at most every TABLE_EVERY_MS (a sort or a selection shows at once).
 // Of a long table, only the rows in view and ROWS_AROUND on either side are written (at 200
-// robots about a third); the others are written when scrolled into view.
+// robots about a quarter); the others are written when scrolled into view.
 const TABLE_EVERY_MS = 500;
 const TABLE_WAITS_FOR_TICK_MS = 150;
-const ROWS_AROUND = 30;
+const ROWS_AROUND = 10;
 const rowEls = new Map(); // id -> <tr>
 const tableWrap = $("vehicles").parentElement;
 const tableView = { top: 0, height: 600, rowH: 0, data: [] };
@@ -569,7 +577,8 @@ function onTick(msg) {
   }
   S.tick = msg;
   S.est = new Map(msg.robots.map((r) => [r.id, r]));
-  S.uavs = new Set(msg.robots.filter((r) => r.kind === "UAV").map((r) => r.id));
+  const uavs = msg.robots.filter((r) => r.kind === "UAV").map((r) => r.id);
+  if (uavs.length !== S.uavs.size || !uavs.every((id) => S.uavs.has(id))) S.uavs = new Set(uavs); // kept while the same
   $("method").textContent = msg.method;
   $("tick").textContent = msg.tick;
   $("robot-count").textContent = msg.robots.length;
