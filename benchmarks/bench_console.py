@@ -184,10 +184,13 @@ def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
 
 
 class TickProbe:
-    """Engine CPU of each tick (on the engine thread, around `Session.tick`), the event
-    loop's CPU to build and encode each WebSocket message (`Publisher._send`), and each
-    message's size (pages and headless clients read the lean form, `?format=columns`). The test harness's own tick listener (which decodes every message) is
-    removed: without a page the service builds no message, as in production."""
+    """Engine CPU of each tick (on the engine thread, from the engine's `run_tick` to the
+    last of the session's subscribers: the tick and its publishing, as `Session.tick` runs
+    them; the driver holds `Session.tick` itself bound), the event loop's CPU to build and
+    encode each WebSocket message (`Publisher._send`), and each message's size (pages and
+    headless clients read the lean form, `?format=columns`). The test harness's own tick
+    listener (which decodes every message) is removed: without a page the service builds no
+    message, as in production."""
 
     def __init__(self, svc: LiveService) -> None:
         self.tick_cpu_ms: list[float] = []
@@ -198,14 +201,17 @@ class TickProbe:
         session, publisher, hub = service.session, service.publisher, service.hub
         assert publisher is not None
         publisher.on_tick.clear()
-        tick, send, publish = session.tick, publisher._send, hub.publish
+        engine = session.engine
+        run_tick, send, publish = engine.run_tick, publisher._send, hub.publish
+        started = [0.0]
 
         def timed_tick(*a: Any, **kw: Any) -> Any:
-            c0 = time.thread_time()
-            est = tick(*a, **kw)
+            started[0] = time.thread_time()
+            return run_tick(*a, **kw)
+
+        def ticked(est: Any, score: Any) -> None:  # the session's last subscriber
             if self.on:
-                self.tick_cpu_ms.append((time.thread_time() - c0) * 1e3)
-            return est
+                self.tick_cpu_ms.append((time.thread_time() - started[0]) * 1e3)
 
         def timed_send(*a: Any) -> None:
             c0 = time.thread_time()
@@ -218,7 +224,8 @@ class TickProbe:
                 self.message_bytes.append(len(text))
             publish(text, format)
 
-        session.tick = timed_tick  # type: ignore[method-assign]
+        engine.run_tick = timed_tick  # type: ignore[method-assign]
+        session.subscribers.append(ticked)
         publisher._send = timed_send  # type: ignore[method-assign]
         hub.publish = sized  # type: ignore[method-assign]
 

@@ -31,7 +31,9 @@ async def stream(ws: WebSocket) -> None:
     state = state_of(ws.app)
     sec = state.security
     form = ws.query_params.get("format", "tick")
-    if form not in FORMATS or (sec.protect_reads and not token_matches(_given_token(ws), sec.token)):
+    if form not in FORMATS or (
+        sec.protect_reads and not token_matches(_given_token(ws), sec.token)
+    ):
         await ws.close(code=1008)
         return
     await ws.accept()

@@ -40,7 +40,9 @@ def estimate(t_s: float, tick: int, rng: np.random.Generator) -> Estimate:
 def test_the_columns_say_what_the_default_message_says() -> None:
     rng = np.random.default_rng(0)
     est = estimate(1.0, 7, rng)
-    score = Scored(est.t_ns, 7, 1.5, 0.02, {3: (0.1, 0.2), 1: (0.3, 0.4)}, {3: (0.0, 0.0), 1: (1.0, 1.0)})
+    score = Scored(
+        est.t_ns, 7, 1.5, 0.02, {3: (0.1, 0.2), 1: (0.3, 0.4)}, {3: (0.0, 0.0), 1: (1.0, 1.0)}
+    )
     edges = [Edge(3, 1), Edge(1, 2), Edge(2, 9)]  # 9 is no robot of the tick: left out
     up = {1: False}
     wire = json.loads(ColumnStream().message(est, score, up, edges))

@@ -119,7 +119,10 @@ def test_the_stream_in_its_lean_form() -> None:
         ws.portal.call(hub.publish, '{"format": "columns"}', "columns")
         assert ws.receive_json() == {"format": "columns"}
         ws.close()
-    with pytest.raises(WebSocketDisconnect) as closed, c.websocket_connect(WS + "?format=xml") as ws:
+    with (
+        pytest.raises(WebSocketDisconnect) as closed,
+        c.websocket_connect(WS + "?format=xml") as ws,
+    ):
         ws.receive_json()
     assert closed.value.code == 1008
     schema = c.get("/api/v1/stream/schema", params={"format": "columns"}).json()
