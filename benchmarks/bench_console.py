@@ -22,7 +22,8 @@ Figures, per mode:
 - the event loop thread's CPU per second (`/proc`): sending to clients, their polls;
 - in the page: the time to draw a frame (map + charts, `S.perf.renderMs`, p50/p99/max) and the
   gaps between animation frames of a probe loop (p50/p99: what a user feels as jank), with 1
-  page and with n pages.
+  page and with n pages; with `--probe sampled`, instead, the wait for a frame asked every
+  100 ms (the 60 Hz loop is itself about 0.05 core a page of Chromium's frames).
 
     .venv/bin/python benchmarks/bench_console.py [--robots 200] [--pages 5] [--seconds 10]
 """
@@ -61,6 +62,12 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 PROBE = """(() => { const gaps = []; let last = performance.now();
   function f(t) { gaps.push(t - last); last = t; requestAnimationFrame(f); }
   requestAnimationFrame(f); window.__gaps = gaps; })()"""
+# The 60 Hz probe above keeps Chromium making frames (about 0.05 core a page here): this one
+# asks for a frame every 100 ms and keeps how long each took to come (--probe sampled).
+SAMPLED = """(() => { const gaps = [0];
+  setInterval(() => { const t0 = performance.now();
+    requestAnimationFrame(() => gaps.push(performance.now() - t0)); }, 100);
+  window.__gaps = gaps; })()"""
 
 
 RESET = """(() => { const p = window.dclConsole.perf;
@@ -336,7 +343,13 @@ def steady(svc: LiveService, timeout_s: float = 60.0) -> None:
 
 
 def one_round(
-    emu: EmulatorConfig, kind: str, n: int, pinned: bool, seconds: float, warm_s: float
+    emu: EmulatorConfig,
+    kind: str,
+    n: int,
+    pinned: bool,
+    seconds: float,
+    warm_s: float,
+    frames_probe: str = "60hz",
 ) -> dict[str, Any]:
     """kind: "none", "pages" (n Chromium tabs) or "headless" (n clients without a browser)."""
     service_cpus = SERVICE_CPUS if pinned else os.sched_getaffinity(0)
@@ -348,6 +361,8 @@ def one_round(
     probe = TickProbe(svc)
     run_s = warm_s + seconds + 1.0  # headless clients
     out: dict[str, Any] = {"mode": "pinned" if pinned else "unpinned", "kind": kind, "n": n}
+    if kind == "pages":
+        out["probe"] = frames_probe
     ctx = get_context("spawn")
     # the swarm runs until the round ends (a browser's start takes a while)
     swarm = ctx.Process(target=emulate_on, args=(service_cpus, emu, link, 3600.0), daemon=True)
@@ -364,7 +379,7 @@ def one_round(
                     time.sleep(warm_s)
                     for tab in tabs:
                         tab.evaluate(RESET)
-                        tab.evaluate(PROBE)
+                        tab.evaluate(SAMPLED if frames_probe == "sampled" else PROBE)
                     c0, t0 = process_cpu_s(browser), time.perf_counter()
                     ticks = measure(svc, probe, seconds)
                     cpu = (process_cpu_s(browser) - c0) / (time.perf_counter() - t0)
@@ -432,6 +447,13 @@ def main() -> None:
     p.add_argument("--radius", type=float, default=0.15, help="sensing radius, m (1 m square)")
     p.add_argument("--modes", default="unpinned,pinned")
     p.add_argument("--kinds", default="none,pages,headless,page", help="page: one page")
+    p.add_argument(
+        "--probe",
+        choices=("60hz", "sampled"),
+        default="60hz",
+        help="frame gaps of a 60 Hz requestAnimationFrame loop, or the wait for a frame asked "
+        "every 100 ms (the page's frames without the probe's own)",
+    )
     a = p.parse_args()
     if not CHROMIUM.exists():
         sys.exit(f"{CHROMIUM} is missing (apt-get install -y chromium)")
@@ -448,7 +470,8 @@ def main() -> None:
     for _ in range(a.rounds):
         for mode in modes:
             for kind, n in configs:
-                rounds.append(one_round(emu, kind, n, mode == "pinned", a.seconds, a.warm))
+                pinned = mode == "pinned"
+                rounds.append(one_round(emu, kind, n, pinned, a.seconds, a.warm, a.probe))
                 print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
     out = {
         "robots": a.robots,
