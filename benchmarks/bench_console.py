@@ -22,7 +22,8 @@ Figures, per mode:
 - the event loop thread's CPU per second (`/proc`): sending to clients, their polls;
 - in the page: the time to draw a frame (map + charts, `S.perf.renderMs`, p50/p99/max) and the
   gaps between animation frames of a probe loop (p50/p99: what a user feels as jank), with 1
-  page and with n pages.
+  page and with n pages; with `--probe sampled`, instead, the wait for a frame asked every
+  100 ms (the 60 Hz loop is itself about 0.05 core a page of Chromium's frames).
 
     .venv/bin/python benchmarks/bench_console.py [--robots 200] [--pages 5] [--seconds 10]
 """
@@ -61,6 +62,12 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 PROBE = """(() => { const gaps = []; let last = performance.now();
   function f(t) { gaps.push(t - last); last = t; requestAnimationFrame(f); }
   requestAnimationFrame(f); window.__gaps = gaps; })()"""
+# The 60 Hz probe above keeps Chromium making frames (about 0.05 core a page here): this one
+# asks for a frame every 100 ms and keeps how long each took to come (--probe sampled).
+SAMPLED = """(() => { const gaps = [0];
+  setInterval(() => { const t0 = performance.now();
+    requestAnimationFrame(() => gaps.push(performance.now() - t0)); }, 100);
+  window.__gaps = gaps; })()"""
 
 
 RESET = """(() => { const p = window.dclConsole.perf;
@@ -161,7 +168,7 @@ def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
 
         async def stream() -> None:
             nonlocal received
-            url = base.replace("http", "ws") + "/api/v1/stream"
+            url = base.replace("http", "ws") + "/api/v1/stream?format=columns"  # as the page
             async with websockets.connect(url, max_size=None) as ws:
                 while asyncio.get_running_loop().time() < stop:
                     try:
@@ -184,10 +191,13 @@ def stream_as_pages(cpus: set[int], base: str, n: int, seconds: float) -> int:
 
 
 class TickProbe:
-    """Engine CPU of each tick (on the engine thread, around `Session.tick`), the event
-    loop's CPU to build and encode each WebSocket message (`Publisher._send`), and each
-    message's size. The test harness's own tick listener (which decodes every message) is
-    removed: without a page the service builds no message, as in production."""
+    """Engine CPU of each tick (on the engine thread, from the engine's `run_tick` to the
+    last of the session's subscribers: the tick and its publishing, as `Session.tick` runs
+    them; the driver holds `Session.tick` itself bound), the event loop's CPU to build and
+    encode each WebSocket message (`Publisher._send`), and each message's size (pages and
+    headless clients read the lean form, `?format=columns`). The test harness's own tick
+    listener (which decodes every message) is removed: without a page the service builds no
+    message, as in production."""
 
     def __init__(self, svc: LiveService) -> None:
         self.tick_cpu_ms: list[float] = []
@@ -198,14 +208,17 @@ class TickProbe:
         session, publisher, hub = service.session, service.publisher, service.hub
         assert publisher is not None
         publisher.on_tick.clear()
-        tick, send, publish = session.tick, publisher._send, hub.publish
+        engine = session.engine
+        run_tick, send, publish = engine.run_tick, publisher._send, hub.publish
+        started = [0.0]
 
         def timed_tick(*a: Any, **kw: Any) -> Any:
-            c0 = time.thread_time()
-            est = tick(*a, **kw)
+            started[0] = time.thread_time()
+            return run_tick(*a, **kw)
+
+        def ticked(est: Any, score: Any) -> None:  # the session's last subscriber
             if self.on:
-                self.tick_cpu_ms.append((time.thread_time() - c0) * 1e3)
-            return est
+                self.tick_cpu_ms.append((time.thread_time() - started[0]) * 1e3)
 
         def timed_send(*a: Any) -> None:
             c0 = time.thread_time()
@@ -213,12 +226,13 @@ class TickProbe:
             if self.on:
                 self.build_cpu_ms.append((time.thread_time() - c0) * 1e3)
 
-        def sized(text: str) -> None:
+        def sized(text: str, format: str = "tick") -> None:
             if self.on:
                 self.message_bytes.append(len(text))
-            publish(text)
+            publish(text, format)
 
-        session.tick = timed_tick  # type: ignore[method-assign]
+        engine.run_tick = timed_tick  # type: ignore[method-assign]
+        session.subscribers.append(ticked)
         publisher._send = timed_send  # type: ignore[method-assign]
         hub.publish = sized  # type: ignore[method-assign]
 
@@ -329,7 +343,13 @@ def steady(svc: LiveService, timeout_s: float = 60.0) -> None:
 
 
 def one_round(
-    emu: EmulatorConfig, kind: str, n: int, pinned: bool, seconds: float, warm_s: float
+    emu: EmulatorConfig,
+    kind: str,
+    n: int,
+    pinned: bool,
+    seconds: float,
+    warm_s: float,
+    frames_probe: str = "60hz",
 ) -> dict[str, Any]:
     """kind: "none", "pages" (n Chromium tabs) or "headless" (n clients without a browser)."""
     service_cpus = SERVICE_CPUS if pinned else os.sched_getaffinity(0)
@@ -341,6 +361,8 @@ def one_round(
     probe = TickProbe(svc)
     run_s = warm_s + seconds + 1.0  # headless clients
     out: dict[str, Any] = {"mode": "pinned" if pinned else "unpinned", "kind": kind, "n": n}
+    if kind == "pages":
+        out["probe"] = frames_probe
     ctx = get_context("spawn")
     # the swarm runs until the round ends (a browser's start takes a while)
     swarm = ctx.Process(target=emulate_on, args=(service_cpus, emu, link, 3600.0), daemon=True)
@@ -357,7 +379,7 @@ def one_round(
                     time.sleep(warm_s)
                     for tab in tabs:
                         tab.evaluate(RESET)
-                        tab.evaluate(PROBE)
+                        tab.evaluate(SAMPLED if frames_probe == "sampled" else PROBE)
                     c0, t0 = process_cpu_s(browser), time.perf_counter()
                     ticks = measure(svc, probe, seconds)
                     cpu = (process_cpu_s(browser) - c0) / (time.perf_counter() - t0)
@@ -425,6 +447,13 @@ def main() -> None:
     p.add_argument("--radius", type=float, default=0.15, help="sensing radius, m (1 m square)")
     p.add_argument("--modes", default="unpinned,pinned")
     p.add_argument("--kinds", default="none,pages,headless,page", help="page: one page")
+    p.add_argument(
+        "--probe",
+        choices=("60hz", "sampled"),
+        default="60hz",
+        help="frame gaps of a 60 Hz requestAnimationFrame loop, or the wait for a frame asked "
+        "every 100 ms (the page's frames without the probe's own)",
+    )
     a = p.parse_args()
     if not CHROMIUM.exists():
         sys.exit(f"{CHROMIUM} is missing (apt-get install -y chromium)")
@@ -441,7 +470,8 @@ def main() -> None:
     for _ in range(a.rounds):
         for mode in modes:
             for kind, n in configs:
-                rounds.append(one_round(emu, kind, n, mode == "pinned", a.seconds, a.warm))
+                pinned = mode == "pinned"
+                rounds.append(one_round(emu, kind, n, pinned, a.seconds, a.warm, a.probe))
                 print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
     out = {
         "robots": a.robots,
