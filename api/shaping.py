@@ -7,6 +7,7 @@ calls these; no service type is needed here.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Protocol, cast, get_args
 
@@ -175,9 +176,12 @@ def problems(
             f"{timing.budget_s * 1e3:.0f} ms budget ({timing.overrun_ticks} cut short, "
             f"{timing.skipped_ticks} skipped)"
         )
-    unsure = [r.id for r in robots if r.status is not None and r.status != "localized"]
+    unsure = [r for r in robots if r.status is not None and r.status != "localized"]
     if unsure:
-        out.append(f"{len(unsure)} robot(s) not localized: {', '.join(map(str, unsure[:10]))}")
+        kinds = Counter(r.status for r in unsure)
+        why = ", ".join(f"{n} {status}" for status, n in sorted(kinds.items()))
+        ids = ", ".join(str(r.id) for r in unsure[:10])
+        out.append(f"{len(unsure)} robot(s) not localized ({why}): {ids}")
     return tuple(out)
 
 

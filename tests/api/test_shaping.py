@@ -52,9 +52,11 @@ def test_robots_not_localized_degrade_health() -> None:
         RobotView(1, "UGV", True, 0.1, status="localized"),
         RobotView(2, "UGV", True, 0.1, status="ambiguous"),
         RobotView(3, "UGV", True, 0.1),
+        RobotView(4, "UGV", True, 0.1, status="uncertain"),
+        RobotView(5, "UGV", True, 0.1, status="ambiguous"),
     ]
     found = problems(RecordingStatus(active=False), TickTiming(budget_s=0.1), 0, robots)
-    assert found == ("1 robot(s) not localized: 2",)
+    assert found == ("3 robot(s) not localized (2 ambiguous, 1 uncertain): 2, 4, 5",)
 
 
 def test_the_graph_ages_its_edges_to_now_and_marks_outliers() -> None:
