@@ -41,7 +41,13 @@ def test_the_columns_say_what_the_default_message_says() -> None:
     rng = np.random.default_rng(0)
     est = estimate(1.0, 7, rng)
     score = Scored(
-        est.t_ns, 7, 1.5, 0.02, {3: (0.1, 0.2), 1: (0.3, 0.4)}, {3: (0.0, 0.0), 1: (1.0, 1.0)}
+        est.t_ns,
+        7,
+        1.5,
+        0.02,
+        robot_ids=np.array([3, 1]),
+        aligned=np.array([[0.1, 0.2], [0.3, 0.4]]),
+        truth=np.array([[0.0, 0.0], [1.0, 1.0]]),
     )
     edges = [Edge(3, 1), Edge(1, 2), Edge(2, 9)]  # 9 is no robot of the tick: left out
     up = {1: False}
