@@ -274,6 +274,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
     await task
     downlink = need(service.autopilot, "no downlink").downlink
     link_drops = sum(link.dropped_frames for link in service.links.links.values())
+    send_errors = sum(link.send_errors for link in service.links.links.values())
     # compare up to 0.5 s before the vehicles stopped listening (frames still in flight)
     last_us = max((t for est in got["estimates"].values() for t, _, _ in est), default=0)
     cut_us = last_us - 500_000
@@ -308,6 +309,7 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
         "other_frames_to_vehicles": sum(got["other_frames"].values()),
         "downlink_sent": downlink.sent if isinstance(downlink, Downlink) else None,
         "downlink_dropped_full_socket": link_drops,
+        "downlink_send_errors": send_errors,
         "routes": int(ingest_stats(service).get("routes", 0)),
         "ticks": service.session.counters.ticks,
         "seconds": sizes.attack_s,
@@ -326,7 +328,9 @@ def reflector(sizes: Sizes) -> Row:
     if f["vehicles"] < 25 or f["vehicles_short"] or f["own_estimates_expected"] == 0:
         failed.append(
             f"{f['vehicles']} vehicles heard back; short: {f['vehicles_short']} "
-            f"({f['own_estimates_received']} of {f['own_estimates_expected']})"
+            f"({f['own_estimates_received']} of {f['own_estimates_expected']}; the link "
+            f"dropped {f['downlink_dropped_full_socket']}, send errors "
+            f"{f['downlink_send_errors']})"
         )
     return row(
         "reflector",
