@@ -1,3 +1,4 @@
+import hashlib
 from dataclasses import replace
 
 import numpy as np
@@ -149,3 +150,149 @@ def test_robots_whose_two_sigma_radius_exceeds_the_tolerance_are_uncertain():
     assert mark_uncertain(loc, std, sigma_m=0.0) is loc
     assert mark_uncertain(loc, std, sigma_m=0.1, tolerance_m=0.5).status[3] == "localized"
     assert "uncertain" in localizability.STATUSES and marked.counts()["uncertain"] == 1
+
+
+# --- the equality harness (issue 14): what `assess` decides, pinned --------------------------
+# Each case's Localizability (statuses, components, main, rigid and trilaterated masks, the
+# residual scale) is digested; the digests were made by the code before the issue-14 speed-up
+# (main at d0bf595), so that a faster assessment that decides anything differently fails here.
+
+
+HARNESS_MIXED = "388156385440fe53"
+HARNESS_DIGESTS = {  # the code before the speed-up, on HARNESS_FORMATIONS
+    "lattice-25-settled-0.05": "08745b1405a84fcd",
+    "lattice-25-settled-None": "46ea0f6b818c9356",
+    "lattice-25-heaped-0.05": "6d3f88cd191f93e5",
+    "lattice-25-heaped-None": "21c7f8d08e3119fa",
+    "lattice-25-folded-0.05": "3265b0bac3b040e2",
+    "lattice-25-folded-None": "c4d6c72a79e70fec",
+    "random-25-settled-0.05": "664062223a26cb54",
+    "random-25-settled-None": "1b705cc9c29f6f12",
+    "random-25-heaped-0.05": "f8737872ba0b07ba",
+    "random-25-heaped-None": "baa755e323dcb764",
+    "random-25-folded-0.05": "34fdbab5cdd6195f",
+    "random-25-folded-None": "da568f9053522786",
+    "random-100-settled-0.05": "f96dc98a9302b0ee",
+    "random-100-settled-None": "f3681945bf0bd6fe",
+    "random-100-heaped-0.05": "5c2d5eb00be43e85",
+    "random-100-heaped-None": "900f4821fca1a46f",
+    "random-100-folded-0.05": "fc6931b172147f1b",
+    "random-100-folded-None": "38a76a9cd34b5b74",
+    "lattice-400-settled-0.05": "b305e1aae907f53e",
+    "lattice-400-settled-None": "82c9b20cf112146c",
+    "lattice-400-heaped-0.05": "1cd8dcefd79f1a45",
+    "lattice-400-heaped-None": "78f8da737a253c6a",
+    "lattice-400-folded-0.05": "642335847ccc564d",
+    "lattice-400-folded-None": "a5d2fcdd3ce93169",
+    "random-900-settled-0.05": "087cae23bb7e974d",
+    "random-900-settled-None": "a90c4f45edc59b86",
+    "random-900-heaped-0.05": "ae57aff0e2615fe7",
+    "random-900-heaped-None": "a24fb8902b8f556e",
+    "random-900-folded-0.05": "af6fd0ff36437d58",
+    "random-900-folded-None": "43a3c7f0033bec65",
+    "random-2000-settled-0.05": "e87dcf1f5cc3619e",
+    "random-2000-settled-None": "283ab4e63d2a86f2",
+    "random-2000-heaped-0.05": "f500fd9199afe5b5",
+    "random-2000-heaped-None": "7c78c26809510b90",
+    "random-2000-folded-0.05": "b4afbe99b08d5f3e",
+    "random-2000-folded-None": "a99a4bdd68cc5c00",
+}
+
+
+def _digest(loc: localizability.Localizability) -> str:
+    h = hashlib.sha256()
+    h.update(",".join(loc.status).encode())
+    h.update(np.asarray(loc.component, dtype=np.int64).tobytes())
+    h.update(str(loc.main).encode())
+    h.update(np.asarray(loc.rigid, dtype=bool).tobytes())
+    h.update(np.asarray(loc.trilaterated, dtype=bool).tobytes())
+    h.update(repr(float(loc.sigma_m)).encode())
+    return h.hexdigest()[:16]
+
+
+def _mixed_graph():
+    """One graph where every status but `uncertain` occurs: a rigid strip with an ambiguous
+    robot (4, and 0 and 2 on the thin strip), a dangling robot (6), a split triangle (7-9), a pair (10-11), one alone (12)."""
+    strip = [[0, 0], [1, 0], [2, 0], [0.5, 0.01], [0.5, 1.1], [1.5, 0.01], [2.5, 1.0]]
+    others = [[10, 10], [11, 10], [10, 11], [20, 20], [21, 20], [30, 30]]
+    truth = np.array(strip + others, float)
+    i, j, _ = _unit_disk(truth[:6], 1.3)
+    pairs = list(zip(i.tolist(), j.tolist(), strict=True))
+    pairs += [(2, 6), (7, 8), (7, 9), (8, 9), (10, 11)]
+    return truth, _edges(truth, pairs)
+
+
+def test_every_status_occurs_in_the_mixed_graph():
+    truth, (i, j, z) = _mixed_graph()
+    loc = assess(13, i, j, z, truth, radius_m=1.3, sigma_m=0.02)
+    assert loc.status == (
+        ("ambiguous", "localized") * 3
+        + ("unlocalizable",)
+        + ("split",) * 3
+        + ("unlocalizable",) * 3
+    )
+    assert loc.component.tolist() == [0] * 7 + [1] * 3 + [2] * 2 + [3]
+    assert _digest(loc) == HARNESS_MIXED
+
+
+def _formation_estimates(sc):
+    """The scenario's settled (truth + noise), heaped (1 m square) and folded (mirrored
+    across the middle line y = side / 2) estimates, seeded."""
+    rng = np.random.default_rng(1)
+    side = float(np.ptp(sc.truth_m[:, 1]))
+    fold = sc.truth_m.copy()
+    fold[:, 1] = np.abs(fold[:, 1] - side / 2)
+    return {
+        "settled": sc.truth_m + 0.05 * rng.standard_normal(sc.truth_m.shape),
+        "heaped": rng.uniform(0.0, 1.0, sc.truth_m.shape),
+        "folded": fold,
+    }
+
+
+HARNESS_FORMATIONS = [
+    # (formation, robots, side m, radius m, seed, groups and refine)
+    ("lattice", 25, 5.0, 1.5, 0, True),
+    ("random", 25, 5.0, 1.5, 1, True),
+    ("random", 100, 10.0, 1.2, 2, False),
+    ("lattice", 400, 20.0, 1.5, 3, False),
+    ("random", 900, 30.0, 1.5, 4, False),
+    ("random", 2000, 44.7, 1.5, 5, False),
+]
+
+
+def _harness_digests() -> dict[str, str]:
+    out = {}
+    for form, n, side, radius, seed, extras in HARNESS_FORMATIONS:
+        sc = make_scenario(form, n, side, radius, 0.05, "boundary", seed=seed)
+        p = scenario_problem(sc, get_method("dcl-mds"), SolverConfig())
+        for label, x in _formation_estimates(sc).items():
+            for sigma in (0.05, None):
+                loc = assess_problem(p, x, sc.emitter, sigma, refine=extras, groups=extras)
+                out[f"{form}-{n}-{label}-{sigma}"] = _digest(loc)
+    return out
+
+
+def test_assessments_of_seeded_formations_are_unchanged():
+    assert _harness_digests() == HARNESS_DIGESTS
+
+
+def test_components_match_a_breadth_first_search():
+    rng = np.random.default_rng(7)
+    for n, m in ((1, 0), (50, 20), (300, 250), (1000, 1200)):
+        i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+        label = np.full(n, -1)
+        nb: list[list[int]] = [[] for _ in range(n)]
+        for a, b in zip(i.tolist(), j.tolist(), strict=True):
+            nb[a].append(b)
+            nb[b].append(a)
+        k = 0
+        for s in range(n):
+            if label[s] < 0:
+                label[s], queue = k, [s]
+                while queue:
+                    for w in nb[queue.pop()]:
+                        if label[w] < 0:
+                            label[w] = k
+                            queue.append(w)
+                k += 1
+        assert components(n, i, j).tolist() == label.tolist()
