@@ -88,70 +88,83 @@ def warm_up() -> None:
 
 def components(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> np.ndarray:
     """(n,) connected-component label of each node (labels in order of first node)."""
-    parent = np.arange(n)
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def find(a: int) -> int:
-        root = a
-        while parent[root] != root:
-            root = int(parent[root])
-        while parent[a] != root:
-            parent[a], a = root, int(parent[a])
-        return root
-
-    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(a) for a in range(n)], dtype=np.int64)
-    _, label = np.unique(roots, return_inverse=True)
-    return label.astype(np.int64)
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    adj = csr_matrix((np.ones(ei.size, dtype=np.int8), (ei, ej)), shape=(n, n))
+    k, label = connected_components(adj, directed=False)
+    first = np.full(k, n, dtype=np.int64)
+    np.minimum.at(first, label, np.arange(n))
+    rank = np.empty(k, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(k)
+    return rank[label]
 
 
-def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> list[set[int]]:
-    nb: list[set[int]] = [set() for _ in range(n)]
-    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
-        if a != b:
-            nb[a].add(b)
-            nb[b].add(a)
-    return nb
+@dataclass(frozen=True)
+class _Adjacency:
+    """The simple graph of the edges (duplicates and self-loops dropped): node v's
+    neighbours are indices[indptr[v]:indptr[v + 1]], sorted; keys: (2m',) sorted a * n + b
+    of every ordered neighbour pair."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    keys: np.ndarray
+
+    @property
+    def degree(self) -> np.ndarray:
+        return np.diff(self.indptr)
+
+    def of(self, v: int) -> np.ndarray:
+        return self.indices[self.indptr[v] : self.indptr[v + 1]]
 
 
-def _grow(nb: list[set[int]], seed: tuple[int, int, int], need: int) -> set[int]:
-    """Nodes reached from a seed triangle by adding any node with `need` placed neighbours."""
-    placed = set(seed)
-    count: dict[int, int] = {}
-    queue: list[int] = []
-    for s in seed:
-        for v in nb[s]:
-            if v not in placed:
-                count[v] = count.get(v, 0) + 1
-                if count[v] == need:
-                    queue.append(v)
-    while queue:
-        v = queue.pop()
-        if v in placed:
-            continue
-        placed.add(v)
-        for w in nb[v]:
-            if w not in placed:
-                count[w] = count.get(w, 0) + 1
-                if count[w] == need:
-                    queue.append(w)
+def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
+    off = ei != ej
+    keys = np.unique(np.concatenate([ei[off] * n + ej[off], ej[off] * n + ei[off]]))
+    rows = keys // n
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return _Adjacency(indptr, keys - rows * n, keys)
+
+
+def _grow(nb: _Adjacency, seed: tuple[int, int, int], need: int) -> np.ndarray:
+    """(n,) bool: nodes reached from a seed triangle by adding any node with `need` placed
+    neighbours (the closure: each wave places every node that has reached `need`)."""
+    n = nb.indptr.size - 1
+    placed = np.zeros(n, dtype=bool)
+    count = np.zeros(n, dtype=np.int64)
+    wave = np.array(sorted(set(seed)), dtype=np.int64)
+    placed[wave] = True
+    while wave.size:
+        starts, stops = nb.indptr[wave], nb.indptr[wave + 1]
+        lengths = stops - starts
+        pos = np.repeat(stops - np.cumsum(lengths), lengths) + np.arange(int(lengths.sum()))
+        hit = nb.indices[pos]
+        count += np.bincount(hit, minlength=n)
+        wave = np.flatnonzero((count >= need) & ~placed)
+        placed[wave] = True
     return placed
 
 
-def _seed_triangles(nb: list[set[int]], members: list[int], first: int | None) -> list[tuple]:
-    """Up to MAX_SEEDS triangles of the component, around `first` (the UAV) if given, else
-    around its highest-degree nodes."""
-    order = sorted(members, key=lambda v: (-len(nb[v]), v))
+def _seed_triangles(nb: _Adjacency, members: np.ndarray, first: int | None) -> list[tuple]:
+    """Up to MAX_SEEDS triangles of the component (members: its nodes, ascending), around
+    `first` (the UAV) if given, else around its highest-degree nodes."""
+    order = members[np.lexsort((members, -nb.degree[members]))].tolist()
     if first is not None:
         order = [first] + [v for v in order if v != first]
     seeds: list[tuple] = []
     for u in order:
-        for v in sorted(nb[u]):
-            common = sorted(nb[u] & nb[v])
-            if common:
-                seeds.append((u, v, common[0]))
+        mine = nb.of(u)
+        for v in mine.tolist():
+            common = np.intersect1d(mine, nb.of(v), assume_unique=True)
+            if common.size:
+                seeds.append((u, v, int(common[0])))
                 break
         if len(seeds) >= MAX_SEEDS:
             break
@@ -258,18 +271,16 @@ def assess(
     sizes = np.bincount(comp)
     main = int(comp[uav]) if uav is not None else int(np.argmax(sizes))
     nb = _neighbours(n, ei, ej)
-    members = np.flatnonzero(comp == main).tolist()
+    members = np.flatnonzero(comp == main)
     rigid = np.zeros(n, dtype=bool)
     tri = np.zeros(n, dtype=bool)
     best: tuple[int, int] = (-1, -1)
     for seed in _seed_triangles(nb, members, uav):
         r2, r3 = _grow(nb, seed, 2), _grow(nb, seed, 3)
-        if (len(r3), len(r2)) > best:
-            best = (len(r3), len(r2))
-            rigid[:] = False
-            tri[:] = False
-            rigid[list(r2)] = True
-            tri[list(r3)] = True
+        size = (int(r3.sum()), int(r2.sum()))
+        if size > best:
+            best = size
+            rigid, tri = r2, r3
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
     scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
     near: list[tuple[float, np.ndarray]] | None = (
