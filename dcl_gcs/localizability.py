@@ -206,6 +206,13 @@ def _principal_axes(
     return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
+def _edge_keys(n: int, ei: np.ndarray, ej: np.ndarray) -> np.ndarray:
+    """(k,) sorted a * n + b of every measured edge, both ways."""
+    i = np.asarray(ei, dtype=np.int64)
+    j = np.asarray(ej, dtype=np.int64)
+    return np.unique(np.concatenate([i * n + j, j * n + i]))
+
+
 def _node_costs(
     x: np.ndarray,
     moved: np.ndarray,
@@ -214,9 +221,12 @@ def _node_costs(
     z: np.ndarray,
     radius_m: float,
     sigma_m: float,
+    edge_keys: np.ndarray | None = None,
+    tree_x: object | None = None,
 ) -> np.ndarray:
     """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
-    residuals plus hinge residuals (R - d) to every non-neighbour closer than R."""
+    residuals plus hinge residuals (R - d) to every non-neighbour closer than R.
+    edge_keys (`_edge_keys`) and tree_x (x's cKDTree) are built here when not given."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
@@ -225,11 +235,16 @@ def _node_costs(
     out = np.zeros(n)
     out += np.bincount(ei, ri * ri, minlength=n)
     out += np.bincount(ej, rj * rj, minlength=n)
-    near = cKDTree(moved).sparse_distance_matrix(cKDTree(x), radius_m, output_type="ndarray")
+    keys = _edge_keys(n, ei, ej) if edge_keys is None else edge_keys
+    tree = cKDTree(x) if tree_x is None else tree_x
+    near = (tree if moved is x else cKDTree(moved)).sparse_distance_matrix(
+        tree, radius_m, output_type="ndarray"
+    )
     a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
-    edge = set((ei * n + ej).tolist()) | set((ej * n + ei).tolist())
     key = a * n + b
-    hinge = (a != b) & ~np.isin(key, np.fromiter(edge, dtype=np.int64, count=len(edge)))
+    at = np.minimum(np.searchsorted(keys, key), max(keys.size - 1, 0))
+    is_edge = keys[at] == key if keys.size else np.zeros(key.size, dtype=bool)
+    hinge = (a != b) & ~is_edge
     h = radius_m - d[hinge]
     out += np.bincount(a[hinge], h * h, minlength=n)
     return out / (sigma_m * sigma_m)
@@ -466,7 +481,10 @@ def _flip_ambiguous(
     n = x.shape[0]
     if _crowded(x, radius_m):
         return np.ones(n, dtype=bool)
-    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m)
+    from scipy.spatial import cKDTree
+
+    keys, tree = _edge_keys(n, ei, ej), cKDTree(x)
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, keys, tree)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
     # the best-fit line of each component (a near-collinear swarm folds across it)
@@ -489,7 +507,7 @@ def _flip_ambiguous(
     for cand in candidates:
         # a mirror within a few sigma of the estimate is the same position, not a flip
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
-        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m)
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, keys, tree)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
         if near is not None:
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
