@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -122,11 +123,17 @@ class _Adjacency:
         return self.indices[self.indptr[v] : self.indptr[v + 1]]
 
 
+def _sorted_unique(a: np.ndarray) -> np.ndarray:
+    """np.unique of an int array (a sort and a diff: np.unique hashes, x20 slower here)."""
+    s = np.sort(a)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])] if s.size else s
+
+
 def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
     ei = np.asarray(edge_i, dtype=np.int64)
     ej = np.asarray(edge_j, dtype=np.int64)
     off = ei != ej
-    keys = np.unique(np.concatenate([ei[off] * n + ej[off], ej[off] * n + ei[off]]))
+    keys = _sorted_unique(np.concatenate([ei[off] * n + ej[off], ej[off] * n + ei[off]]))
     rows = keys // n
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
@@ -136,7 +143,7 @@ def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
 def _grow(nb: _Adjacency, seed: tuple[int, int, int], need: int) -> np.ndarray:
     """(n,) bool: nodes reached from a seed triangle by adding any node with `need` placed
     neighbours (the closure: each wave places every node that has reached `need`)."""
-    n = nb.indptr.size - 1
+    n = nb.degree.size
     placed = np.zeros(n, dtype=bool)
     count = np.zeros(n, dtype=np.int64)
     wave = np.array(sorted(set(seed)), dtype=np.int64)
@@ -146,8 +153,9 @@ def _grow(nb: _Adjacency, seed: tuple[int, int, int], need: int) -> np.ndarray:
         lengths = stops - starts
         pos = np.repeat(stops - np.cumsum(lengths), lengths) + np.arange(int(lengths.sum()))
         hit = nb.indices[pos]
-        count += np.bincount(hit, minlength=n)
-        wave = np.flatnonzero((count >= need) & ~placed)
+        hit = hit[~placed[hit]]
+        np.add.at(count, hit, 1)  # placed neighbours of each node not yet placed
+        wave = _sorted_unique(hit[count[hit] >= need])
         placed[wave] = True
     return placed
 
@@ -206,11 +214,14 @@ def _principal_axes(
     return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
-def _edge_keys(n: int, ei: np.ndarray, ej: np.ndarray) -> np.ndarray:
-    """(k,) sorted a * n + b of every measured edge, both ways."""
+def _edge_matrix(n: int, ei: np.ndarray, ej: np.ndarray) -> Any:
+    """(n, n) sparse CSR matrix, nonzero at every measured edge (a, b), both ways."""
+    from scipy.sparse import csr_matrix
+
     i = np.asarray(ei, dtype=np.int64)
     j = np.asarray(ej, dtype=np.int64)
-    return np.unique(np.concatenate([i * n + j, j * n + i]))
+    ones = np.ones(2 * i.size, dtype=np.int32)
+    return csr_matrix((ones, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
 
 
 def _node_costs(
@@ -221,12 +232,12 @@ def _node_costs(
     z: np.ndarray,
     radius_m: float,
     sigma_m: float,
-    edge_keys: np.ndarray | None = None,
-    tree_x: object | None = None,
+    edges: Any = None,
+    tree_x: Any = None,
 ) -> np.ndarray:
     """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
     residuals plus hinge residuals (R - d) to every non-neighbour closer than R.
-    edge_keys (`_edge_keys`) and tree_x (x's cKDTree) are built here when not given."""
+    edges (`_edge_matrix`) and tree_x (x's cKDTree) are built here when not given."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
@@ -235,15 +246,13 @@ def _node_costs(
     out = np.zeros(n)
     out += np.bincount(ei, ri * ri, minlength=n)
     out += np.bincount(ej, rj * rj, minlength=n)
-    keys = _edge_keys(n, ei, ej) if edge_keys is None else edge_keys
+    adj = _edge_matrix(n, ei, ej) if edges is None else edges
     tree = cKDTree(x) if tree_x is None else tree_x
     near = (tree if moved is x else cKDTree(moved)).sparse_distance_matrix(
         tree, radius_m, output_type="ndarray"
     )
     a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
-    key = a * n + b
-    at = np.minimum(np.searchsorted(keys, key), max(keys.size - 1, 0))
-    is_edge = keys[at] == key if keys.size else np.zeros(key.size, dtype=bool)
+    is_edge = np.asarray(adj[a, b]).ravel() != 0 if a.size else np.zeros(0, dtype=bool)
     hinge = (a != b) & ~is_edge
     h = radius_m - d[hinge]
     out += np.bincount(a[hinge], h * h, minlength=n)
@@ -483,8 +492,8 @@ def _flip_ambiguous(
         return np.ones(n, dtype=bool)
     from scipy.spatial import cKDTree
 
-    keys, tree = _edge_keys(n, ei, ej), cKDTree(x)
-    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, keys, tree)
+    edges, tree = _edge_matrix(n, ei, ej), cKDTree(x)
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, edges, tree)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
     # the best-fit line of each component (a near-collinear swarm folds across it)
@@ -507,7 +516,7 @@ def _flip_ambiguous(
     for cand in candidates:
         # a mirror within a few sigma of the estimate is the same position, not a flip
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
-        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, keys, tree)
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, edges, tree)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
         if near is not None:
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
