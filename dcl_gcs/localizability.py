@@ -140,24 +140,31 @@ def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
     return _Adjacency(indptr, keys - rows * n, keys)
 
 
-def _grow(nb: _Adjacency, seed: tuple[int, int, int], need: int) -> np.ndarray:
-    """(n,) bool: nodes reached from a seed triangle by adding any node with `need` placed
-    neighbours (the closure: each wave places every node that has reached `need`)."""
-    n = nb.degree.size
-    placed = np.zeros(n, dtype=bool)
-    count = np.zeros(n, dtype=np.int64)
-    wave = np.array(sorted(set(seed)), dtype=np.int64)
+def _grow(nb: _Adjacency, seeds: list[tuple], needs: list[int]) -> np.ndarray:
+    """(k, n) bool: for each seed triangle k, the nodes reached from it by adding any node
+    with needs[k] placed neighbours (the closure). All k grow together, one wave at a time
+    over the flat index node * k + seed, each wave placing every node that reached its need."""
+    n, k = nb.degree.size, len(seeds)
+    if k == 0:
+        return np.zeros((0, n), dtype=bool)
+    placed = np.zeros(n * k, dtype=bool)
+    count = np.zeros(n * k, dtype=np.int64)
+    need = np.tile(np.asarray(needs, dtype=np.int64), n)
+    wave = _sorted_unique(
+        np.array([v * k + s for s, seed in enumerate(seeds) for v in seed], dtype=np.int64)
+    )
     placed[wave] = True
     while wave.size:
-        starts, stops = nb.indptr[wave], nb.indptr[wave + 1]
+        node, which = np.divmod(wave, k)
+        starts, stops = nb.indptr[node], nb.indptr[node + 1]
         lengths = stops - starts
         pos = np.repeat(stops - np.cumsum(lengths), lengths) + np.arange(int(lengths.sum()))
-        hit = nb.indices[pos]
+        hit = nb.indices[pos] * k + np.repeat(which, lengths)
         hit = hit[~placed[hit]]
         np.add.at(count, hit, 1)  # placed neighbours of each node not yet placed
-        wave = _sorted_unique(hit[count[hit] >= need])
+        wave = _sorted_unique(hit[count[hit] >= need[hit]])
         placed[wave] = True
-    return placed
+    return placed.reshape(n, k).T
 
 
 def _seed_triangles(nb: _Adjacency, members: np.ndarray, first: int | None) -> list[tuple]:
@@ -299,8 +306,10 @@ def assess(
     rigid = np.zeros(n, dtype=bool)
     tri = np.zeros(n, dtype=bool)
     best: tuple[int, int] = (-1, -1)
-    for seed in _seed_triangles(nb, members, uav):
-        r2, r3 = _grow(nb, seed, 2), _grow(nb, seed, 3)
+    seeds = _seed_triangles(nb, members, uav)
+    grown = _grow(nb, [t for t in seeds for _ in (2, 3)], [2, 3] * len(seeds))
+    for k in range(len(seeds)):
+        r2, r3 = grown[2 * k], grown[2 * k + 1]
         size = (int(r3.sum()), int(r2.sum()))
         if size > best:
             best = size
