@@ -221,6 +221,13 @@ def _principal_axes(
     return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
+def _distance(p: np.ndarray, i: np.ndarray, q: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(m,) |p[i] - q[j]| for p, q (n, 2), by columns (the same bits as np.linalg.norm)."""
+    dx = p[i, 0] - q[j, 0]
+    dy = p[i, 1] - q[j, 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
 def _edge_matrix(n: int, ei: np.ndarray, ej: np.ndarray) -> Any:
     """(n, n) sparse CSR matrix, nonzero at every measured edge (a, b), both ways."""
     from scipy.sparse import csr_matrix
@@ -248,8 +255,8 @@ def _node_costs(
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
-    ri = np.linalg.norm(x[ej] - moved[ei], axis=1) - z  # i moved
-    rj = np.linalg.norm(moved[ej] - x[ei], axis=1) - z  # j moved
+    ri = _distance(x, ej, moved, ei) - z  # i moved
+    rj = ri if moved is x else _distance(moved, ej, x, ei) - z  # j moved
     out = np.zeros(n)
     out += np.bincount(ei, ri * ri, minlength=n)
     out += np.bincount(ej, rj * rj, minlength=n)
@@ -467,18 +474,19 @@ def _pair_reflections(x: np.ndarray, ei: np.ndarray, ej: np.ndarray) -> list[np.
 CROWDED_PAIRS_PER_ROBOT = 64  # pairs closer than R, per robot, beyond which a swarm is heaped
 
 
-def _crowded(x: np.ndarray, radius_m: float) -> bool:
+def _crowded(x: np.ndarray, radius_m: float, tree_x: Any = None) -> bool:
     """True when the estimate (n, 2) puts more than CROWDED_PAIRS_PER_ROBOT robots within R
     of each robot on average: a start or a fold far from settled, where no mirror can be
     ruled out, and where the hinge pairs the flip test would list grow as n^2 (10,000 robots
     heaped in a 1 m start: 1e8 pairs, 1.9 GB and 4 s a test). Counted, not listed. Swarms
-    of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate)."""
+    of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate).
+    tree_x: x's cKDTree, built here when not given."""
     n = x.shape[0]
     if n <= 2 * CROWDED_PAIRS_PER_ROBOT:
         return False
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(x)
+    tree = cKDTree(x) if tree_x is None else tree_x
     return bool(tree.count_neighbors(tree, radius_m) > CROWDED_PAIRS_PER_ROBOT * n)
 
 
@@ -496,12 +504,13 @@ def _flip_ambiguous(
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more (every
     robot, when the estimate is heaped: `_crowded`)."""
-    n = x.shape[0]
-    if _crowded(x, radius_m):
-        return np.ones(n, dtype=bool)
     from scipy.spatial import cKDTree
 
-    edges, tree = _edge_matrix(n, ei, ej), cKDTree(x)
+    n = x.shape[0]
+    tree = cKDTree(x)
+    if _crowded(x, radius_m, tree):
+        return np.ones(n, dtype=bool)
+    edges = _edge_matrix(n, ei, ej)
     now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, edges, tree)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
