@@ -331,19 +331,16 @@ def assess(
         flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
     if near and refine is not None and cost is not None:
         flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
-    status: list[str] = []
-    for v in range(n):
-        if comp[v] != main:
-            status.append(SPLIT if sizes[comp[v]] >= 3 else UNLOCALIZABLE)
-        elif not rigid[v]:
-            status.append(UNLOCALIZABLE)
-        elif flip[v]:  # placed by 2 ranges only: localized if the hinges rule out the mirror
-            status.append(AMBIGUOUS)
-        else:
-            status.append(LOCALIZED)
-    if uav is not None and status[uav] == AMBIGUOUS:
-        status[uav] = LOCALIZED  # the UAV is the frame's origin: it cannot flip
-    return Localizability(tuple(status), comp, main, rigid, tri, scale)
+    code = np.where(flip, STATUSES.index(AMBIGUOUS), STATUSES.index(LOCALIZED))
+    if uav is not None:
+        code[uav] = STATUSES.index(LOCALIZED)  # the UAV is the frame's origin: it cannot flip
+    code[~rigid] = STATUSES.index(UNLOCALIZABLE)
+    other = comp != main
+    code[other] = np.where(
+        sizes[comp[other]] >= 3, STATUSES.index(SPLIT), STATUSES.index(UNLOCALIZABLE)
+    )
+    status = tuple(map(STATUSES.__getitem__, code.tolist()))
+    return Localizability(status, comp, main, rigid, tri, scale)
 
 
 def _group_cost(
