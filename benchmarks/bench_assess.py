@@ -4,28 +4,29 @@ calls it (no pair, group or refined flips), and `mark_uncertain`, at 1,000 and 1
 Scenario: random robots in a sqrt(n) m square, R = 1.5 m, the UAV at the boundary node,
 dcl-mds's problem; estimates: the truth plus 0.05 m noise ("settled") and a 1 m heap (a cold
 start: flagged at once, `_crowded`). Each figure is the median of `--repeat` warm calls,
-printed beside the ratio to `components` (one union-find pass over the edges) timed in the
-same run, so that figures from a loaded machine compare.
+printed beside the ratio to `components` (one pass over the edges; a Python union-find
+before issue 14, scipy's connected_components since) timed in the
+same run, so that figures from a loaded machine compare. With --reference FILE (an older
+localizability.py, e.g. `git show <commit>:dcl_gcs/localizability.py > /tmp/loc_old.py`),
+the old module is timed on the same inputs, interleaved, and its output checked for equality.
 
     .venv/bin/python benchmarks/bench_assess.py [--robots 1000 10000] [--repeat 5]
+        [--reference /tmp/loc_old.py]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 import time
 from collections.abc import Callable
+from types import ModuleType
 
 import numpy as np
 
-from dcl_gcs.localizability import (
-    Localizability,
-    assess_problem,
-    components,
-    mark_uncertain,
-    warm_up,
-)
+from dcl_gcs import localizability
+from dcl_gcs.localizability import Localizability, components, warm_up
 from dcl_gcs.methods import get_method
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import SolverConfig
@@ -43,8 +44,31 @@ def median_s(fn: Callable[[], object], repeat: int) -> float:
     return float(np.median(times))
 
 
-def measure(n: int, repeat: int) -> None:
-    """Print the tick's status cost at n robots, settled and heaped."""
+def load_reference(path: str) -> ModuleType:
+    """The module at path (an older dcl_gcs/localizability.py), imported on its own."""
+    spec = importlib.util.spec_from_file_location("localizability_reference", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def same(a: Localizability, b: Localizability) -> bool:
+    """Every field of two assessments equal."""
+    return (
+        a.status == b.status
+        and np.array_equal(a.component, b.component)
+        and a.main == b.main
+        and np.array_equal(a.rigid, b.rigid)
+        and np.array_equal(a.trilaterated, b.trilaterated)
+        and a.sigma_m == b.sigma_m
+    )
+
+
+def measure(n: int, repeat: int, reference: ModuleType | None = None) -> None:
+    """Print the tick's status cost at n robots, settled and heaped (and the reference's)."""
     sc = make_scenario("random", n, float(np.sqrt(n)), 1.5, SIGMA_M, "boundary", seed=0)
     p = scenario_problem(sc, get_method("dcl-mds"), SolverConfig())
     rng = np.random.default_rng(0)
@@ -55,14 +79,28 @@ def measure(n: int, repeat: int) -> None:
         ("heaped", rng.uniform(0.0, 1.0, sc.truth_m.shape)),
     ):
 
-        def tick(x: np.ndarray = x) -> Localizability:
-            loc = assess_problem(p, x, sc.emitter, SIGMA_M, refine=False, groups=False)
-            return mark_uncertain(loc, std, SIGMA_M)
+        def tick(x: np.ndarray = x, module: ModuleType = localizability) -> Localizability:
+            loc = module.assess_problem(p, x, sc.emitter, SIGMA_M, refine=False, groups=False)
+            return module.mark_uncertain(loc, std, SIGMA_M)
 
-        secs = median_s(tick, repeat)
+        if reference is None:
+            secs = median_s(tick, repeat)
+            old = ""
+        else:
+
+            def old_tick(x: np.ndarray = x, module: ModuleType = reference) -> Localizability:
+                return tick(x, module)
+
+            new_times, old_times = [], []
+            for _ in range(repeat):  # interleaved: a load spike hits both
+                new_times.append(median_s(tick, 1))
+                old_times.append(median_s(old_tick, 1))
+            secs, old_s = float(np.median(new_times)), float(np.median(old_times))
+            equal = same(tick(), tick(x, reference))
+            old = f"; reference {old_s * 1e3:.0f} ms (x{old_s / secs:.1f}), same output: {equal}"
         print(
             f"{n} robots, {label}: {secs * 1e3:.0f} ms ({secs / ref:.1f}x components, "
-            f"{ref * 1e3:.0f} ms); {tick().counts()}"
+            f"{ref * 1e3:.0f} ms); {tick().counts()}{old}"
         )
 
 
@@ -72,10 +110,12 @@ def main() -> int:
     )
     ap.add_argument("--robots", type=int, nargs="+", default=[1000, 10000])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--reference", help="an older localizability.py to time beside this one")
     args = ap.parse_args()
     warm_up()
+    reference = load_reference(args.reference) if args.reference else None
     for n in args.robots:
-        measure(n, args.repeat)
+        measure(n, args.repeat, reference)
     return 0
 
 
