@@ -4,9 +4,9 @@ calls it (no pair, group or refined flips), and `mark_uncertain`, at 1,000 and 1
 Scenario: random robots in a sqrt(n) m square, R = 1.5 m, the UAV at the boundary node,
 dcl-mds's problem; estimates: the truth plus 0.05 m noise ("settled") and a 1 m heap (a cold
 start: flagged at once, `_crowded`). Each figure is the median of `--repeat` warm calls,
-printed beside the ratio to `components` (one pass over the edges; a Python union-find
-before issue 14, scipy's connected_components since) timed in the
-same run, so that figures from a loaded machine compare. With --reference FILE (an older
+printed beside the ratio to `components` (one pass over the edges: a Python union-find
+before issue 14, scipy's connected_components since) timed in the same run, so that
+figures from a loaded machine compare. With --reference FILE (an older
 localizability.py, e.g. `git show <commit>:dcl_gcs/localizability.py > /tmp/loc_old.py`),
 the old module is timed on the same inputs, interleaved, and its output checked for equality.
 
