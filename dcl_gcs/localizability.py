@@ -108,12 +108,10 @@ def components(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class _Adjacency:
     """The simple graph of the edges (duplicates and self-loops dropped): node v's
-    neighbours are indices[indptr[v]:indptr[v + 1]], sorted; keys: (2m',) sorted a * n + b
-    of every ordered neighbour pair."""
+    neighbours are indices[indptr[v]:indptr[v + 1]], sorted."""
 
     indptr: np.ndarray
     indices: np.ndarray
-    keys: np.ndarray
 
     @property
     def degree(self) -> np.ndarray:
@@ -130,6 +128,7 @@ def _sorted_unique(a: np.ndarray) -> np.ndarray:
 
 
 def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
+    """The CSR adjacency of the edges (m,) over n nodes."""
     ei = np.asarray(edge_i, dtype=np.int64)
     ej = np.asarray(edge_j, dtype=np.int64)
     off = ei != ej
@@ -137,7 +136,7 @@ def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
     rows = keys // n
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    return _Adjacency(indptr, keys - rows * n, keys)
+    return _Adjacency(indptr, keys - rows * n)
 
 
 def _grow(nb: _Adjacency, seeds: list[tuple], needs: list[int]) -> np.ndarray:
