@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -88,70 +89,96 @@ def warm_up() -> None:
 
 def components(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> np.ndarray:
     """(n,) connected-component label of each node (labels in order of first node)."""
-    parent = np.arange(n)
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def find(a: int) -> int:
-        root = a
-        while parent[root] != root:
-            root = int(parent[root])
-        while parent[a] != root:
-            parent[a], a = root, int(parent[a])
-        return root
-
-    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(a) for a in range(n)], dtype=np.int64)
-    _, label = np.unique(roots, return_inverse=True)
-    return label.astype(np.int64)
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    adj = csr_matrix((np.ones(ei.size, dtype=np.int8), (ei, ej)), shape=(n, n))
+    k, label = connected_components(adj, directed=False)
+    first = np.full(k, n, dtype=np.int64)
+    np.minimum.at(first, label, np.arange(n))
+    rank = np.empty(k, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(k)
+    return rank[label]
 
 
-def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> list[set[int]]:
-    nb: list[set[int]] = [set() for _ in range(n)]
-    for a, b in zip(edge_i.tolist(), edge_j.tolist(), strict=True):
-        if a != b:
-            nb[a].add(b)
-            nb[b].add(a)
-    return nb
+@dataclass(frozen=True)
+class _Adjacency:
+    """The simple graph of the edges (duplicates and self-loops dropped): node v's
+    neighbours are indices[indptr[v]:indptr[v + 1]], sorted."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+
+    @property
+    def degree(self) -> np.ndarray:
+        return np.diff(self.indptr)
+
+    def of(self, v: int) -> np.ndarray:
+        return self.indices[self.indptr[v] : self.indptr[v + 1]]
 
 
-def _grow(nb: list[set[int]], seed: tuple[int, int, int], need: int) -> set[int]:
-    """Nodes reached from a seed triangle by adding any node with `need` placed neighbours."""
-    placed = set(seed)
-    count: dict[int, int] = {}
-    queue: list[int] = []
-    for s in seed:
-        for v in nb[s]:
-            if v not in placed:
-                count[v] = count.get(v, 0) + 1
-                if count[v] == need:
-                    queue.append(v)
-    while queue:
-        v = queue.pop()
-        if v in placed:
-            continue
-        placed.add(v)
-        for w in nb[v]:
-            if w not in placed:
-                count[w] = count.get(w, 0) + 1
-                if count[w] == need:
-                    queue.append(w)
-    return placed
+def _sorted_unique(a: np.ndarray) -> np.ndarray:
+    """np.unique of an int array (a sort and a diff: np.unique hashes, x20 slower here)."""
+    s = np.sort(a)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])] if s.size else s
 
 
-def _seed_triangles(nb: list[set[int]], members: list[int], first: int | None) -> list[tuple]:
-    """Up to MAX_SEEDS triangles of the component, around `first` (the UAV) if given, else
-    around its highest-degree nodes."""
-    order = sorted(members, key=lambda v: (-len(nb[v]), v))
+def _neighbours(n: int, edge_i: np.ndarray, edge_j: np.ndarray) -> _Adjacency:
+    """The CSR adjacency of the edges (m,) over n nodes."""
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
+    off = ei != ej
+    keys = _sorted_unique(np.concatenate([ei[off] * n + ej[off], ej[off] * n + ei[off]]))
+    rows = keys // n
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return _Adjacency(indptr, keys - rows * n)
+
+
+def _grow(nb: _Adjacency, seeds: list[tuple], needs: list[int]) -> np.ndarray:
+    """(k, n) bool: for each seed triangle k, the nodes reached from it by adding any node
+    with needs[k] placed neighbours (the closure). All k grow together, one wave at a time
+    over the flat index node * k + seed, each wave placing every node that reached its need."""
+    n, k = nb.degree.size, len(seeds)
+    if k == 0:
+        return np.zeros((0, n), dtype=bool)
+    placed = np.zeros(n * k, dtype=bool)
+    count = np.zeros(n * k, dtype=np.int64)
+    need = np.tile(np.asarray(needs, dtype=np.int64), n)
+    wave = _sorted_unique(
+        np.array([v * k + s for s, seed in enumerate(seeds) for v in seed], dtype=np.int64)
+    )
+    placed[wave] = True
+    while wave.size:
+        node, which = np.divmod(wave, k)
+        starts, stops = nb.indptr[node], nb.indptr[node + 1]
+        lengths = stops - starts
+        pos = np.repeat(stops - np.cumsum(lengths), lengths) + np.arange(int(lengths.sum()))
+        hit = nb.indices[pos] * k + np.repeat(which, lengths)
+        hit = hit[~placed[hit]]
+        np.add.at(count, hit, 1)  # placed neighbours of each node not yet placed
+        wave = _sorted_unique(hit[count[hit] >= need[hit]])
+        placed[wave] = True
+    return placed.reshape(n, k).T
+
+
+def _seed_triangles(nb: _Adjacency, members: np.ndarray, first: int | None) -> list[tuple]:
+    """Up to MAX_SEEDS triangles of the component (members: its nodes, ascending), around
+    `first` (the UAV) if given, else around its highest-degree nodes."""
+    order = members[np.lexsort((members, -nb.degree[members]))].tolist()
     if first is not None:
         order = [first] + [v for v in order if v != first]
     seeds: list[tuple] = []
     for u in order:
-        for v in sorted(nb[u]):
-            common = sorted(nb[u] & nb[v])
-            if common:
-                seeds.append((u, v, common[0]))
+        mine = nb.of(u)
+        for v in mine.tolist():
+            common = np.intersect1d(mine, nb.of(v), assume_unique=True)
+            if common.size:
+                seeds.append((u, v, int(common[0])))
                 break
         if len(seeds) >= MAX_SEEDS:
             break
@@ -193,6 +220,23 @@ def _principal_axes(
     return deg, c, np.column_stack([np.cos(angle), np.sin(angle)])
 
 
+def _distance(p: np.ndarray, i: np.ndarray, q: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(m,) |p[i] - q[j]| for p, q (n, 2), by columns (the same bits as np.linalg.norm)."""
+    dx = p[i, 0] - q[j, 0]
+    dy = p[i, 1] - q[j, 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def _edge_matrix(n: int, ei: np.ndarray, ej: np.ndarray) -> Any:
+    """(n, n) sparse CSR matrix, nonzero at every measured edge (a, b), both ways."""
+    from scipy.sparse import csr_matrix
+
+    i = np.asarray(ei, dtype=np.int64)
+    j = np.asarray(ej, dtype=np.int64)
+    ones = np.ones(2 * i.size, dtype=np.int32)
+    return csr_matrix((ones, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
+
+
 def _node_costs(
     x: np.ndarray,
     moved: np.ndarray,
@@ -201,22 +245,28 @@ def _node_costs(
     z: np.ndarray,
     radius_m: float,
     sigma_m: float,
+    edges: Any = None,
+    tree_x: Any = None,
 ) -> np.ndarray:
     """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
-    residuals plus hinge residuals (R - d) to every non-neighbour closer than R."""
+    residuals plus hinge residuals (R - d) to every non-neighbour closer than R.
+    edges (`_edge_matrix`) and tree_x (x's cKDTree) are built here when not given."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
-    ri = np.linalg.norm(x[ej] - moved[ei], axis=1) - z  # i moved
-    rj = np.linalg.norm(moved[ej] - x[ei], axis=1) - z  # j moved
+    ri = _distance(x, ej, moved, ei) - z  # i moved
+    rj = ri if moved is x else _distance(moved, ej, x, ei) - z  # j moved
     out = np.zeros(n)
     out += np.bincount(ei, ri * ri, minlength=n)
     out += np.bincount(ej, rj * rj, minlength=n)
-    near = cKDTree(moved).sparse_distance_matrix(cKDTree(x), radius_m, output_type="ndarray")
+    adj = _edge_matrix(n, ei, ej) if edges is None else edges
+    tree = cKDTree(x) if tree_x is None else tree_x
+    near = (tree if moved is x else cKDTree(moved)).sparse_distance_matrix(
+        tree, radius_m, output_type="ndarray"
+    )
     a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
-    edge = set((ei * n + ej).tolist()) | set((ej * n + ei).tolist())
-    key = a * n + b
-    hinge = (a != b) & ~np.isin(key, np.fromiter(edge, dtype=np.int64, count=len(edge)))
+    is_edge = np.asarray(adj[a, b]).ravel() != 0 if a.size else np.zeros(0, dtype=bool)
+    hinge = (a != b) & ~is_edge
     h = radius_m - d[hinge]
     out += np.bincount(a[hinge], h * h, minlength=n)
     return out / (sigma_m * sigma_m)
@@ -258,18 +308,18 @@ def assess(
     sizes = np.bincount(comp)
     main = int(comp[uav]) if uav is not None else int(np.argmax(sizes))
     nb = _neighbours(n, ei, ej)
-    members = np.flatnonzero(comp == main).tolist()
+    members = np.flatnonzero(comp == main)
     rigid = np.zeros(n, dtype=bool)
     tri = np.zeros(n, dtype=bool)
     best: tuple[int, int] = (-1, -1)
-    for seed in _seed_triangles(nb, members, uav):
-        r2, r3 = _grow(nb, seed, 2), _grow(nb, seed, 3)
-        if (len(r3), len(r2)) > best:
-            best = (len(r3), len(r2))
-            rigid[:] = False
-            tri[:] = False
-            rigid[list(r2)] = True
-            tri[list(r3)] = True
+    seeds = _seed_triangles(nb, members, uav)
+    grown = _grow(nb, [t for t in seeds for _ in (2, 3)], [2, 3] * len(seeds))
+    for k in range(len(seeds)):
+        r2, r3 = grown[2 * k], grown[2 * k + 1]
+        size = (int(r3.sum()), int(r2.sum()))
+        if size > best:
+            best = size
+            rigid, tri = r2, r3
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
     scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
     near: list[tuple[float, np.ndarray]] | None = (
@@ -280,19 +330,16 @@ def assess(
         flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
     if near and refine is not None and cost is not None:
         flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
-    status: list[str] = []
-    for v in range(n):
-        if comp[v] != main:
-            status.append(SPLIT if sizes[comp[v]] >= 3 else UNLOCALIZABLE)
-        elif not rigid[v]:
-            status.append(UNLOCALIZABLE)
-        elif flip[v]:  # placed by 2 ranges only: localized if the hinges rule out the mirror
-            status.append(AMBIGUOUS)
-        else:
-            status.append(LOCALIZED)
-    if uav is not None and status[uav] == AMBIGUOUS:
-        status[uav] = LOCALIZED  # the UAV is the frame's origin: it cannot flip
-    return Localizability(tuple(status), comp, main, rigid, tri, scale)
+    code = np.where(flip, STATUSES.index(AMBIGUOUS), STATUSES.index(LOCALIZED))
+    if uav is not None:
+        code[uav] = STATUSES.index(LOCALIZED)  # the UAV is the frame's origin: it cannot flip
+    code[~rigid] = STATUSES.index(UNLOCALIZABLE)
+    other = comp != main
+    code[other] = np.where(
+        sizes[comp[other]] >= 3, STATUSES.index(SPLIT), STATUSES.index(UNLOCALIZABLE)
+    )
+    status = tuple(map(STATUSES.__getitem__, code.tolist()))
+    return Localizability(status, comp, main, rigid, tri, scale)
 
 
 def _group_cost(
@@ -423,18 +470,19 @@ def _pair_reflections(x: np.ndarray, ei: np.ndarray, ej: np.ndarray) -> list[np.
 CROWDED_PAIRS_PER_ROBOT = 64  # pairs closer than R, per robot, beyond which a swarm is heaped
 
 
-def _crowded(x: np.ndarray, radius_m: float) -> bool:
+def _crowded(x: np.ndarray, radius_m: float, tree_x: Any = None) -> bool:
     """True when the estimate (n, 2) puts more than CROWDED_PAIRS_PER_ROBOT robots within R
     of each robot on average: a start or a fold far from settled, where no mirror can be
     ruled out, and where the hinge pairs the flip test would list grow as n^2 (10,000 robots
     heaped in a 1 m start: 1e8 pairs, 1.9 GB and 4 s a test). Counted, not listed. Swarms
-    of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate)."""
+    of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate).
+    tree_x: x's cKDTree, built here when not given."""
     n = x.shape[0]
     if n <= 2 * CROWDED_PAIRS_PER_ROBOT:
         return False
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(x)
+    tree = cKDTree(x) if tree_x is None else tree_x
     return bool(tree.count_neighbors(tree, radius_m) > CROWDED_PAIRS_PER_ROBOT * n)
 
 
@@ -452,10 +500,14 @@ def _flip_ambiguous(
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more (every
     robot, when the estimate is heaped: `_crowded`)."""
+    from scipy.spatial import cKDTree
+
     n = x.shape[0]
-    if _crowded(x, radius_m):
+    tree = cKDTree(x)
+    if _crowded(x, radius_m, tree):
         return np.ones(n, dtype=bool)
-    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m)
+    edges = _edge_matrix(n, ei, ej)
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, edges, tree)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
     # the best-fit line of each component (a near-collinear swarm folds across it)
@@ -478,7 +530,7 @@ def _flip_ambiguous(
     for cand in candidates:
         # a mirror within a few sigma of the estimate is the same position, not a flip
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
-        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m)
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, edges, tree)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
         if near is not None:
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
