@@ -11,7 +11,7 @@ The default form (`api.views.TickMessage`) is unchanged for every other consumer
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,7 +19,7 @@ import numpy as np
 from api.shaping import STATUSES, robot_extras
 
 if TYPE_CHECKING:
-    from dcl_gcs.engine import EdgeView
+    from dcl_gcs.engine import EdgeTable
     from dcl_gcs.events import Estimate
     from dcl_gcs.scoring import Scored
 
@@ -36,9 +36,9 @@ def _rounded(values: np.ndarray) -> list[float | None]:
     return out
 
 
-def _placed(points: Mapping[int, tuple[float, float]]) -> dict[str, list[Any]]:
-    xy = np.asarray(list(points.values()), dtype=float).reshape(-1, 2)
-    return {"ids": list(points), "x_m": _rounded(xy[:, 0]), "y_m": _rounded(xy[:, 1])}
+def _placed(ids: np.ndarray, xy: np.ndarray) -> dict[str, list[Any]]:
+    """Points (m, 2) of robots ids (m,) as columns."""
+    return {"ids": ids.tolist(), "x_m": _rounded(xy[:, 0]), "y_m": _rounded(xy[:, 1])}
 
 
 class ColumnStream:
@@ -47,12 +47,13 @@ class ColumnStream:
 
     def __init__(self, edges_every_s: float = 1.0) -> None:
         self.edges_every_ns = int(edges_every_s * 1e9)
-        self._pairs: tuple[tuple[int, int], ...] | None = None
+        self._pairs: np.ndarray | None = None  # (m, 2) robot ids of the edges last sent
         self._edges_t_ns = 0
 
-    def _edges_due(self, pairs: tuple[tuple[int, int], ...], t_ns: int) -> bool:
+    def _edges_due(self, pairs: np.ndarray, t_ns: int) -> bool:
         age_ns = t_ns - self._edges_t_ns
-        due = pairs != self._pairs or not 0 <= age_ns < self.edges_every_ns
+        changed = self._pairs is None or not np.array_equal(pairs, self._pairs)
+        due = changed or not 0 <= age_ns < self.edges_every_ns
         if due:
             self._pairs, self._edges_t_ns = pairs, t_ns
         return due
@@ -62,16 +63,18 @@ class ColumnStream:
         est: Estimate,
         score: Scored | None,
         up: Mapping[int, bool],
-        edges: Iterable[EdgeView],
+        edges: EdgeTable,
     ) -> str:
-        """The JSON text of one tick; `up`: link state by robot id (absent: up)."""
+        """The JSON text of one tick; `up`: link state by robot id (absent: up); edges: the
+        engine's, read as arrays (no object per edge)."""
         ids = est.robot_ids
-        known = set(ids)
-        pairs = tuple((e.a, e.b) for e in edges if e.a in known and e.b in known)
+        known = np.asarray(ids, dtype=np.int64)
+        keep = np.isin(edges.a, known) & np.isin(edges.b, known)
+        pairs = np.column_stack([edges.a[keep], edges.b[keep]]).astype(np.int64)
         status, std = robot_extras(est)
         n = len(ids)
         pos = np.asarray(est.position_m, dtype=float).reshape(-1, 2)
-        flat = [v for pair in pairs for v in pair] if self._edges_due(pairs, est.t_ns) else None
+        flat = pairs.ravel().tolist() if self._edges_due(pairs, est.t_ns) else None
         return json.dumps(
             {
                 "type": "tick",
@@ -95,7 +98,7 @@ class ColumnStream:
                 "up": [bool(up.get(r, True)) for r in ids],
                 "uav": list(est.uav_ids),
                 "edges": flat,
-                "aligned": None if score is None else _placed(score.aligned_m),
-                "truth": None if score is None else _placed(score.truth_m),
+                "aligned": None if score is None else _placed(score.robot_ids, score.aligned),
+                "truth": None if score is None else _placed(score.robot_ids, score.truth),
             }
         )

@@ -73,8 +73,8 @@ class Publisher:
         edges: EdgeTable,
     ) -> None:
         """On the event loop: one message per form that someone reads, encoded once, queued
-        for every client of that form (the edges' views are built here, not on the engine
-        thread)."""
+        for every client of that form (the default form's edge views are built here, not on
+        the engine thread; the columns form reads the edges' arrays)."""
         hub = self.hub
         if hub.wants("tick") or self.on_tick:
             msg = tick_message(est, score, up, edges.views)
@@ -83,7 +83,7 @@ class Publisher:
             for fn in self.on_tick:
                 fn(msg)
         if hub.wants("columns"):
-            hub.publish(self.columns.message(est, score, up, edges.views), "columns")
+            hub.publish(self.columns.message(est, score, up, edges), "columns")
 
     def _to_autopilots(self, stream: AutopilotStream, est: Estimate) -> None:
         ingest = self.session.ingest

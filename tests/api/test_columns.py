@@ -4,21 +4,22 @@ with the edges only when they change and once a second."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 
 import numpy as np
 
 from api.columns import ColumnStream
 from api.models import TickColumns
 from api.shaping import tick_message
+from dcl_gcs.engine import EdgeTable
 from dcl_gcs.events import Estimate
 from dcl_gcs.scoring import Scored
 
 
-@dataclass(frozen=True)
-class Edge:  # what the engine's edge view gives the stream: its two ends
-    a: int
-    b: int
+def table(*pairs: tuple[int, int]) -> EdgeTable:
+    """The engine's edges between these robot id pairs, as the stream is handed them."""
+    ab = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    m = len(ab)
+    return EdgeTable(0, ab[:, 0], ab[:, 1], np.ones(m), np.full(m, 0.01), np.zeros(m, np.int64))
 
 
 def estimate(t_s: float, tick: int, rng: np.random.Generator) -> Estimate:
@@ -49,11 +50,11 @@ def test_the_columns_say_what_the_default_message_says() -> None:
         aligned=np.array([[0.1, 0.2], [0.3, 0.4]]),
         truth=np.array([[0.0, 0.0], [1.0, 1.0]]),
     )
-    edges = [Edge(3, 1), Edge(1, 2), Edge(2, 9)]  # 9 is no robot of the tick: left out
+    edges = table((3, 1), (1, 2), (2, 9))  # 9 is no robot of the tick: left out
     up = {1: False}
     wire = json.loads(ColumnStream().message(est, score, up, edges))
     TickColumns.model_validate(wire)  # the documented schema
-    full = json.loads(tick_message(est, score, up, edges).to_json())
+    full = json.loads(tick_message(est, score, up, edges.views).to_json())
     robots = [
         {"id": i, "x_m": x, "y_m": y, "kind": "UAV" if i in wire["uav"] else "UGV", "up": u,
          "status": s, "std_m": d}
@@ -77,21 +78,22 @@ def test_the_columns_say_what_the_default_message_says() -> None:
 def test_edges_when_they_change_and_once_a_second() -> None:
     rng = np.random.default_rng(1)
     stream = ColumnStream(edges_every_s=1.0)
-    graph = [Edge(3, 1), Edge(1, 2)]
+    graph = [(3, 1), (1, 2)]
     sent = []
     for k in range(25):  # 10 Hz for 2.5 s; the graph changes at tick 13
-        edges = graph if k < 13 else graph[:1]
+        edges = table(*graph) if k < 13 else table(*graph[:1])
         sent.append(json.loads(stream.message(estimate(k / 10, k, rng), None, {}, edges))["edges"])
     with_edges = [k for k, e in enumerate(sent) if e is not None]
     assert with_edges == [0, 10, 13, 23]
     assert sent[10] == [3, 1, 1, 2] and sent[13] == sent[23] == [3, 1]
     # a seek back in a replay (tick time goes backwards) sends them again
-    assert json.loads(stream.message(estimate(0.5, 5, rng), None, {}, graph[:1]))["edges"] == [3, 1]
+    again = stream.message(estimate(0.5, 5, rng), None, {}, table(*graph[:1]))
+    assert json.loads(again)["edges"] == [3, 1]
 
 
 def test_an_unassessed_tick_has_no_status_or_std_columns() -> None:
     est = Estimate(5, 1, "s1", (1, 2), np.zeros((2, 2)), 1, 0.0, 1)
-    wire = json.loads(ColumnStream().message(est, None, {}, []))
+    wire = json.loads(ColumnStream().message(est, None, {}, table()))
     TickColumns.model_validate(wire)
     assert wire["status"] is None and wire["std_m"] is None and wire["aligned"] is None
     assert wire["edges"] == [] and wire["up"] == [True, True]
