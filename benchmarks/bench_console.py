@@ -233,7 +233,7 @@ class TickProbe:
 
         engine.run_tick = timed_tick  # type: ignore[method-assign]
         session.subscribers.append(ticked)
-        publisher._send = timed_send  # type: ignore[method-assign]
+        publisher._send = timed_send  # type: ignore[method-assign,assignment]
         hub.publish = sized  # type: ignore[method-assign]
 
 

@@ -32,7 +32,7 @@ def record(path: Path, seconds: float) -> int:
     ticks = 0
     with Recorder(path, {"config": {"method": "dcl-sparse"}}) as rec:
         session = Session(Localizer(), Ingest(), rec)
-        session.reconfigure(0, session.engine.config)
+        session.control(session.start_control(0))
         for dg in swarm.datagrams(seconds):
             while dg.t_ns >= next_tick:
                 session.tick(next_tick)
