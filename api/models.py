@@ -105,6 +105,28 @@ class VehicleLink(BaseModel):
     links: dict[str, LinkShare]
 
 
+class Link(BaseModel):
+    name: str = Field(description="the link's URL, as configured (e.g. udpin:0.0.0.0:14550)")
+    up: bool = Field(description="heard from within down_after_s")
+    vehicles: int = Field(description="vehicles heard on this link")
+    vehicles_up: int
+    reads: int = Field(description="datagrams or stream chunks read")
+    bytes: int
+    packets: int = Field(description="valid MAVLink packets decoded")
+    lost: int = Field(description="packets lost, from sequence gaps")
+    loss_pct: float
+    rate_hz: float = Field(description="valid packets per second, recent")
+    last_seen_s: float | None
+    noise_bytes: int = Field(description="bytes that were not part of a frame")
+    crc_errors: int
+    unknown_messages: int
+    signing_accepted: int
+    signing_rejected: int
+    rejected: dict[str, int] = Field(description="frames refused on this link, by kind")
+    dropped_frames: int = Field(description="frames the link could not send")
+    dropped_bytes: int
+
+
 class Robot(BaseModel):
     id: int
     kind: Kind

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from api.views import Health, MetricsView, RecordingStatus, TickTiming
+from api.views import Health, LinkView, MetricsView, RecordingStatus, TickTiming
 
 PREFIX = "dcl_gcs_"
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
@@ -94,8 +94,43 @@ def _recording(out: _Exposition, r: RecordingStatus) -> None:
     out.one("recording_budget_bytes", "gauge", "disk budget of the directory", r.budget_bytes)
 
 
-def render(m: MetricsView, health: Health) -> str:
-    """The exposition text (ends with a newline)."""
+# LinkView field -> (family name, type, help); each sample labelled with its link
+LINK = {
+    "up": ("link_up", "gauge", "1 while the link was heard from within down_after_s"),
+    "reads": ("link_reads_total", "counter", "datagrams or stream chunks read, per link"),
+    "bytes": ("link_received_bytes_total", "counter", "bytes read, per link"),
+    "packets": ("link_packets_total", "counter", "MAVLink packets decoded, per link"),
+    "lost": ("link_lost_packets_total", "counter", "MAVLink packets lost, per link"),
+    "crc_errors": ("link_crc_errors_total", "counter", "frames with a bad CRC, per link"),
+    "noise_bytes": ("link_noise_bytes_total", "counter", "bytes outside any frame, per link"),
+}
+
+
+def _links(out: _Exposition, links: Iterable[LinkView]) -> None:
+    links = list(links)
+    if not links:
+        return
+    for field_name, (name, kind, help_) in LINK.items():
+        out.family(
+            name,
+            kind,
+            help_,
+            [(f'link="{_label(k.name)}"', getattr(k, field_name)) for k in links],
+        )
+    out.family(
+        "link_rejected_total",
+        "counter",
+        "frames rejected, per link and kind",
+        [
+            (f'link="{_label(k.name)}",kind="{_label(kind)}"', n)
+            for k in links
+            for kind, n in sorted(k.rejected.items())
+        ],
+    )
+
+
+def render(m: MetricsView, health: Health, links: Iterable[LinkView] = ()) -> str:
+    """The exposition text (ends with a newline); links: per-link families when given."""
     out = _Exposition()
     out.one("uptime_seconds", "gauge", "seconds since the service started", health.uptime_s)
     out.one("health_degraded", "gauge", "1 when health is degraded", int(health.status != "ok"))
@@ -121,4 +156,5 @@ def render(m: MetricsView, health: Health) -> str:
     out.one("websocket_published_total", "counter", "tick messages published", ws.published)
     out.one("websocket_dropped_total", "counter", "messages dropped for slow clients", ws.dropped)
     _recording(out, m.recording)
+    _links(out, links)
     return "\n".join(out.lines) + "\n"

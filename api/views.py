@@ -109,6 +109,33 @@ class VehicleLink:
 
 
 @dataclass(frozen=True)
+class LinkView:
+    """One link of the ground station (a socket, a TCP server, a serial port): what it read,
+    what was valid, what was thrown away and why. vehicles / vehicles_up: the vehicles heard
+    on it; reads: datagrams or stream chunks; dropped_*: frames it could not send."""
+
+    name: str
+    up: bool
+    vehicles: int
+    vehicles_up: int
+    reads: int
+    bytes: int
+    packets: int
+    lost: int
+    loss_pct: float
+    rate_hz: float
+    last_seen_s: float | None
+    noise_bytes: int
+    crc_errors: int
+    unknown_messages: int
+    signing_accepted: int
+    signing_rejected: int
+    rejected: Mapping[str, int]
+    dropped_frames: int
+    dropped_bytes: int
+
+
+@dataclass(frozen=True)
 class RobotView:
     """A robot of the engine or a vehicle heard on a link (link None: never heard itself,
     only ranged to by others)."""

@@ -16,6 +16,7 @@ from api.views import (
     EstimateView,
     GraphView,
     Health,
+    LinkView,
     MetricsView,
     Ready,
     RobotView,
@@ -43,6 +44,10 @@ def robot(b: BackendDep, robot_id: int) -> RobotView:
         if r.id == robot_id:
             return r
     raise HTTPException(status.HTTP_404_NOT_FOUND, f"robot {robot_id} is not known")
+
+
+def links(b: BackendDep) -> list[LinkView]:
+    return b.links()
 
 
 def graph(b: BackendDep) -> GraphView:
@@ -78,7 +83,7 @@ def stream_schema(format: Literal["tick", "columns"] = "tick") -> dict[str, Any]
 
 
 def exposition(s: StateDep) -> PlainTextResponse:
-    text = prometheus.render(_metrics(s), s.backend.health())
+    text = prometheus.render(_metrics(s), s.backend.health(), s.backend.links())
     return PlainTextResponse(text, media_type=prometheus.CONTENT_TYPE)
 
 
@@ -120,6 +125,12 @@ def router(security: ApiSecurity, errors: Responses) -> APIRouter:
         response_model=models.Robot,
         responses=E404,
         summary="One robot",
+    )
+    r.add_api_route(
+        v1 + "/links",
+        links,
+        response_model=list[models.Link],
+        summary="Every link: reads, valid packets, loss, CRC errors and rejects by kind",
     )
     r.add_api_route(
         v1 + "/graph",

@@ -658,25 +658,18 @@ async function pollRobots() {
   S.robots = now;
   S.robotsAt = performance.now();
   scheduleTable();
-  renderLinks(list);
   schedule();
 }
-function renderLinks(list) {
-  const links = new Map();
-  for (const r of list) {
-    if (!r.link) continue;
-    for (const [name, s] of Object.entries(r.link.links || {})) {
-      const l = links.get(name) || { vehicles: 0, up: 0, packets: 0, lost: 0, rate: 0 };
-      l.vehicles++; if (r.up) l.up++;
-      l.packets += s.packets; l.lost += s.lost; l.rate += r.link.rate_hz;
-      links.set(name, l);
-    }
-  }
-  $("links").tBodies[0].innerHTML = [...links].map(([name, l]) => {
-    const loss = l.packets + l.lost ? (100 * l.lost) / (l.packets + l.lost) : 0;
-    return `<tr><td>${name}</td><td class="st ${l.up ? "localized" : "down"}">${l.up ? "up" : "down"}</td>` +
-      `<td>${l.up}/${l.vehicles}</td><td>${l.packets}</td><td>${l.lost}</td><td>${loss.toFixed(1)}</td><td>${l.rate.toFixed(1)}</td></tr>`;
-  }).join("") || '<tr><td colspan="7">no vehicle heard yet</td></tr>';
+// One row per link, from /links: its state, the vehicles heard on it, what it read, and
+// what it refused (CRC errors and rejects by kind).
+async function pollLinks() {
+  const list = await api("/links");
+  $("links").tBodies[0].innerHTML = list.map((l) => {
+    const rej = Object.entries(l.rejected).filter(([, n]) => n > 0).map(([k, n]) => `${k} ${n}`).join(", ") || "none";
+    return `<tr data-link="${l.name}"><td>${l.name}</td><td class="st ${l.up ? "localized" : "down"}">${l.up ? "up" : "down"}</td>` +
+      `<td>${l.vehicles_up}/${l.vehicles}</td><td>${l.reads}</td><td>${l.packets}</td><td>${l.lost}</td><td>${l.loss_pct.toFixed(1)}</td>` +
+      `<td>${l.rate_hz.toFixed(1)}</td><td class="crc">${l.crc_errors}</td><td class="rejects">${rej}</td></tr>`;
+  }).join("") || '<tr><td colspan="10">no link has read anything yet</td></tr>';
 }
 async function pollHealth() {
   const [h, m] = await Promise.all([api("/health"), api("/metrics")]);
@@ -833,6 +826,7 @@ fetch(API + "/metrics/history", { headers: authHeaders() })
 // Positions, statuses and up/down come with every tick; the polls bring link figures, health
 // and outlier edges.
 every(3000, pollRobots);
+every(3000, pollLinks);
 every(3000, pollHealth);
 every(5000, pollSession);
 every(10000, pollGraph);

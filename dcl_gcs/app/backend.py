@@ -27,6 +27,7 @@ from api.views import (
     GraphView,
     Health,
     LinkShare,
+    LinkView,
     MetricsView,
     Ready,
     RecordingStatus,
@@ -45,7 +46,7 @@ from dcl_gcs.errors import ConfigError
 
 if TYPE_CHECKING:
     from api.hub import Hub
-    from bridges.stats import VehicleReport
+    from bridges.stats import IngestReport, VehicleReport
     from dcl_gcs.app.config import ServiceConfig
     from dcl_gcs.app.session import Session, SessionView
     from dcl_gcs.engine import EngineConfig
@@ -126,6 +127,43 @@ def _vehicle_link(v: VehicleReport) -> VehicleLink:
     )
 
 
+def link_views(report: IngestReport | None) -> list[LinkView]:
+    """Each link's figures, with the vehicles heard on it (by the vehicles' per-link shares)."""
+    if report is None:
+        return []
+    heard: dict[str, list[bool]] = {}
+    for v in report.vehicles:
+        for name in v.links:
+            heard.setdefault(name, []).append(v.up)
+    out = []
+    for k in report.links:
+        ups = heard.get(k.name, [])
+        out.append(
+            LinkView(
+                name=k.name,
+                up=k.up,
+                vehicles=len(ups),
+                vehicles_up=sum(ups),
+                reads=k.reads,
+                bytes=k.bytes,
+                packets=k.packets,
+                lost=k.lost,
+                loss_pct=k.loss_pct,
+                rate_hz=k.rate_hz,
+                last_seen_s=k.last_seen_s,
+                noise_bytes=k.noise_bytes,
+                crc_errors=k.crc_errors,
+                unknown_messages=k.unknown_messages,
+                signing_accepted=k.signing_accepted,
+                signing_rejected=k.signing_rejected,
+                rejected=dict(k.rejected),
+                dropped_frames=k.dropped_frames,
+                dropped_bytes=k.dropped_bytes,
+            )
+        )
+    return out
+
+
 # -- the backend --------------------------------------------------------------------------------
 class ServiceBackend:
     """replay: the controls of a served replay (None for a live service)."""
@@ -187,6 +225,9 @@ class ServiceBackend:
                 )
             )
         return out
+
+    def links(self) -> list[LinkView]:
+        return link_views(self._view.ingest)
 
     def graph(self) -> GraphView:
         view = self._view

@@ -13,6 +13,7 @@ from api.views import (
     GraphView,
     Health,
     LinkShare,
+    LinkView,
     MetricsView,
     PlacedRobot,
     Ready,
@@ -79,6 +80,31 @@ class FakeBackend:
         return [
             RobotView(1, "UAV", True, 0.1, link),
             RobotView(2, "UGV", False, None, None, status="ambiguous", std_m=0.2),
+        ]
+
+    def links(self) -> list[LinkView]:
+        return [
+            LinkView(
+                name="udpin:127.0.0.1:14550",
+                up=True,
+                vehicles=2,
+                vehicles_up=1,
+                reads=9,
+                bytes=900,
+                packets=40,
+                lost=1,
+                loss_pct=2.4,
+                rate_hz=4.0,
+                last_seen_s=0.1,
+                noise_bytes=12,
+                crc_errors=1,
+                unknown_messages=0,
+                signing_accepted=0,
+                signing_rejected=0,
+                rejected={"bad_crc": 1, "nan_range": 2},
+                dropped_frames=0,
+                dropped_bytes=0,
+            )
         ]
 
     def graph(self) -> GraphView:

@@ -54,6 +54,9 @@ def test_promtool_accepts_every_family_of_the_fake() -> None:
         "skipped_ticks_total",
         "recording_ok",
         "rejected_total",
+        "link_crc_errors_total",
+        "link_rejected_total",
+        "link_up",
     ):
         assert f"# TYPE dcl_gcs_{family} " in text
     done = check_metrics(text)

@@ -18,6 +18,7 @@ PAIRS = [
     (views.Ready, models.Ready),
     (views.LinkShare, models.LinkShare),
     (views.VehicleLink, models.VehicleLink),
+    (views.LinkView, models.Link),
     (views.RobotView, models.Robot),
     (views.EdgeView, models.Edge),
     (views.GraphView, models.Graph),

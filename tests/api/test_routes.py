@@ -52,6 +52,16 @@ def test_reads() -> None:
     assert schema["title"] == "TickMessage" and "robots" in schema["required"]
 
 
+def test_links_list_each_link_with_its_rejects() -> None:
+    c = client()
+    (link,) = c.get("/api/v1/links").json()
+    assert link["name"] == "udpin:127.0.0.1:14550" and link["vehicles_up"] == 1
+    assert link["crc_errors"] == 1 and link["rejected"] == {"bad_crc": 1, "nan_range": 2}
+    text = c.get("/metrics").text
+    assert 'dcl_gcs_link_crc_errors_total{link="udpin:127.0.0.1:14550"} 1' in text
+    assert 'dcl_gcs_link_rejected_total{link="udpin:127.0.0.1:14550",kind="nan_range"} 2' in text
+
+
 def test_not_ready_is_503() -> None:
     r = client(FakeBackend(ready_now=False)).get("/api/v1/ready")
     assert r.status_code == 503 and r.json()["reason"] == "links not open"

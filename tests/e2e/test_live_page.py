@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 import threading
 import urllib.request
 from collections.abc import Iterator
@@ -19,6 +20,7 @@ import numpy as np
 import pytest
 
 from bridges.emulator import EmulatorConfig, run_emulator
+from bridges.mavlink import packer
 from tests.e2e.browser import (
     DESKTOP,
     LAPTOP,
@@ -130,11 +132,25 @@ def test_table_lists_every_robot_with_its_link_figures(
     assert int(row(page, 1)["deg"]) >= MAIN - 1  # the UAV ranges to every robot
     statuses = {row(page, rid)["status"] for rid in range(1, MAIN + 1)}
     assert statuses <= {"localized", "ambiguous", "unlocalizable", "split", "uncertain"}
-    # the link panel sums the vehicles of the one link
+    # the link panel: one row for the one link, with the vehicles heard on it; a frame with
+    # a broken CRC, sent to that link, shows in its CRC column with the next poll
     links = page.evaluate(
         "[...document.querySelectorAll('#links tbody tr')].map((tr) => tr.cells[0].textContent)"
     )
     assert links == [svc.config.links[0]]
+    mav = packer(77, 1, None, 0, 1000)
+    frame = bytearray(mav.dcl_range_encode(0, 1.0, 0.01, 3, 1).pack(mav))
+    frame[-1] ^= 0xFF
+    host, port = svc.config.links[0].split(":")[1:]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.sendto(bytes(frame), (host, int(port)))
+    page.wait_for_function(
+        "Number(document.querySelector('#links tbody tr td.crc').textContent) >= 1",
+        timeout=10_000,
+    )
+    (link,) = api_get(svc, "/api/v1/links")
+    assert link["crc_errors"] >= 1 and link["vehicles"] == want
+    assert int(page.text_content("#links tbody tr td:nth-child(4)")) <= link["reads"]
     # sortable: packets descending puts the UAV (it ranges to all) first
     page.click("#vehicles th[data-key=packets] button")
     page.click("#vehicles th[data-key=packets] button")

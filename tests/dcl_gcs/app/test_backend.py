@@ -4,6 +4,7 @@ ServiceParts (recording, links and ticker faked; the session is real)."""
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -181,3 +182,23 @@ def test_the_real_service_parts(fed_service: Any) -> None:
     assert fed_service.session.iterations_per_tick == 3
     stopped = b.stop_recording()
     assert stopped.path == started.path and stopped.ok and not stopped.active
+
+
+def test_links_show_what_each_link_refused(parts: FakeParts) -> None:
+    """A frame with a broken CRC and a NaN range on a second link are counted on that link,
+    not on the swarm's."""
+    from bridges.mavlink import packer
+
+    sess = parts.session
+    mav = packer(7, 1, None, 0, 1000)
+    frame = bytearray(mav.dcl_range_encode(0, 1.0, 0.01, 3, 1).pack(mav))
+    frame[-1] ^= 0xFF
+    nan = mav.dcl_range_encode(0, float("nan"), 0.01, 3, 1).pack(mav)
+    now = time.time_ns()
+    sess.on_data(bytes(frame) + nan, now, "udpin:127.0.0.1:14999")
+    sess.view = sess.snapshot(now + 10**10)  # past the reports' refresh interval
+    links = {k.name: k for k in ServiceBackend(parts).links()}
+    swarm, other = links["udpin:127.0.0.1:14550"], links["udpin:127.0.0.1:14999"]
+    assert swarm.vehicles == 9 and swarm.packets > 0 and swarm.crc_errors == 0
+    assert other.reads == 1 and other.packets == 1 and other.vehicles == 1
+    assert other.crc_errors == 1 and other.rejected == {"non_finite": 1}
