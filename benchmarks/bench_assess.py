@@ -1,5 +1,6 @@
 """What the service's per-tick status costs (issue 12 flags): `assess_problem` as the engine
-calls it (no pair, group or refined flips), and `mark_uncertain`, at 1,000 and 10,000 robots.
+calls it (no pair, group or refined flips), and `mark_uncertain`, at 1,000 and 10,000 robots;
+from the engine's STATUS_LAZY_FROM robots also what its sliced assessment costs a tick.
 
 Scenario: random robots in a sqrt(n) m square, R = 1.5 m, the UAV at the boundary node,
 dcl-mds's problem; estimates: the truth plus 0.05 m noise ("settled") and a 1 m heap (a cold
@@ -26,10 +27,12 @@ from types import ModuleType
 import numpy as np
 
 from dcl_gcs import localizability
+from dcl_gcs.engine import STATUS_EVERY, STATUS_LAZY_FROM
 from dcl_gcs.localizability import Localizability, components, warm_up
 from dcl_gcs.methods import get_method
 from dcl_gcs.scenario import make_scenario
-from dcl_gcs.solver import SolverConfig
+from dcl_gcs.solver import Problem, SolverConfig
+from dcl_gcs.staggered_status import advance_status
 from dcl_gcs.trials import scenario_problem
 
 SIGMA_M = 0.05
@@ -102,6 +105,27 @@ def measure(n: int, repeat: int, reference: ModuleType | None = None) -> None:
             f"{n} robots, {label}: {secs * 1e3:.0f} ms ({secs / ref:.1f}x components, "
             f"{ref * 1e3:.0f} ms); {tick().counts()}{old}"
         )
+        if n >= STATUS_LAZY_FROM:
+            staggered(p, x, sc.emitter, repeat, secs)
+
+
+def staggered(p: Problem, x: np.ndarray, uav: int, repeat: int, whole_s: float) -> None:
+    """What the engine does from STATUS_LAZY_FROM robots instead (`staggered_status`): the
+    graph's pass on one tick of STATUS_EVERY, one slice of the flip test on each other."""
+    ids = tuple(range(p.n_nodes))
+    slices = STATUS_EVERY - 1
+    state = advance_status(None, 0, slices, p, x, ids, uav, SIGMA_M)
+    graph_s = median_s(lambda: advance_status(None, 0, slices, p, x, ids, uav, SIGMA_M), repeat)
+    slice_s = [
+        median_s(lambda k=k: advance_status(state, k, slices, p, x, ids, uav, SIGMA_M), repeat)
+        for k in range(1, slices + 1)
+    ]
+    worst = max(graph_s, *slice_s)
+    print(
+        f"  sliced over {STATUS_EVERY} ticks: graph pass {graph_s * 1e3:.0f} ms, flip slices "
+        f"{min(slice_s) * 1e3:.0f}-{max(slice_s) * 1e3:.0f} ms: the worst tick pays "
+        f"{worst / whole_s:.2f}x the whole assessment"
+    )
 
 
 def main() -> int:

@@ -23,6 +23,7 @@ from dcl_gcs.graph import RangeGraph, S1Cache
 from dcl_gcs.localizability import assess_problem, mark_uncertain, warm_up
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig
+from dcl_gcs.staggered_status import StaggeredStatus, advance_status
 from dcl_gcs.uncertainty import robot_std
 
 log = logging.getLogger(__name__)
@@ -30,7 +31,7 @@ log = logging.getLogger(__name__)
 MAX_EDGE_TTL_S = 3600.0  # an edge unheard for an hour is not a measurement of now
 MAX_ITERATIONS_PER_TICK = 1000  # the most one tick may ask (it is cut at its time budget)
 STATUS_EVERY = 10  # ticks between status assessments of an unchanged graph
-STATUS_LAZY_FROM = 2000  # robots from which the status waits STATUS_EVERY ticks, changed or not
+STATUS_LAZY_FROM = 2000  # robots from which the status is assessed a slice a tick
 MAX_STD_ROBOTS = 150  # per-robot std (dense Fisher information, ~15 ms) up to this many robots
 BATCH_ARRAYS_FROM = 16  # add_ranges checks a batch with arrays from this many reports
 MAX_PENDING_REPORTS = 200_000  # reports waiting for a read are landed beyond this many
@@ -193,6 +194,7 @@ class Localizer:
         self._weighted: tuple[Problem, np.ndarray, np.ndarray] | None = None
         self._measured_weight: np.ndarray | None = None
         self._status_key: tuple[object, ...] = ()
+        self._staggered: StaggeredStatus | None = None
 
     # -- events -------------------------------------------------------------------------
     def add_robot(self, robot_id: int, is_uav: bool = False) -> None:
@@ -402,22 +404,28 @@ class Localizer:
     def _assess_status(self, problem: Problem) -> None:
         """Each robot's localizability status and std, recomputed only when the graph (edge
         set, robots, UAVs) changed or every STATUS_EVERY ticks (single-robot flip tests);
-        from STATUS_LAZY_FROM robots only every STATUS_EVERY ticks (a live swarm's edge set
-        changes every tick, and the tests cost more than the solve). Positions never depend
-        on it."""
-        key = (
-            self._edges.keys.tobytes(),
-            tuple(self._ids),
-            tuple(sorted(self._uav)),
-            self.config.method,
-        )
-        if self.tick % STATUS_EVERY and (
-            key == self._status_key or len(self._ids) >= STATUS_LAZY_FROM
-        ):
+        from STATUS_LAZY_FROM robots a slice of them each tick (`staggered_status`: a live
+        swarm's edge set changes every tick, and the whole test costs about as much as the
+        solve). Positions never depend on it."""
+        ids = tuple(self._ids)
+        key = (self._edges.keys.tobytes(), ids, tuple(sorted(self._uav)), self.config.method)
+        if len(ids) >= STATUS_LAZY_FROM:
+            self._staggered = advance_status(
+                self._staggered,
+                self.tick % STATUS_EVERY,
+                STATUS_EVERY - 1,
+                problem,
+                self._pos,
+                ids,
+                *self._status_inputs(),
+                topology=key,
+            )
+            self._status = self._staggered.statuses(ids)
+            self._std_m = None
             return
-        uav = next((self._index[u] for u in sorted(self._uav)), None)
-        stds = self._edges.std_m[self._edges.std_m > 0]
-        sigma = float(np.median(stds)) if stds.size else None
+        if self.tick % STATUS_EVERY and key == self._status_key:
+            return
+        uav, sigma = self._status_inputs()
         # the tick's cheap tests only: no pair or group flips, no refined flips (tens of ms)
         loc = assess_problem(problem, self._pos, uav=uav, sigma_m=sigma, refine=False, groups=False)
         self._status = loc.status
@@ -426,6 +434,13 @@ class Localizer:
         if len(self._ids) <= MAX_STD_ROBOTS:
             self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
             self._status = mark_uncertain(loc, self._std_m, sigma or loc.sigma_m).status
+
+    def _status_inputs(self) -> tuple[int | None, float | None]:
+        """The UAV's index (the main component's) and the range sigma (the median stated
+        std; None when no report states one)."""
+        uav = next((self._index[u] for u in sorted(self._uav)), None)
+        stds = self._edges.std_m[self._edges.std_m > 0]
+        return uav, float(np.median(stds)) if stds.size else None
 
     def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
         """Keep the robust loss's weight of each measured edge; the mapping by robot ids is

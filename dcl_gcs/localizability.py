@@ -247,10 +247,12 @@ def _node_costs(
     sigma_m: float,
     edges: Any = None,
     tree_x: Any = None,
+    nodes: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n,) robot i's cost (in sigma^2 units) if it alone sits at moved[i]: its squared range
     residuals plus hinge residuals (R - d) to every non-neighbour closer than R.
-    edges (`_edge_matrix`) and tree_x (x's cKDTree) are built here when not given."""
+    edges (`_edge_matrix`) and tree_x (x's cKDTree) are built here when not given; nodes:
+    only these robots' hinges are searched (the others' costs are then too low)."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
@@ -261,10 +263,17 @@ def _node_costs(
     out += np.bincount(ej, rj * rj, minlength=n)
     adj = _edge_matrix(n, ei, ej) if edges is None else edges
     tree = cKDTree(x) if tree_x is None else tree_x
-    near = (tree if moved is x else cKDTree(moved)).sparse_distance_matrix(
-        tree, radius_m, output_type="ndarray"
-    )
+    # the positions whose hinges are searched: moved's, or only those of `nodes`
+    if nodes is not None:
+        query = cKDTree(moved[nodes])
+    elif moved is x:
+        query = tree
+    else:
+        query = cKDTree(moved)
+    near = query.sparse_distance_matrix(tree, radius_m, output_type="ndarray")
     a, b, d = near["i"].astype(np.int64), near["j"].astype(np.int64), near["v"]
+    if nodes is not None:
+        a = nodes[a]
     is_edge = np.asarray(adj[a, b]).ravel() != 0 if a.size else np.zeros(0, dtype=bool)
     hinge = (a != b) & ~is_edge
     h = radius_m - d[hinge]
@@ -304,8 +313,40 @@ def assess(
     if n == 0:
         empty = np.zeros(0, dtype=bool)
         return Localizability((), np.zeros(0, dtype=np.int64), 0, empty, empty, 0.0)
+    r = rigidity(n, ei, ej, uav)
+    comp, rigid = r.component, r.rigid
+    scale = residual_scale(x, ei, ej, z, radius_m, sigma_m)
+    near: list[tuple[float, np.ndarray]] | None = (
+        [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
+    )
+    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near, pairs=groups)
+    if groups and n <= GROUP_FLIP_MAX_NODES:
+        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
+    if near and refine is not None and cost is not None:
+        flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
+    return Localizability(status_of(r, flip, uav), comp, r.main, rigid, r.trilaterated, scale)
+
+
+@dataclass(frozen=True)
+class Rigidity:
+    """The graph's part of an assessment (no positions). component: (n,) labels; sizes:
+    (k,) nodes per label; main: the main component's label; rigid: (n,) rigid with the
+    main body; trilaterated: (n,) placed by 3 ranges."""
+
+    component: np.ndarray
+    sizes: np.ndarray
+    main: int
+    rigid: np.ndarray
+    trilaterated: np.ndarray
+
+
+def rigidity(n: int, edge_i: np.ndarray, edge_j: np.ndarray, uav: int | None) -> Rigidity:
+    """Components of the edges (m,) over n nodes, and the main component's rigid body: the
+    largest closure of a seed triangle (around the UAV, whose component is the main one)."""
+    ei = np.asarray(edge_i, dtype=np.int64)
+    ej = np.asarray(edge_j, dtype=np.int64)
     comp = components(n, ei, ej)
-    sizes = np.bincount(comp)
+    sizes = np.bincount(comp, minlength=1)
     main = int(comp[uav]) if uav is not None else int(np.argmax(sizes))
     nb = _neighbours(n, ei, ej)
     members = np.flatnonzero(comp == main)
@@ -320,26 +361,34 @@ def assess(
         if size > best:
             best = size
             rigid, tri = r2, r3
+    return Rigidity(comp, sizes, main, rigid, tri)
+
+
+def residual_scale(
+    x: np.ndarray,
+    ei: np.ndarray,
+    ej: np.ndarray,
+    z: np.ndarray,
+    radius_m: float,
+    sigma_m: float | None,
+) -> float:
+    """The scale flips are judged at: sigma_m, or a robust one from the residuals of x (n, 2)
+    on the edges (m,), never below MIN_SIGMA_FRACTION of R."""
     scale = sigma_m if sigma_m else _robust_sigma(x, ei, ej, z)
-    scale = max(float(scale), MIN_SIGMA_FRACTION * radius_m)
-    near: list[tuple[float, np.ndarray]] | None = (
-        [] if refine is not None and cost is not None and n <= RELAX_MAX_NODES else None
-    )
-    flip = _flip_ambiguous(x, ei, ej, z, radius_m, scale, comp, rigid, near, pairs=groups)
-    if groups and n <= GROUP_FLIP_MAX_NODES:
-        flip |= _group_flip_ambiguous(x, ei, ej, z, radius_m, scale, uav, comp, near)
-    if near and refine is not None and cost is not None:
-        flip |= _relaxed_ambiguous(x, near, refine, cost, scale) & rigid
+    return max(float(scale), MIN_SIGMA_FRACTION * radius_m)
+
+
+def status_of(r: Rigidity, flip: np.ndarray, uav: int | None) -> tuple[str, ...]:
+    """Each node's status from the graph's part and the flip flags (n,)."""
     code = np.where(flip, STATUSES.index(AMBIGUOUS), STATUSES.index(LOCALIZED))
     if uav is not None:
         code[uav] = STATUSES.index(LOCALIZED)  # the UAV is the frame's origin: it cannot flip
-    code[~rigid] = STATUSES.index(UNLOCALIZABLE)
-    other = comp != main
+    code[~r.rigid] = STATUSES.index(UNLOCALIZABLE)
+    other = r.component != r.main
     code[other] = np.where(
-        sizes[comp[other]] >= 3, STATUSES.index(SPLIT), STATUSES.index(UNLOCALIZABLE)
+        r.sizes[r.component[other]] >= 3, STATUSES.index(SPLIT), STATUSES.index(UNLOCALIZABLE)
     )
-    status = tuple(map(STATUSES.__getitem__, code.tolist()))
-    return Localizability(status, comp, main, rigid, tri, scale)
+    return tuple(map(STATUSES.__getitem__, code.tolist()))
 
 
 def _group_cost(
@@ -470,20 +519,26 @@ def _pair_reflections(x: np.ndarray, ei: np.ndarray, ej: np.ndarray) -> list[np.
 CROWDED_PAIRS_PER_ROBOT = 64  # pairs closer than R, per robot, beyond which a swarm is heaped
 
 
-def _crowded(x: np.ndarray, radius_m: float, tree_x: Any = None) -> bool:
+def _crowded(
+    x: np.ndarray, radius_m: float, tree_x: Any = None, nodes: np.ndarray | None = None
+) -> bool:
     """True when the estimate (n, 2) puts more than CROWDED_PAIRS_PER_ROBOT robots within R
     of each robot on average: a start or a fold far from settled, where no mirror can be
     ruled out, and where the hinge pairs the flip test would list grow as n^2 (10,000 robots
     heaped in a 1 m start: 1e8 pairs, 1.9 GB and 4 s a test). Counted, not listed. Swarms
     of up to 2 * CROWDED_PAIRS_PER_ROBOT robots are always tested (cheap at any estimate).
-    tree_x: x's cKDTree, built here when not given."""
+    tree_x: x's cKDTree, built here when not given; nodes: count only their pairs (a slice
+    whose robots are crowded on average: the slices' counts add up to the whole's)."""
     n = x.shape[0]
     if n <= 2 * CROWDED_PAIRS_PER_ROBOT:
         return False
     from scipy.spatial import cKDTree
 
     tree = cKDTree(x) if tree_x is None else tree_x
-    return bool(tree.count_neighbors(tree, radius_m) > CROWDED_PAIRS_PER_ROBOT * n)
+    if nodes is None:
+        return bool(tree.count_neighbors(tree, radius_m) > CROWDED_PAIRS_PER_ROBOT * n)
+    mine = cKDTree(x[nodes]).count_neighbors(tree, radius_m)
+    return bool(mine > CROWDED_PAIRS_PER_ROBOT * len(nodes))
 
 
 def _flip_ambiguous(
@@ -497,17 +552,19 @@ def _flip_ambiguous(
     rigid: np.ndarray,
     near: list[tuple[float, np.ndarray]] | None = None,
     pairs: bool = True,
+    nodes: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n,) True where a mirror image of the robot costs at most AMBIGUITY_CHI2 more (every
-    robot, when the estimate is heaped: `_crowded`)."""
+    robot, when the estimate is heaped: `_crowded`). nodes: test only these robots (sorted
+    indices; the others come out False), heaped when they are crowded on average."""
     from scipy.spatial import cKDTree
 
     n = x.shape[0]
     tree = cKDTree(x)
-    if _crowded(x, radius_m, tree):
-        return np.ones(n, dtype=bool)
+    if _crowded(x, radius_m, tree, nodes):
+        return np.ones(n, dtype=bool) if nodes is None else np.isin(np.arange(n), nodes)
     edges = _edge_matrix(n, ei, ej)
-    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, edges, tree)
+    now = _node_costs(x, x, ei, ej, z, radius_m, sigma_m, edges, tree, nodes)
     deg, centroid, axis = _principal_axes(x, ei, ej)
     candidates = [_reflect(x, centroid, axis)]
     # the best-fit line of each component (a near-collinear swarm folds across it)
@@ -530,14 +587,48 @@ def _flip_ambiguous(
     for cand in candidates:
         # a mirror within a few sigma of the estimate is the same position, not a flip
         moved = (np.linalg.norm(cand - x, axis=1) > MIN_FLIP_SIGMAS * sigma_m) & ~gauge
-        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, edges, tree)
+        cost = _node_costs(x, cand, ei, ej, z, radius_m, sigma_m, edges, tree, nodes)
         out |= moved & (cost - now < AMBIGUITY_CHI2) & (deg > 0)
         if near is not None:
             for i in np.flatnonzero(moved & (cost - now < RELAX_PRUNE_CHI2) & (deg > 0) & ~out):
                 y = x.copy()
                 y[i] = cand[i]
                 near.append((float(cost[i] - now[i]), y))
+    if nodes is not None:
+        out &= np.isin(np.arange(n), nodes)
     return out
+
+
+def flip_slice(
+    problem: Problem,
+    estimate_m: np.ndarray,
+    r: Rigidity,
+    sigma_m: float | None,
+    nodes: np.ndarray,
+) -> np.ndarray:
+    """(n,) True where one of `nodes` (sorted indices) has a mirror image nearly as cheap:
+    the engine's single-robot flip test (as `assess_problem` with refine and groups off)
+    for a slice of the robots, so that a large swarm's test is spread over ticks."""
+    keep = ~problem.gated
+    ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
+    x = np.asarray(estimate_m, dtype=float)
+    scale = residual_scale(x, ei, ej, z, problem.radius_m, sigma_m)
+    # only the slice's own edges: its robots' costs, degrees and axes are the same sums
+    mine = np.zeros(problem.n_nodes, dtype=bool)
+    mine[nodes] = True
+    touch = mine[ei] | mine[ej]
+    return _flip_ambiguous(
+        x,
+        ei[touch],
+        ej[touch],
+        z[touch],
+        problem.radius_m,
+        scale,
+        r.component,
+        r.rigid,
+        pairs=False,
+        nodes=nodes,
+    )
 
 
 def _relaxed_ambiguous(

@@ -7,7 +7,7 @@ from __future__ import annotations
 from itertools import chain
 from pathlib import Path
 
-from bridges.emulator import EmulatorConfig, Swarm
+from bridges.emulator import EmulatorConfig, make_swarm
 from bridges.ingest import Ingest, IngestConfig
 from dcl_gcs.app.driver import drive
 from dcl_gcs.app.session import Session
@@ -38,7 +38,9 @@ def run_synthetic(
         iterations_per_tick,
         views=False,
     )
-    events = synthetic_events(Swarm(emulator, signing_t0_unix_ns=T0_NS), duration_s, T0_NS, tick_hz)
+    events = synthetic_events(
+        make_swarm(emulator, signing_t0_unix_ns=T0_NS), duration_s, T0_NS, tick_hz
+    )
     try:
         drive(session, chain([session.start_control(T0_NS)], events))
     finally:
