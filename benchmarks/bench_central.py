@@ -21,6 +21,7 @@ import math
 import time
 from collections.abc import Callable
 from typing import Any
+from unittest.mock import patch
 
 
 def _counting(fn: Callable[..., Any], calls: list[int]) -> Callable[..., Any]:
@@ -54,6 +55,7 @@ def main() -> None:
             return
     n = args.robots
     ldl, superlu = normal_equations.PairNormals.solve, c._damped_step
+    variants: list[tuple[str, type[c._LdlSystem] | type[c._SuperLuSystem]]]
     variants = [("LDL^T kept", c._LdlSystem)]
     if args.reference:
         variants.append(("SuperLU per step", c._SuperLuSystem))
@@ -61,21 +63,17 @@ def main() -> None:
         sc = make_scenario(
             "random", n, side_m=round(math.sqrt(n), 1), radius_m=1.5, noise_std_m=0.01, seed=seed
         )
-        times = []
+        times: list[float] = []
         for name, system in variants:
             calls = [0]
-            normal_equations.PairNormals.solve = _counting(ldl, calls)  # type: ignore[method-assign]
-            c._damped_step = _counting(superlu, calls)
-            kept = c._LdlSystem
-            c._LdlSystem = system  # type: ignore[misc]
-            try:
+            with (
+                patch.object(normal_equations.PairNormals, "solve", _counting(ldl, calls)),
+                patch.object(c, "_damped_step", _counting(superlu, calls)),
+                patch.object(c, "_LdlSystem", system),
+            ):
                 t0 = time.perf_counter()
                 r = run_trial(sc, "central", SolverConfig())
                 times.append(time.perf_counter() - t0)
-            finally:
-                c._LdlSystem = kept  # type: ignore[misc]
-                normal_equations.PairNormals.solve = ldl  # type: ignore[method-assign]
-                c._damped_step = superlu
             err = np.linalg.norm(align_rigid(sc.truth_m, r.estimate_m) - sc.truth_m, axis=1)
             print(
                 f"central {n:,} robots seed {seed}, {name}: {times[-1]:.1f} s, "

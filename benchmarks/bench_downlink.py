@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from functools import partial
 
 from bridges.autopilot import Fix
 from bridges.downlink import Downlink
@@ -24,13 +26,28 @@ from dcl_gcs.scenario import ggr_threshold, make_scenario
 from dcl_gcs.trials import measured_graph
 
 
-def best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
-    out = []
+def best(fn: Callable[[], object], repeat: int) -> float:
+    out: list[float] = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         out.append(time.perf_counter() - t0)
     return min(out)
+
+
+class FixedRoutes:
+    """A `RouteSource` whose routes never expire: robot id -> route."""
+
+    def __init__(self, routes: dict[int, Route]) -> None:
+        self._routes = routes
+
+    def route(self, system_id: int, now_ns: int) -> Route | None:
+        return self._routes.get(system_id)
+
+
+def send_all(dl: Downlink, fixes: dict[int, Fix], routes: dict[int, Route]) -> None:
+    """Pack one frame for every vehicle's fix, stamped now."""
+    dl.fixes(fixes, time.time_ns(), routes)
 
 
 def main() -> None:
@@ -51,15 +68,18 @@ def main() -> None:
     frame = SwarmFrame(spec)
     t_frame = best(lambda: frame.update(est), args.repeat)
     framed = frame.update(est)
+    if framed is None:
+        raise SystemExit("fewer than two robots localized: nothing to frame")
     routes = {rid: Route("udpin:x", ("127.0.0.1", 20000 + rid), 0) for rid in framed.robot_ids}
-    fixes = {
-        rid: Fix(*map(float, framed.ned_m[k]), 0.05, 0) for k, rid in enumerate(framed.robot_ids)
-    }
+    fixes: dict[int, Fix] = {}
+    for k, rid in enumerate(framed.robot_ids):
+        north_m, east_m, down_m = (float(v) for v in framed.ned_m[k])
+        fixes[rid] = Fix(north_m, east_m, down_m, 0.05, 0)
     print(f"{n} robots, {est.n_edges} edges; engine tick (20 iterations): {t_tick * 1e3:.2f} ms")
     print(f"framing per tick: {t_frame * 1e3:.3f} ms = {t_frame / t_tick:.3f} x the tick")
     for message in ("vision", "odometry"):
-        dl = Downlink(routes, message=message)  # type: ignore[arg-type]
-        t_send = best(lambda dl=dl: dl.fixes(fixes, time.time_ns(), routes), args.repeat)
+        dl = Downlink(FixedRoutes(routes), message=message)
+        t_send = best(partial(send_all, dl, fixes, routes), args.repeat)
         print(
             f"{message}: one frame to each of {n} vehicles {t_send * 1e3:.2f} ms = "
             f"{t_send / t_tick:.2f} x the tick; at 50 Hz {50 * t_send * 100:.0f}% of a core"

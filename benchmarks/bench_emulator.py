@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from bridges.emulator import EmulatorConfig, Swarm, run_emulator
+from bridges.emulator import EmulatorConfig, EmulatorStats, Swarm, run_emulator
 from bridges.links import open_link
 from dcl_gcs.scenario import make_scenario
 
@@ -25,7 +25,7 @@ def radius_for_degree(robots: int, degree: float, seed: int) -> float:
     return float(dist[round(degree * robots / 2) - 1])
 
 
-async def realtime(cfg: EmulatorConfig, seconds: float) -> tuple[object, int, int]:
+async def realtime(cfg: EmulatorConfig, seconds: float) -> tuple[EmulatorStats, int, int]:
     got = {"datagrams": 0, "bytes": 0}
 
     def on_data(data: bytes, name: str, peer: object) -> None:

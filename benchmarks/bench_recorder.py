@@ -169,6 +169,7 @@ def bench_scene(robots: int, ticks: int = 50) -> dict[str, float]:
 
     import numpy as np
     import websockets
+    from websockets.typing import Subprotocol
 
     from dcl_gcs.events import Estimate, RangeReport, TruthSample
     from logs import schemas as s
@@ -206,7 +207,9 @@ def bench_scene(robots: int, ticks: int = 50) -> dict[str, float]:
 
     async def subscribed() -> float:
         async with websockets.connect(
-            f"ws://127.0.0.1:{live.port}", subprotocols=["foxglove.sdk.v1"], max_size=None
+            f"ws://127.0.0.1:{live.port}",
+            subprotocols=[Subprotocol("foxglove.sdk.v1")],
+            max_size=None,
         ) as ws:
             scene = None
             while scene is None:

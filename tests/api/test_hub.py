@@ -34,9 +34,12 @@ def test_publish_from_another_thread() -> None:
         hub = Hub(maxsize=4)
         sub = hub.subscribe()
         loop = asyncio.get_running_loop()
-        sender = threading.Thread(
-            target=lambda: [hub.publish_from_thread(loop, f"m{k}") for k in range(3)]
-        )
+
+        def send() -> None:
+            for k in range(3):
+                hub.publish_from_thread(loop, f"m{k}")
+
+        sender = threading.Thread(target=send)
         sender.start()
         got = [await asyncio.wait_for(sub.queue.get(), 10) for _ in range(3)]
         sender.join()

@@ -63,9 +63,10 @@ def test_two_ticks_before_the_loop_runs_each_send_their_own_frame() -> None:
     estimates = [
         Estimate(k * S, k, "test", ids, pos, 20, 0.0, 0) for k, pos in ((1, truth), (2, moved))
     ]
-    framed = []
+    framed: list[FramedEstimate] = []
     for est in estimates:  # the engine thread, twice, before the loop gets to send
         stream.on_tick(est, {}, ingest.routes(est.t_ns), 0)
+        assert stream.latest is not None
         framed.append(stream.latest)
     assert not np.allclose(framed[0].ned_m[4], framed[1].ned_m[4])
     loop.run_until_complete(asyncio.sleep(0))
@@ -73,6 +74,7 @@ def test_two_ticks_before_the_loop_runs_each_send_their_own_frame() -> None:
     mav = common.MAVLink(None, 1, 1)
     got: dict[int, list[tuple[int, float, float]]] = {}
     for _, peer, frame in sent:
+        assert isinstance(peer, tuple)  # a UDP peer: (host, port)
         msg = mav.parse_buffer(frame)[0]
         if msg.get_type() == "VISION_POSITION_ESTIMATE":
             got.setdefault(peer[1] - 14550, []).append((msg.usec, msg.x, msg.y))

@@ -4,13 +4,14 @@ its own vehicle only (issue 11: no reflector, no misrouting, signed when signing
 import asyncio
 import math
 import socket
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common
 
 from bridges.downlink import Downlink, encode_estimate
 from bridges.ingest import Ingest, IngestConfig
-from bridges.links import open_link
+from bridges.links import Peer, open_link
 from bridges.mavlink import packer
 
 
@@ -100,7 +101,7 @@ def test_signed_downlink_frames_pass_a_receiver_checking_signatures():
     rx = common.MAVLink(None, 1, 1)
     rx.robust_parsing = True
     rx.signing.secret_key = KEY  # unsigned and replayed frames come back as BAD_DATA
-    got = []
+    got: list[Any] = []  # pymavlink messages
     for k in range(5):
         for _, _, frame in dl.frames(_estimate(2, 3), S + k):  # the same clock tick too
             got += rx.parse_buffer(frame) or []
@@ -116,10 +117,11 @@ def test_3000_junk_udp_sources_add_zero_downlink_frames():
 
     async def go() -> tuple[int, int, list[bytes]]:
         ing = Ingest()
-        link = await open_link(
-            "udpin:127.0.0.1:0",
-            lambda d, n, p: ing.feed(d, 0, n, p),
-        )
+
+        def on_data(data: bytes, link_name: str, peer: Peer) -> None:
+            ing.feed(data, 0, link_name, peer)
+
+        link = await open_link("udpin:127.0.0.1:0", on_data)
         host, port = link.local_address  # type: ignore[attr-defined]
         junk = []
         for k in range(3000):

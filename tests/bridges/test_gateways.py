@@ -78,7 +78,7 @@ def test_gateways_give_the_engine_the_same_graph_as_vehicles():
     def edges(cfg: EmulatorConfig) -> list[tuple[float, ...]]:
         ing = Ingest()
         loc = Localizer(EngineConfig(radius_m=cfg.radius_m, seed=0))
-        truth = {}
+        truth: dict[int, tuple[float, float]] = {}
         for e in _events(make_swarm(cfg), 0.3, ing):
             if isinstance(e, VehicleSeen):
                 loc.add_robot(e.robot_id, e.is_uav)
@@ -88,9 +88,11 @@ def test_gateways_give_the_engine_the_same_graph_as_vehicles():
                 truth[e.robot_id] = (e.x_m, e.y_m)
         assert len(loc.uav_ids) == 1 and len(loc.robot_ids) == 25
         uav = truth[loc.uav_ids[0]]
-        return sorted(
-            (*uav, *sorted((truth[v.a], truth[v.b])), round(v.range_m, 6)) for v in loc.edges(0)
-        )
+        rows: list[tuple[float, ...]] = []  # (UAV x, y, one end x, y, other end x, y, range)
+        for v in loc.edges(0):
+            a_m, b_m = sorted((truth[v.a], truth[v.b]))
+            rows.append((*uav, *a_m, *b_m, round(v.range_m, 6)))
+        return sorted(rows)
 
     assert edges(EmulatorConfig(robots=25)) == edges(EmulatorConfig(robots=25, gateways=2))
 

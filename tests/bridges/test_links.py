@@ -312,7 +312,7 @@ def test_udpin_answers_only_with_send_to_the_peer_it_names():
         link.send(b"to everyone?")  # no: a udpin link has no one remote
         link.send_to(b"to a", a.getsockname())
         await asyncio.sleep(0.05)
-        out = []
+        out: list[bytes | None] = []  # None: nothing came
         for s_ in (a, b):
             try:
                 out.append(s_.recv(100))

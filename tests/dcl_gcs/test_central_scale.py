@@ -80,7 +80,7 @@ def test_kept_normal_equations_give_the_bits_of_new_ones():
     damp = np.full(2 * n, 0.1)
     a = again.solve(*_values(again, ux, uy, r, damp))
     b = fresh.solve(*_values(fresh, ux, uy, r, damp))
-    assert a is not None and np.array_equal(a, b)
+    assert a is not None and b is not None and np.array_equal(a, b)
 
 
 def _values(ne, ux, uy, r, damp):

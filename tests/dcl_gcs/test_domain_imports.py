@@ -57,7 +57,7 @@ def _loaded_by(mods: list[str], roots: tuple[str, ...]) -> str:
 
 def _imports(path: Path) -> list[tuple[int, str]]:
     """(line, module) of every import in a file, those inside functions included."""
-    out = []
+    out: list[tuple[int, str]] = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out.extend((node.lineno, a.name) for a in node.names)

@@ -1,5 +1,7 @@
 """The edge store and the engine's batch path: what one report at a time gives, in arrays."""
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -61,9 +63,10 @@ def test_keys_sort_as_id_pairs_up_to_32_bits():
         pack_keys(np.array([-1]), np.array([3]))
 
 
-def _run(feed) -> list:
+def _run(feed: Callable[[Localizer, list[RangeReport]], None]) -> list[object]:
+    """Each tick's (ids, position bytes, edges, newest report), then the kept edges."""
     loc = Localizer(EngineConfig(radius_m=0.8, seed=2))
-    out = []
+    out: list[object] = []
     rng = np.random.default_rng(11)
     for tick in range(6):
         reps = _reports(rng, 200, ids=30)

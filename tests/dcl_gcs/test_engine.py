@@ -20,7 +20,8 @@ def test_incremental_engine_converges_like_the_batch_method():
     start = ale(truth_in_engine_order(sc, first), first.position_m)
     est = drive(eng, sc, ticks=100)
     assert ale(truth_in_engine_order(sc, est), est.position_m) < 0.05 * start
-    assert est.uav_ids == (sc.emitter + 1,) and est.iterations == 100 * 20
+    assert sc.emitter is not None and est.uav_ids == (sc.emitter + 1,)
+    assert est.iterations == 100 * 20
 
 
 def test_same_events_give_bit_identical_estimates():

@@ -8,7 +8,14 @@ import pytest
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.events import Estimate
-from dcl_gcs.frame import Anchor, FrameSpec, SwarmFrame, extrapolate, parse_anchor
+from dcl_gcs.frame import (
+    Anchor,
+    FramedEstimate,
+    FrameSpec,
+    SwarmFrame,
+    extrapolate,
+    parse_anchor,
+)
 from dcl_gcs.scenario import make_scenario
 from tests.dcl_gcs.driving import SEC, drive
 
@@ -24,6 +31,13 @@ def _estimate(truth: np.ndarray, gauge: np.ndarray, shift: np.ndarray, t_ns: int
         pos = pos + rng.normal(0.0, 0.01, pos.shape)
     ids = tuple(range(1, len(truth) + 1))
     return Estimate(t_ns, t_ns // SEC, "test", ids, pos, 20, 0.0, 0, uav_ids=(1,))
+
+
+def _framed(frame: SwarmFrame, est: Estimate, epoch: int = 0) -> FramedEstimate:
+    """frame.update(est), which frames it (two or more robots finite in every use here)."""
+    out = frame.update(est, epoch=epoch)
+    assert out is not None
+    return out
 
 
 def _lattice(n: int = 25) -> np.ndarray:
@@ -98,10 +112,10 @@ def test_no_jump_over_1000_ticks_of_a_static_swarm_and_a_forced_reset_counts():
         if prev is not None:
             worst = max(worst, float(np.max(np.linalg.norm(out.ned_m - prev.ned_m, axis=1))))
         prev = out
-    assert worst < 0.1 and prev.reset_counter == 0
+    assert worst < 0.1 and prev is not None and prev.reset_counter == 0
     frame.reset()
-    assert frame.update(_estimate(truth, np.eye(2), np.zeros(2), 0)).reset_counter == 1
-    assert frame.update(_estimate(truth, np.eye(2), np.zeros(2), 0), epoch=1).reset_counter == 2
+    assert _framed(frame, _estimate(truth, np.eye(2), np.zeros(2), 0)).reset_counter == 1
+    assert _framed(frame, _estimate(truth, np.eye(2), np.zeros(2), 0), epoch=1).reset_counter == 2
 
 
 def test_a_change_of_basis_or_heading_robot_is_a_counted_jump():
@@ -109,16 +123,16 @@ def test_a_change_of_basis_or_heading_robot_is_a_counted_jump():
     frame = SwarmFrame(FrameSpec(anchors=(Anchor(8, *truth[7]), Anchor(9, *truth[8]))))
     est = _estimate(truth, _rot(1.0), np.zeros(2), 0)
     few = Estimate(0, 0, "test", est.robot_ids[:7], est.position_m[:7], 20, 0.0, 0, uav_ids=(1,))
-    assert frame.update(few).basis == "convention"
-    assert frame.update(few).reset_counter == 0
-    out = frame.update(est)  # the anchors are heard: the frame jumps to theirs
+    assert _framed(frame, few).basis == "convention"
+    assert _framed(frame, few).reset_counter == 0
+    out = _framed(frame, est)  # the anchors are heard: the frame jumps to theirs
     assert out.basis == "anchors" and out.reset_counter == 1
     conv = SwarmFrame(FrameSpec(toward_id=5))  # north towards the centre robot ...
     conv.update(est)
     keep = [k for k in range(9) if k != 4]
     ids = tuple(est.robot_ids[k] for k in keep)
     gone = Estimate(0, 1, "test", ids, est.position_m[keep], 20, 0.0, 0, uav_ids=(1,))
-    assert conv.update(gone).reset_counter == 1  # ... until it vanishes: heading changes
+    assert _framed(conv, gone).reset_counter == 1  # ... until it vanishes: heading changes
 
 
 def _mirror(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -130,10 +144,10 @@ def _mirror(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def test_extrapolation_moves_on_at_the_last_velocity_for_a_bounded_time():
     truth = _lattice(4)
     frame = SwarmFrame(FrameSpec(anchors=(Anchor(1, *truth[0]), Anchor(2, *truth[1]))))
-    a = frame.update(_estimate(truth, np.eye(2), np.zeros(2), 0))
+    a = _framed(frame, _estimate(truth, np.eye(2), np.zeros(2), 0))
     moved = truth.copy()
     moved[3] += [0.1, 0.0]
-    b = frame.update(_estimate(moved, np.eye(2), np.zeros(2), SEC // 10))
+    b = _framed(frame, _estimate(moved, np.eye(2), np.zeros(2), SEC // 10))
     at = extrapolate(a, b, SEC // 10 + SEC // 20, SEC // 10)
     assert np.allclose(at[3, :2], moved[3] + [0.05, 0.0])
     far = extrapolate(a, b, 10 * SEC, SEC // 10)

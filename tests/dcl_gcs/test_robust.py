@@ -47,6 +47,7 @@ def test_robust_and_plain_agree_on_clean_data(method):
 def test_a_gross_outlier_is_down_weighted(solve):
     sc = make_scenario("lattice", 25, radius_m=0.4, noise_std_m=0.01, seed=1)
     p = scenario_problem(sc, get_method("dcl-mds"), SolverConfig())
+    assert p.emitter_edge is not None  # the scenario has an emitter
     bad = int(np.flatnonzero(~p.gated & ~p.emitter_edge)[10])
     target = p.target_m.copy()
     target[bad] += 0.2  # an NLOS range: 20 sigmas long

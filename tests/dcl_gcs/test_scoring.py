@@ -69,7 +69,8 @@ def test_array_truth_gives_the_rule_bit_for_bit_past_the_ring_and_out_of_order()
     """Rings that wrapped (more samples than kept), samples out of time order, a robot with
     one sample: every robot's truth as the rule on its own list gives it, at many times."""
     rng = np.random.default_rng(3)
-    truth, kept = TruthTrack(), {}
+    truth = TruthTrack()
+    kept: dict[int, list[tuple[int, float, float]]] = {}
     for robot in range(40):
         n = int(rng.integers(1, 40))
         times = np.sort(rng.integers(0, 10**10, n))

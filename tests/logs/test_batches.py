@@ -64,8 +64,9 @@ def test_odd_values_survive_a_batch(tmp_path):
     with Recorder(path, {}, flush_interval_s=0) as rec:
         for r in odd:
             rec.event(r)
-    back = list(iter_session_events(path, include_events=True))
-    assert len(back) == 5 and all(isinstance(e, RangeReport) for e in back)
+    events = list(iter_session_events(path, include_events=True))
+    back = [e for e in events if isinstance(e, RangeReport)]
+    assert len(back) == len(events) == 5
     assert math.isnan(back[0].range_m) and back[1].range_m == math.inf
     assert math.copysign(1.0, back[2].range_m) == -1.0 and back[1].std_m == 1e-310
     assert (back[3].range_m, back[3].std_m, back[4].link) == (0.1, 0.2, "other link")
@@ -79,6 +80,7 @@ def test_plain_reader_reads_the_batch_payload_as_documented(tmp_path):
     got = []
     with open(path, "rb") as f:
         for schema, channel, msg in make_reader(f).iter_messages(topics=[s.RANGES]):
+            assert schema is not None
             assert schema.name == "dcl_gcs.RangeReport" and channel.message_encoding == "json"
             p = json.loads(msg.data)
             assert msg.log_time == p["t_ns"]
@@ -120,7 +122,7 @@ def test_columns_are_recorded_as_their_reports_would_be(tmp_path):
     from dcl_gcs.events import RangeColumns
 
     rng = np.random.default_rng(11)
-    items: list[object] = []
+    items: list[RangeReport | RangeColumns] = []
     for k in range(40):  # per-vehicle reports and gateway columns, some sharing a datagram
         t = 1_000 * (k // 2)
         n = int(rng.integers(1, 30))

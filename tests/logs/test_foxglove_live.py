@@ -9,6 +9,7 @@ import struct
 
 import numpy as np
 import websockets
+from websockets.typing import Subprotocol
 
 from dcl_gcs.events import Estimate, RangeReport, TruthSample
 from logs import schemas as s
@@ -26,7 +27,7 @@ async def client(port: int, live: FoxgloveLive) -> tuple[dict, dict, bytes]:
     """Connect, read serverInfo and the advertised channels, subscribe to /scene, and
     return (serverInfo, advertised /scene channel, first message data frame)."""
     uri = f"ws://127.0.0.1:{port}"
-    async with websockets.connect(uri, subprotocols=["foxglove.sdk.v1"]) as ws:
+    async with websockets.connect(uri, subprotocols=[Subprotocol("foxglove.sdk.v1")]) as ws:
         info, channels = None, {}
         while info is None or s.SCENE not in channels:
             msg = json.loads(await asyncio.wait_for(ws.recv(), 10))

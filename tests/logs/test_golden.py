@@ -72,6 +72,7 @@ def test_replaying_the_golden_session_gives_identical_estimates():
             loc.add_range(ev)
         elif isinstance(ev, Tick):
             assert loc is not None
+            assert ev.iterations is not None  # the golden file records each tick's iterations
             pending = loc.step(ev.iterations, ev.t_ns)
         elif isinstance(ev, RecordedEstimate):
             assert pending is not None and ev.differences(pending) == []

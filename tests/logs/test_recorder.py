@@ -160,7 +160,7 @@ def test_unknown_event_type_is_a_programming_error(tmp_path, bad):
 
 def test_metadata_values_are_json_not_python_repr(tmp_path):
     path = tmp_path / "meta.mcap"
-    meta = {
+    meta: dict[str, dict[str, object]] = {
         "replay": {"source": "a.mcap", "overrides": {"alpha": 0.5, "methods": ["dcl-mds"]}},
         "engine": {"method": "dcl-sparse", "seed": None, "fixed": True, "radius_m": 0.4},
         "numpy": {"n": np.int64(3), "xy": np.array([0.5, 1.0])},

@@ -149,4 +149,4 @@ def test_downlink_frame_and_forward_settings_are_checked():
     )
     for kwargs in bad:
         with pytest.raises(_ConfigError):
-            _Config(**kwargs)  # type: ignore[arg-type]
+            _Config(**kwargs)

@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from pymavlink.dialects.v20 import common
@@ -88,7 +89,7 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     rx.setblocking(False)
     parser = dialect().MAVLink(None, 1, 1)  # the project's dialect: it knows DCL_RANGE
     parser.robust_parsing = True
-    got = []
+    got: list[Any] = []  # pymavlink messages
     sent = 0
 
     def drain() -> None:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import websockets
+from websockets.typing import Subprotocol
 
 from bridges.emulator import EmulatorConfig, Swarm
 from dcl_gcs.app.config import ServiceConfig
@@ -48,7 +49,7 @@ def test_a_foxglove_client_receives_the_live_service_scene(tmp_path: Path) -> No
                 for data in datagrams:
                     tx.sendto(data, ("127.0.0.1", port))
             uri = f"ws://127.0.0.1:{service.foxglove.port}"
-            async with websockets.connect(uri, subprotocols=["foxglove.sdk.v1"]) as ws:
+            async with websockets.connect(uri, subprotocols=[Subprotocol("foxglove.sdk.v1")]) as ws:
                 channels: dict[str, dict] = {}
                 while s.SCENE not in channels:
                     msg = json.loads(await asyncio.wait_for(ws.recv(), 10))
