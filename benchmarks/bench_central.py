@@ -92,14 +92,14 @@ def ticks(n: int, count: int) -> None:
     from dcl_gcs.graph import RangeGraph, measure
     from dcl_gcs.methods import build_problem, get_method
     from dcl_gcs.scenario import make_scenario
-    from dcl_gcs.solver import SolverConfig
+    from dcl_gcs.solver import Problem, SolverConfig
 
     sc = make_scenario("random", n, side_m=math.sqrt(n), radius_m=1.5, noise_std_m=0.01, seed=1)
     g = measure(sc, True)
     rng = np.random.default_rng(0)
     cfg = SolverConfig(iterations=10)
 
-    def problem() -> object:
+    def problem() -> Problem:
         z = np.abs(g.range_m + rng.normal(0, 0.01, g.n_edges))
         again = RangeGraph(g.n_nodes, g.edge_i, g.edge_j, z, g.via_emitter)
         return build_problem(again, get_method("central"), cfg, 1.5)
@@ -108,7 +108,7 @@ def ticks(n: int, count: int) -> None:
         p = problem()
         t0 = time.perf_counter()
         for _ in range(2):
-            x = central.solve(p, x, cfg, 10).estimate_m  # type: ignore[arg-type]
+            x = central.solve(p, x, cfg, 10).estimate_m
         return x, time.perf_counter() - t0
 
     cold, first = tick(np.random.default_rng(1).uniform(0, math.sqrt(n), (sc.n_nodes, 2)))

@@ -33,7 +33,7 @@ async def realtime(cfg: EmulatorConfig, seconds: float) -> tuple[EmulatorStats, 
         got["bytes"] += len(data)
 
     rx = await open_link("udpin:127.0.0.1:0", on_data)
-    host, port = rx.local_address  # type: ignore[attr-defined]
+    host, port = rx.local_address
     stats = await run_emulator(cfg, f"udpout:{host}:{port}", asyncio.Event(), seconds)
     await asyncio.sleep(0.2)
     await rx.close()

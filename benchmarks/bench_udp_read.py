@@ -73,7 +73,7 @@ async def receive(kind: str, seconds: float) -> tuple[int, int]:
             got[0] += 1
 
         link = await open_link("udpin:127.0.0.1:0", count)
-        port = link.local_address[1]  # type: ignore[attr-defined]  # a UDP link
+        port = link.local_address[1]
     out: Any = mp.get_context("spawn").Queue()
     sender = mp.get_context("spawn").Process(target=flood, args=(port, seconds, out))
     stop = threading.Event()

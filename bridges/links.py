@@ -121,6 +121,12 @@ class Link:
         """To one peer, as `on_data` named it."""
         raise NotImplementedError
 
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """(host, port) the link's socket is bound to (how a link opened on port 0 learns its
+        port); LinkError for a link without one (serial) or one not open."""
+        raise LinkError(f"{self.name} has no local address")
+
     def _drop(self, data: bytes) -> None:
         self.dropped_frames += 1
         self.dropped_bytes += len(data)

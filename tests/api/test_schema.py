@@ -14,6 +14,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis.checks import not_a_server_error
+from schemathesis.core.result import Err, Ok
 from schemathesis.generation import GenerationMode
 
 from api.app import create_app
@@ -34,7 +35,9 @@ def test_api_conforms_to_its_schema(fed_service: Any, protect_reads: bool) -> No
     security = ApiSecurity(token=TOKEN, protect_reads=protect_reads, allowed_hosts=("testserver",))
     app = create_app(ServiceBackend(fed_service), fed_service.hub, security)
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
-    operations = [result.ok() for result in schema.get_all_operations()]  # type: ignore[union-attr]
+    results = list(schema.get_all_operations())
+    assert [r.err() for r in results if isinstance(r, Err)] == []  # every operation loads
+    operations = [r.ok() for r in results if isinstance(r, Ok)]
     assert len(operations) >= 13
     modes = (GenerationMode.POSITIVE, GenerationMode.NEGATIVE)
     for op, mode in itertools.product(operations, modes):

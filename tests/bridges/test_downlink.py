@@ -122,7 +122,7 @@ def test_3000_junk_udp_sources_add_zero_downlink_frames():
             ing.feed(data, 0, link_name, peer)
 
         link = await open_link("udpin:127.0.0.1:0", on_data)
-        host, port = link.local_address  # type: ignore[attr-defined]
+        host, port = link.local_address
         junk = []
         for k in range(3000):
             s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -11,7 +11,14 @@ import pytest
 from bridges.emulator import EmulatorConfig, Swarm, run_emulator
 from bridges.errors import LinkError
 from bridges.ingest import Ingest, IngestConfig
-from bridges.links import WRITE_BUFFER_CAP_BYTES, Peer, is_stream_link, open_link, parse_url
+from bridges.links import (
+    WRITE_BUFFER_CAP_BYTES,
+    Peer,
+    _Stream,
+    is_stream_link,
+    open_link,
+    parse_url,
+)
 from dcl_gcs.events import RangeReport, VehicleSeen
 
 KEY = bytes(range(32))
@@ -51,7 +58,7 @@ async def _deliver(config: EmulatorConfig, duration_s: float, ingest: Ingest, se
         events.extend(feed(data, time.monotonic_ns(), name, peer).events)
 
     link = await open_link(server, on_data)
-    host, port = link.local_address  # type: ignore[attr-defined]
+    host, port = link.local_address
     kind = "udpout" if server.startswith("udpin") else "tcp"
     stats = await run_emulator(config, f"{kind}:{host}:{port}", asyncio.Event(), duration_s)
     await asyncio.sleep(0.1)
@@ -114,6 +121,8 @@ def test_serial_link_over_a_pty_pair_carries_reports_end_to_end():
             lambda d, n, p: events.extend(ing.feed_stream(d, 0, n, p).events),
         )
         assert link.datagram is False
+        with pytest.raises(LinkError, match="no local address"):
+            _ = link.local_address
         for data in frames:
             os.write(master, data)
             await asyncio.sleep(0)
@@ -155,7 +164,7 @@ def test_corrupted_datagrams_interleaved_with_valid_ones_lose_no_valid_frame():
         link = await open_link(
             "udpin:127.0.0.1:0", lambda d, n, p: events.extend(ing.feed(d, 0, n).events)
         )
-        host, port = link.local_address  # type: ignore[attr-defined]
+        host, port = link.local_address
         out = await open_link(f"udpout:{host}:{port}", lambda d, n, p: None)
         for good, bad1, bad2 in zip(dgs, junk[::2], junk[1::2], strict=True):
             out.send(bad1)
@@ -240,7 +249,7 @@ def test_two_tcpin_clients_splitting_frames_lose_nothing():
         link = await open_link(
             "tcpin:127.0.0.1:0", on_data, lambda name, peer: ing.forget(name, peer)
         )
-        host, port = link.local_address  # type: ignore[attr-defined]
+        host, port = link.local_address
         (_, wa), (_, wb) = [await asyncio.open_connection(host, port) for _ in range(2)]
         fa, fb = _range_frames(2, 3, 500), _range_frames(3, 2, 500)
         for x, y in zip(fa, fb, strict=True):
@@ -265,12 +274,13 @@ def test_two_tcpin_clients_splitting_frames_lose_nothing():
 def test_a_tcp_client_that_never_reads_gets_a_bounded_buffer_and_drops_are_counted():
     async def go():
         link = await open_link("tcpin:127.0.0.1:0", lambda d, n, p: None)
-        host, port = link.local_address  # type: ignore[attr-defined]
+        assert isinstance(link, _Stream)  # its connections and their buffers, looked into
+        host, port = link.local_address
         _reader, writer = await asyncio.open_connection(host, port)
         sock = writer.get_extra_info("socket")
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # and never read
         for _ in range(50):
-            if link.peers:  # type: ignore[attr-defined]
+            if link.peers:
                 break
             await asyncio.sleep(0.01)
         frame = bytes(1000)
@@ -280,8 +290,8 @@ def test_a_tcp_client_that_never_reads_gets_a_bounded_buffer_and_drops_are_count
                 link.send(frame)
                 sent += len(frame)
             await asyncio.sleep(0)
-        (conn,) = link.peers  # type: ignore[attr-defined]
-        queued = link._writers[conn].transport.get_write_buffer_size()  # type: ignore[attr-defined]
+        (conn,) = link.peers
+        queued = link._writers[conn].transport.get_write_buffer_size()
         dropped = link.dropped_bytes
         writer.close()
         await link.close()
@@ -299,7 +309,7 @@ def test_udpin_answers_only_with_send_to_the_peer_it_names():
     async def go():
         got: list = []
         link = await open_link("udpin:127.0.0.1:0", lambda d, n, p: got.append(p))
-        host, port = link.local_address  # type: ignore[attr-defined]
+        host, port = link.local_address
         a = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         b = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         for s_ in (a, b):
@@ -331,12 +341,13 @@ def test_tcpin_send_to_reaches_only_the_connection_it_names():
     async def go():
         peers: list = []
         link = await open_link("tcpin:127.0.0.1:0", lambda d, n, p: peers.append(p))
-        host, port = link.local_address  # type: ignore[attr-defined]
+        assert isinstance(link, _Stream)  # its open connections, looked into
+        host, port = link.local_address
         (ra, wa), (rb, wb) = [await asyncio.open_connection(host, port) for _ in range(2)]
         wa.write(b"a")
         await wa.drain()
         for _ in range(100):
-            if peers and len(link.peers) == 2:  # type: ignore[attr-defined]
+            if peers and len(link.peers) == 2:
                 break
             await asyncio.sleep(0.01)
         link.send_to(b"only a", peers[0])

@@ -14,6 +14,7 @@ import io
 import struct
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import TypeVar
 
 import zstandard
 from mcap.data_stream import ReadDataStream
@@ -23,6 +24,7 @@ from mcap.records import (
     Chunk,
     ChunkIndex,
     Footer,
+    McapRecord,
     MessageIndex,
     Metadata,
     Schema,
@@ -31,10 +33,14 @@ from mcap.records import (
 )
 
 MAGIC = b"\x89MCAP0\r\n"
+R = TypeVar("R", bound=McapRecord)
 
 
-def _parse(cls: type, body: bytes):
-    return cls.read(ReadDataStream(io.BytesIO(body)))  # type: ignore[attr-defined]
+def _parse(cls: type[R], body: bytes) -> R:
+    """One record of type `cls` from its body (the bytes after opcode and length)."""
+    # mcap's McapRecord base declares no read(); every record class has one (a staticmethod)
+    record: R = cls.read(ReadDataStream(io.BytesIO(body)))  # type: ignore[attr-defined]
+    return record
 
 
 def _records(buf: bytes, start: int, end: int) -> list[tuple[int, int, int, bytes]]:

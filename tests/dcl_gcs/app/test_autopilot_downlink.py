@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import socket
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,7 +32,7 @@ def _run(
     seconds: float,
     anchor_ids: tuple[int, ...],
     reset_at_s: float | None = None,
-    **cfg: object,
+    **cfg: Any,  # more ServiceConfig fields
 ) -> tuple[np.ndarray, dict[int, list]]:
     """Nine vehicles (3x3, 2 m square, noise 0.01 m); returns truth (9, 2) and, per vehicle
     id, the messages its own socket received."""
@@ -56,7 +57,7 @@ def _run(
         radius_m=1.5,
         downlink=True,
         anchors=tuple(f"{r}:{sc.truth_m[r - 1][0]},{sc.truth_m[r - 1][1]}" for r in anchor_ids),
-        **cfg,  # type: ignore[arg-type]
+        **cfg,
     )
     service = live_service(config)
     mavs = {rid: packer(rid, 1) for rid in socks}

@@ -131,7 +131,8 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     assert {m.get_srcSystem() for m in geo} == {1, 2}
     assert all(m.get_srcComponent() == 197 for m in geo)
     assert all(abs(m.lat - 470_000_000) < 1000 and abs(m.lon - 80_000_000) < 1000 for m in geo)
-    relay = service.forwarding.relay  # type: ignore[union-attr]
+    assert service.forwarding is not None  # --forward was given
+    relay = service.forwarding.relay
     assert relay.relayed <= sent  # each vehicle frame relayed at most once: no loop
     assert relay.echoes > 0  # the frames that came back through MAVProxy stopped here
 
