@@ -109,17 +109,18 @@ def measure(n: int, repeat: int, reference: ModuleType | None = None) -> None:
             staggered(p, x, sc.emitter, repeat, secs)
 
 
-def staggered(p: Problem, x: np.ndarray, uav: int, repeat: int, whole_s: float) -> None:
+def staggered(p: Problem, x: np.ndarray, uav: int | None, repeat: int, whole_s: float) -> None:
     """What the engine does from STATUS_LAZY_FROM robots instead (`staggered_status`): the
     graph's pass on one tick of STATUS_EVERY, one slice of the flip test on each other."""
     ids = tuple(range(p.n_nodes))
     slices = STATUS_EVERY - 1
     state = advance_status(None, 0, slices, p, x, ids, uav, SIGMA_M)
     graph_s = median_s(lambda: advance_status(None, 0, slices, p, x, ids, uav, SIGMA_M), repeat)
-    slice_s = [
-        median_s(lambda k=k: advance_status(state, k, slices, p, x, ids, uav, SIGMA_M), repeat)
-        for k in range(1, slices + 1)
-    ]
+
+    def one_slice(k: int) -> float:
+        return median_s(lambda: advance_status(state, k, slices, p, x, ids, uav, SIGMA_M), repeat)
+
+    slice_s = [one_slice(k) for k in range(1, slices + 1)]
     worst = max(graph_s, *slice_s)
     print(
         f"  sliced over {STATUS_EVERY} ticks: graph pass {graph_s * 1e3:.0f} ms, flip slices "
