@@ -17,10 +17,11 @@ import time
 
 import numpy as np
 
+from dcl_gcs.fused_step import kernel_name
 from dcl_gcs.methods import get_method
 from dcl_gcs.reference import step_sync_loop
 from dcl_gcs.scenario import make_scenario
-from dcl_gcs.solver import Problem, SolverConfig, step_sync
+from dcl_gcs.solver import Problem, SolverConfig, step_sync, step_sync_numpy
 from dcl_gcs.trials import initial_estimates, run_batch, run_trial, scenario_problem
 
 
@@ -69,8 +70,19 @@ def bench_large(n: int) -> None:
     t_add = best_of(lambda: step_add_at(x, p), repeat=7, number=2)
     ratio = t_add / t_vec
     print(
-        f"    vectorised step {t_vec * 1e3:.2f} ms, np.add.at step {t_add * 1e3:.2f} ms: {ratio:.1f}x faster  [{'PASS' if ratio >= 5 else 'FAIL'} >= 5x]"
+        f"    {kernel_name()} step {t_vec * 1e3:.2f} ms, np.add.at step {t_add * 1e3:.2f} ms: {ratio:.1f}x faster  [{'PASS' if ratio >= 5 else 'FAIL'} >= 5x]"
     )
+    if kernel_name() == "fused":
+        t_np = best_of(lambda: step_sync_numpy(xy, p), repeat=7, number=5)
+        a, b = x.T.copy(), x.T.copy()
+        for _ in range(20):
+            step_sync(a, p)
+            step_sync_numpy(b, p)
+        same = np.array_equal(a.view(np.uint64), b.view(np.uint64))
+        print(
+            f"    the compiled step {t_vec * 1e3:.2f} ms against the numpy step {t_np * 1e3:.2f} ms: "
+            f"{t_np / t_vec:.1f}x; the same bits after 20 steps: {same}"
+        )
 
 
 def bench_loop() -> None:

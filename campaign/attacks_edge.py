@@ -19,7 +19,14 @@ from campaign.attack_peers import identity_attacker, in_child
 from campaign.attacks import AUTH, TOKEN, started_service
 from campaign.harness import free_udp_port
 from campaign.load import emulate
-from campaign.mcap_bombs import BOMBS, PEAK_LIMIT_MB, READERS, run_measured, session_head
+from campaign.mcap_bombs import (
+    BOMB_ALLOWANCE_MB,
+    BOMBS,
+    READERS,
+    clean_peaks,
+    run_measured,
+    session_head,
+)
 from campaign.registry import case
 from campaign.report import Row, row
 from campaign.sizes import Sizes
@@ -230,6 +237,7 @@ def mcap_bombs(sizes: Sizes) -> Row:
     with tempfile.TemporaryDirectory(prefix="dcl-bombs-") as tmp:
         root = Path(tmp)
         head, good = session_head(root)
+        clean = clean_peaks(head, root, list(sizes.bomb_readers))
         for name, build in BOMBS.items():
             path = root / f"{name}.mcap"
             path.write_bytes(head + build())
@@ -241,8 +249,11 @@ def mcap_bombs(sizes: Sizes) -> Row:
                 args = [a.format(f=path, d=work) for a in READERS[reader]]
                 rc, text, peak_mb = run_measured(args, work)
                 peaks[name][reader] = round(peak_mb, 1)
-                if peak_mb >= PEAK_LIMIT_MB:
-                    failed.append(f"{reader} peaked at {peak_mb:.0f} MB on {name}")
+                if peak_mb >= clean[reader] + BOMB_ALLOWANCE_MB:
+                    failed.append(
+                        f"{reader} peaked at {peak_mb:.0f} MB on {name} "
+                        f"({clean[reader]:.0f} MB without the bomb)"
+                    )
                 if "Traceback" in text or rc not in (0, 1, 2) or "chunk at offset" not in text:
                     failed.append(f"{reader} on {name}: exit {rc}, {text.strip()[-120:]!r}")
     top = max(v for p in peaks.values() for v in p.values())
@@ -258,8 +269,10 @@ def mcap_bombs(sizes: Sizes) -> Row:
         "flood), each through the CLI readers as subprocesses, peak RSS (VmHWM). Before: "
         "a 64 KB file drove every reader to 2.2 GB, an 8.6 MB lz4 file to 4.2 GB (issue 11)",
         f"{len(BOMBS)} files x {len(sizes.bomb_readers)} readers ({good} good messages each)",
-        f"nothing: peak RSS at most {top:g} MB (limit {PEAK_LIMIT_MB}); MB by file: {cells}",
+        f"nothing: peak RSS at most {top:g} MB (limit: each reader's peak without the bomb, "
+        f"{', '.join(f'{r} {mb:.0f}' for r, mb in clean.items())} MB, + {BOMB_ALLOWANCE_MB}); "
+        f"MB by file: {cells}",
         failed,
-        {"peak_mb": peaks, "file_kb": sizes_kb, "good_messages": good},
+        {"peak_mb": peaks, "clean_peak_mb": clean, "file_kb": sizes_kb, "good_messages": good},
         sizes.long,
     )

@@ -5,6 +5,10 @@ and tests/logs/test_bombs.py.
     head, good = session_head(tmp)              # a real recording's data section
     path.write_bytes(head + BOMBS[name]())      # cut after its chunks, then the bomb
     rc, text, peak_mb = run_measured(["logs", "info", str(path)], tmp)
+    limits = clean_peaks(head, tmp)             # each reader's peak without the bomb
+
+A bomb passes when each reader peaks below its peak on the recording without the bomb plus
+BOMB_ALLOWANCE_MB (unguarded, a 64 KB bomb took every reader to 2.2 GB).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from pathlib import Path
 
 from logs.mcap_walk import MAX_CHUNK_BYTES
 
-PEAK_LIMIT_MB = 200
+BOMB_ALLOWANCE_MB = 100  # what a bomb may add to a reader's peak on the same file without it
 
 
 def zstd_rle_frame(size: int) -> bytes:
@@ -129,3 +133,17 @@ def run_measured(args: list[str], cwd: Path) -> tuple[int, str, float]:
     )
     peak_mb = int(peak.read_text()) / 1024 if peak.exists() else float("inf")
     return proc.returncode, proc.stdout.decode(errors="replace"), peak_mb
+
+
+def clean_peaks(head: bytes, root: Path, readers: list[str] | None = None) -> dict[str, float]:
+    """Each reader's peak RSS (MB) on the recording cut after its chunks without a bomb:
+    what the reader needs (a replay ticks the engine, whose compiled kernel alone is about
+    60 MB), against which a bomb's cost is judged."""
+    path = root / "no-bomb.mcap"
+    path.write_bytes(head)
+    out: dict[str, float] = {}
+    for reader in readers if readers is not None else list(READERS):
+        work = root / f"no-bomb-{reader.replace(' ', '-')}"
+        work.mkdir(exist_ok=True)
+        out[reader] = run_measured([a.format(f=path, d=work) for a in READERS[reader]], work)[2]
+    return out

@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # scipy is imported where a Problem first needs a sparse matr
     import scipy.sparse as sp
 
 from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.fused_step import fused_kernel
 from dcl_gcs.robust import DEFAULT_LOSS, check_loss
 
 Order = Literal["synchronous", "sequential"]
@@ -145,6 +146,16 @@ class Problem:
         return k
 
     @cached_property
+    def simple(self) -> bool:
+        """No edge joins a node to itself (what the compiled step needs)."""
+        return not bool(np.any(self.edge_i == self.edge_j))
+
+    @cached_property
+    def node_workspace(self) -> np.ndarray:
+        """(3, n) scratch of the compiled step: per node, the step's sums and curvature."""
+        return np.empty((3, self.n_nodes))
+
+    @cached_property
     def workspace(self) -> _Workspace:
         m = self.n_edges
         return _Workspace(*(np.empty(m) for _ in range(6)))
@@ -212,6 +223,34 @@ class SolveResult:
 
 def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
     """One synchronous (Jacobi) iteration; the gains are in `p.gain`. xy: (2, n), in place.
+
+    The compiled pass of `dcl_gcs.fused_step` when numba is there (the same bits), else
+    `step_sync_numpy`."""
+    fused = fused_kernel()
+    if fused is None or not p.simple:
+        return step_sync_numpy(xy, p)
+    w = p.node_workspace
+    fused(
+        xy[0],
+        xy[1],
+        p.edge_i,
+        p.edge_j,
+        p.target_sq,
+        p.gain,
+        p.gated,
+        p.gated_from,
+        p.any_gated,
+        p.radius_m * p.radius_m,
+        p.curvature_floor_m2,
+        w[0],
+        w[1],
+        w[2],
+    )
+    return xy
+
+
+def step_sync_numpy(xy: np.ndarray, p: Problem) -> np.ndarray:
+    """`step_sync` in numpy. xy: (2, n), in place.
 
     Written with preallocated buffers (`out=`): at batch sizes the kernel is bound by
     memory traffic, not arithmetic.

@@ -40,6 +40,7 @@ from dcl_gcs.app.recording import Recording
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.events import Control
+from dcl_gcs.fused_step import warm_up_kernel
 
 if TYPE_CHECKING:
     from dcl_gcs.app.backend import ReplayPart
@@ -209,6 +210,7 @@ def live_session(config: ServiceConfig) -> Session:
 
 def live_service(config: ServiceConfig) -> Service:
     """Links in, the engine on its own thread ticking at config.tick_hz."""
+    warm_up_kernel()  # its compilation (or its cache's load) is not the first tick's
     session = live_session(config)
     ingest = session.ingest
     assert isinstance(ingest, Ingest)  # live_session built it

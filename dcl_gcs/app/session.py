@@ -41,6 +41,7 @@ from dcl_gcs.events import (
     TruthSample,
     VehicleSeen,
 )
+from dcl_gcs.fused_step import kernel_name
 from dcl_gcs.scoring import Scored, Scorer, TruthTrack
 
 if TYPE_CHECKING:
@@ -441,7 +442,8 @@ class Session:
 
     def metadata(self) -> dict[str, dict[str, Any]]:
         return {
-            "software": {"name": "dcl-gcs", "version": __version__},
+            # kernel: which step ran ("fused" or "numpy"): the same bits either way
+            "software": {"name": "dcl-gcs", "version": __version__, "kernel": kernel_name()},
             "engine": self.control_config(),
         }
 

@@ -1,6 +1,7 @@
 """Decompression bombs: files that claim or hold far more than they weigh. Every reader a
-user runs (`logs info`, `logs recover`, `replay`, `analyze`) stays under 200 MB of memory,
-keeps the messages before the bomb and names the chunk's offset."""
+user runs (`logs info`, `logs recover`, `replay`, `analyze`) peaks at most BOMB_ALLOWANCE_MB
+(100 MB) above its peak on the same recording without the bomb, keeps the messages before
+the bomb and names the chunk's offset."""
 
 from __future__ import annotations
 
@@ -8,7 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from campaign.mcap_bombs import BOMBS, PEAK_LIMIT_MB, READERS, run_measured, session_head
+from campaign.mcap_bombs import (
+    BOMB_ALLOWANCE_MB,
+    BOMBS,
+    READERS,
+    clean_peaks,
+    run_measured,
+    session_head,
+)
 from logs.reader import open_session
 
 
@@ -42,13 +50,25 @@ def test_the_walk_keeps_what_comes_before_and_names_the_chunk(bomb_file):
     assert log.damage is not None and "chunk at offset" in log.damage
 
 
+@pytest.fixture(scope="module")
+def clean(head, tmp_path_factory) -> dict[str, float]:
+    """Each reader's peak (MB) on the recording without a bomb."""
+    peaks = clean_peaks(head[0], tmp_path_factory.mktemp("no-bomb"))
+    assert all(mb < 400 for mb in peaks.values()), peaks  # the readers' own needs stay modest
+    return peaks
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("command", list(READERS.values()), ids=list(READERS))
-def test_every_reader_stays_under_200_mb(bomb_file, command, tmp_path):
+@pytest.mark.parametrize("reader", list(READERS))
+def test_a_bomb_costs_a_reader_little_memory(bomb_file, reader, clean, tmp_path):
     _, path, good = bomb_file
+    command = READERS[reader]
     args = [a.format(f=path, d=tmp_path) for a in command]
     rc, text, peak_mb = run_measured(args, tmp_path)
-    assert peak_mb < PEAK_LIMIT_MB, f"{args[:2]} peaked at {peak_mb:.0f} MB"
+    limit = clean[reader] + BOMB_ALLOWANCE_MB
+    assert peak_mb < limit, (
+        f"{args[:2]} peaked at {peak_mb:.0f} MB (without the bomb {clean[reader]:.0f})"
+    )
     assert "Traceback" not in text
     assert rc in (0, 1, 2), text
     assert "chunk at offset" in text, text
