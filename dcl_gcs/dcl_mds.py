@@ -73,22 +73,19 @@ decision per swarm, so a disjoint union of trials would couple them.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
-from dataclasses import dataclass
-from functools import cached_property
+from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components, dijkstra
 
-from dcl_gcs import settle
-from dcl_gcs.errors import ConfigError, DivergenceError
+from dcl_gcs.errors import DivergenceError
+from dcl_gcs.mds_dv import uav_ranges
+from dcl_gcs.mds_regions import RestartMemo, is_settled, start
+from dcl_gcs.mds_topology import Topology, local_costs, residuals, topology
 from dcl_gcs.robust import rho, robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
 
 log = logging.getLogger(__name__)
 
-HINGE_WEIGHT = 1.0
 FLIP_EVERY = 25
 RMS_SCALE_FRACTION = 0.5
 REWEIGHT_EVERY = 5  # iterations between robust-loss (IRLS) reweightings
@@ -103,119 +100,11 @@ RESTART_SEED = 12  # the circle starts' generator seed (fixed: solves are reprod
 FIT_LOSS = "plain"
 INCONSISTENT_SIGMAS = 5.0  # a residual beyond this many robust sigmas marks a fold
 HINGE_MARGIN_FRACTION = 0.5  # hinge pairs within (1 + this) R are tested every step
-REGIONAL_FRACTION = 0.5  # at most this fraction unsettled: restart only their regions
 MOMENTUM = 0.8  # heavy-ball momentum of the refinement, for swarms of at least ...
 MOMENTUM_MIN_NODES = 1000  # ... this many robots (long hop diameters converge slowly)
 
 
-@dataclass(frozen=True)
-class Topology:
-    """The problem's edges by role. ground: (g,) pairs measured by robots within R (the UAV's
-    unit-disk edges included); emitter: the UAV's long edges; hinge: 2-hop non-neighbours."""
-
-    n_nodes: int
-    ground_i: np.ndarray
-    ground_j: np.ndarray
-    ground_z: np.ndarray
-    range_i: np.ndarray
-    range_j: np.ndarray
-    range_z: np.ndarray
-    hinge_i: np.ndarray
-    hinge_j: np.ndarray
-    radius_m: float
-    uav: int | None
-
-    @cached_property
-    def ground_adj(self) -> sp.csr_matrix:
-        """(n, n) 0/1 adjacency of the ground graph."""
-        return _kept("ground_adj", self.n_nodes, self.ground_i, self.ground_j, _adjacency)
-
-    @cached_property
-    def terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-        """All stress terms: (i, j, target, weight) arrays and the count of range terms."""
-        k = self.range_i.size
-        i = np.concatenate([self.range_i, self.hinge_i])
-        j = np.concatenate([self.range_j, self.hinge_j])
-        t = np.concatenate([self.range_z, np.full(self.hinge_i.size, self.radius_m)])
-        w = np.concatenate([np.ones(k), np.full(self.hinge_i.size, HINGE_WEIGHT)])
-        return i, j, t, w, k
-
-    @cached_property
-    def incidence(self) -> sp.csr_matrix:
-        """(n, terms) +1 at i, -1 at j."""
-        i, j, _, _, _ = self.terms
-        return _kept("incidence", self.n_nodes, i, j, _incidence)
-
-    @cached_property
-    def incidence_abs(self) -> sp.csr_matrix:
-        i, j, _, _, _ = self.terms
-        return _kept("incidence_abs", self.n_nodes, i, j, _incidence_abs)
-
-    @cached_property
-    def range_incidence(self) -> sp.csr_matrix:
-        """(n, k) +1 at i, -1 at j of the range terms only."""
-        return _kept("range_incidence", self.n_nodes, self.range_i, self.range_j, _incidence)
-
-    @cached_property
-    def range_incidence_abs(self) -> sp.csr_matrix:
-        return _kept("range_abs", self.n_nodes, self.range_i, self.range_j, _incidence_abs)
-
-    @cached_property
-    def range_degree(self) -> np.ndarray:
-        """(n,) each robot's count of range terms (its plain stress weight)."""
-        ends = np.concatenate([self.range_i, self.range_j])
-        return np.bincount(ends, minlength=self.n_nodes).astype(float)
-
-    @cached_property
-    def dv_start(self) -> np.ndarray:
-        """`dv_start(self)`, computed once: an engine tick solves its one Problem in chunks,
-        and each unsettled chunk asks for the same DV start (its floods are most of a
-        10,000-robot tick). Never written to: callers take a copy."""
-        return dv_start(self)
-
-
 _last: tuple[Problem, Topology] | None = None  # the Problem a tick's chunks share
-# sparse structure by (name, n, i, j): a service's ticks keep their edges while the ranges
-# change, and building these is a tenth of a 10,000-robot tick. Never written to.
-_structure: dict[str, tuple[bytes, sp.csr_matrix]] = {}
-
-
-def _kept(
-    name: str,
-    n: int,
-    i: np.ndarray,
-    j: np.ndarray,
-    build: Callable[[int, np.ndarray, np.ndarray], sp.csr_matrix],
-) -> sp.csr_matrix:
-    """build(n, i, j), or the matrix last built for the same name, n, i and j (a cache:
-    the same bits either way)."""
-    key = f"{n} {i.dtype} {j.dtype} {i.size}".encode() + i.tobytes() + j.tobytes()
-    hit = _structure.get(name)
-    if hit is not None and hit[0] == key:
-        return hit[1]
-    out = build(n, i, j)
-    _structure[name] = (key, out)
-    return out
-
-
-def _adjacency(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
-    ones = np.ones(2 * i.size)
-    return sp.csr_matrix((ones, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
-
-
-def _incidence(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
-    m = i.size
-    cols = np.arange(m)
-    data = np.concatenate([np.ones(m), -np.ones(m)])
-    return sp.csr_matrix(
-        (data, (np.concatenate([i, j]), np.concatenate([cols, cols]))), shape=(n, m)
-    )
-
-
-def _incidence_abs(n: int, i: np.ndarray, j: np.ndarray) -> sp.csr_matrix:
-    inc = _incidence(n, i, j)
-    inc.data = np.abs(inc.data)
-    return inc
 
 
 def _topology_of(p: Problem) -> Topology:
@@ -229,127 +118,7 @@ def _topology_of(p: Problem) -> Topology:
     return top
 
 
-def topology(p: Problem) -> Topology:
-    """Split a dcl-mds Problem (direct edges, the UAV's edges, S1 pairs) into roles."""
-    direct = ~p.gated
-    emit = p.emitter_edge if p.emitter_edge is not None else direct & (p.target_m > p.radius_m)
-    emit = np.asarray(emit, dtype=bool) & direct
-    ground = direct & ~emit
-    uav: int | None = None
-    if emit.any():
-        counts = np.bincount(np.concatenate([p.edge_i[emit], p.edge_j[emit]]), minlength=p.n_nodes)
-        uav = int(np.argmax(counts))
-    return Topology(
-        n_nodes=p.n_nodes,
-        ground_i=p.edge_i[ground],
-        ground_j=p.edge_j[ground],
-        ground_z=p.target_m[ground],
-        range_i=p.edge_i[direct],
-        range_j=p.edge_j[direct],
-        range_z=p.target_m[direct],
-        hinge_i=p.edge_i[p.gated],
-        hinge_j=p.edge_j[p.gated],
-        radius_m=p.radius_m,
-        uav=uav,
-    )
-
-
-# -- 1. the distributed start ------------------------------------------------------------
-def flood_distances(top: Topology, sources: list[int]) -> tuple[np.ndarray, int]:
-    """Bellman-Ford over the ground graph, as the robots run it: (n, len(sources)) path
-    lengths (inf if unreachable) and the number of rounds until nothing changed.
-
-    The robots' fixed point is the shortest path length, so it is computed here by
-    Dijkstra (the same sums along the same paths: the same bits) rather than round by
-    round (a hundred rounds over every arc at 10,000 robots); the rounds are the depth of
-    the shortest-path tree, plus the round that changes nothing."""
-    n = top.n_nodes
-    if top.ground_i.size == 0:
-        d = np.full((n, len(sources)), np.inf)
-        d[sources, np.arange(len(sources))] = 0.0
-        return d, 0
-    adj = sp.csr_matrix((top.ground_z, (top.ground_i, top.ground_j)), shape=(n, n))
-    dist, pred = dijkstra(adj, directed=False, indices=sources, return_predecessors=True)
-    # hops back to the source by pointer doubling (log2 of the depth passes)
-    rows = np.arange(len(sources))[:, None]
-    up = np.where(pred >= 0, pred, np.arange(n)[None, :])
-    depth = (pred >= 0).astype(np.int64)
-    while True:
-        further = depth[rows, up]
-        if not further.any():
-            break
-        depth = depth + further
-        up = up[rows, up]
-    return np.asarray(dist.T.copy()), int(depth.max()) + 1
-
-
-def _uav_ranges(top: Topology, origin: int, paths_m: np.ndarray | None = None) -> np.ndarray:
-    """(n,) each robot's range to the origin node: measured where it has one, else a path
-    (paths_m (n,): the origin's flood, when already done)."""
-    r = (flood_distances(top, [origin])[0][:, 0] if paths_m is None else paths_m).copy()
-    touch_i = top.range_i == origin
-    touch_j = top.range_j == origin
-    r[top.range_j[touch_i]] = top.range_z[touch_i]
-    r[top.range_i[touch_j]] = top.range_z[touch_j]
-    r[origin] = 0.0
-    finite = np.isfinite(r)
-    return np.where(finite, r, 2.0 * float(r[finite].max()) if finite.any() else 1.0)
-
-
-def dv_start(top: Topology) -> np.ndarray:
-    """(n, 2) DV-distance start in the UAV frame (UAV at the origin)."""
-    n = top.n_nodes
-    x = np.zeros((n, 2))
-    if n < 2:
-        return x
-    u = top.uav if top.uav is not None else 0
-    to_u = flood_distances(top, [u])[0][:, 0]  # one flood serves both (per source: same bits)
-    r = _uav_ranges(top, u, to_u)
-    r_others = r.copy()
-    r_others[u] = -1.0
-    l1 = int(np.argmax(r_others))
-    to_1 = flood_distances(top, [l1])[0][:, 0]
-    ok = np.isfinite(to_u) & (to_u > _EPS)
-    c = float(r[ok].sum() / to_u[ok].sum()) if ok.any() else 1.0
-    d1 = np.minimum(c * to_1, r + r[l1])
-    far = np.minimum(r, d1)
-    far[[u, l1]] = -1.0
-    l2 = int(np.argmax(far))
-    to_2, _ = flood_distances(top, [l2])
-    d2 = np.minimum(c * to_2[:, 0], r + r[l2])
-    r1 = max(float(r[l1]), _EPS)
-    a, b = float(r[l2]), float(d1[l2])
-    x2 = (r1 * r1 + a * a - b * b) / (2.0 * r1)
-    y2 = float(np.sqrt(max(a * a - x2 * x2, 0.0)))
-    rhs1 = 0.5 * (r1 * r1 + r * r - d1 * d1)
-    if y2 > 1e-6 * r1:
-        rhs2 = 0.5 * (x2 * x2 + y2 * y2 + r * r - d2 * d2)
-        x[:, 0] = rhs1 / r1
-        x[:, 1] = (rhs2 - x2 * x[:, 0]) / y2
-    else:  # the anchors are collinear: only the side of the x axis is lost
-        x[:, 0] = rhs1 / r1
-        x[:, 1] = np.sqrt(np.maximum(r * r - x[:, 0] ** 2, 0.0))
-    norm = np.linalg.norm(x, axis=1)
-    on = norm > _EPS
-    x[on] *= (r[on] / norm[on])[:, None]
-    x[u] = 0.0
-    return x
-
-
 # -- 2./3. cost and the majorization step -------------------------------------------------
-def _residuals(top: Topology, x: np.ndarray) -> np.ndarray:
-    """(terms,) weighted residuals: range terms d - z, hinge terms max(0, R - d)."""
-    i, j, t, w, k = top.terms
-    d = np.linalg.norm(x[j] - x[i], axis=1)
-    r = d - t
-    r[k:] = np.minimum(r[k:], 0.0)
-    return np.sqrt(w) * r
-
-
-def local_costs(top: Topology, x: np.ndarray) -> np.ndarray:
-    """(n,) each robot's cost: half the sum of its terms' squared residuals."""
-    r = _residuals(top, x)
-    return 0.5 * (top.incidence_abs @ (r * r))
 
 
 def term_weights(
@@ -505,131 +274,16 @@ def _moved_costs(top: Topology, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
 
 
 # -- the solve -----------------------------------------------------------------------------
-def is_settled(top: Topology, x_m: np.ndarray) -> bool:
-    """True if x_m (n, 2) needs no DV restart (`dcl_gcs.settle`, over the 2-hop hinge
-    pairs; the same rule as `central`).
-
-    Distributed: each robot sends the UAV its summed squared range residual and its
-    closest hinge distance (2 floats, in place of its local cost); the UAV decides and
-    broadcasts one bit."""
-    return settle.is_settled(
-        x_m, top.range_i, top.range_j, top.range_z, top.hinge_i, top.hinge_j, top.radius_m
-    )
-
-
-def unsettled(top: Topology, x_m: np.ndarray) -> np.ndarray:
-    """(n,) True for each robot that fails the settled test on its own terms
-    (`settle.unsettled_nodes`: its ranges and its 2-hop hinge pairs). Distributed: each
-    robot tests itself; no message at all."""
-    return _settle_state(top, x_m)[0]
-
-
-def _settle_state(top: Topology, x_m: np.ndarray) -> tuple[np.ndarray, bool]:
-    """(`unsettled`, `is_settled`) of x_m (n, 2), from one pass."""
-    return settle.settle_state(
-        x_m, top.range_i, top.range_j, top.range_z, top.hinge_i, top.hinge_j, top.radius_m, True
-    )
-
-
-def start_point(top: Topology, x0_m: np.ndarray) -> np.ndarray:
-    """(n, 2): x0_m where its robots are settled (no DV floods at all when all are); else
-    the DV start where it is cheaper.
-
-    With at most REGIONAL_FRACTION of the robots unsettled (`unsettled`), only the regions
-    they make (each unsettled robot and its ground neighbours, by connected component) may
-    take the DV start, aligned to x0_m on the settled robots, each where its robots' summed
-    local cost says it is better: a settled swarm keeps its frame and a robot that joins
-    it or folds restarts alone. Otherwise (a cold start), the whole swarm takes x0_m or
-    the DV start, whichever the summed local cost says is better (distances only, so the
-    frames need not agree)."""
-    return _start(top, x0_m)[0]
-
-
-def _start(top: Topology, x0_m: np.ndarray) -> tuple[np.ndarray, bool]:
-    """`start_point` and whether it is settled (`is_settled`)."""
-    x0 = np.asarray(x0_m, dtype=float)
-    if x0.shape != (top.n_nodes, 2):
-        raise ConfigError(f"start estimate must be ({top.n_nodes}, 2), got {x0.shape}")
-    if not np.isfinite(x0).all():
-        x = np.asarray(top.dv_start.copy())
-    else:
-        bad, settled = _settle_state(top, x0)
-        if not bad.any():  # every robot settled (so is the swarm: `settled` says it too)
-            return x0.copy(), settled
-        if bad.mean() > REGIONAL_FRACTION:
-            x = settle.choose_start(
-                x0,
-                lambda x: settled,
-                lambda: top.dv_start.copy(),
-                lambda x: _sum(local_costs(top, x)),
-            )
-        else:
-            x = restart_regions(top, x0, bad)
-        if np.array_equal(x, x0):
-            return x, settled
-    return x, is_settled(top, x)
-
-
-def restart_regions(top: Topology, x0_m: np.ndarray, bad: np.ndarray) -> np.ndarray:
-    """(n, 2): x0_m (n, 2) with each region around the unsettled robots bad (n,) moved to
-    the DV start (aligned to x0_m on the settled robots) if that lowers the region's
-    summed local cost. A region: a connected component of the unsettled robots and their
-    ground neighbours; its robots sum their costs and agree on one bit."""
-    n = top.n_nodes
-    gi, gj = top.ground_i, top.ground_j
-    grown = bad.copy()
-    grown[gj[bad[gi]]] = True
-    grown[gi[bad[gj]]] = True
-    members = np.flatnonzero(grown)
-    at = np.full(n, -1)
-    at[members] = np.arange(members.size)
-    inside = grown[gi] & grown[gj]
-    sub = sp.csr_matrix(
-        (np.ones(int(inside.sum())), (at[gi[inside]], at[gj[inside]])),
-        shape=(members.size, members.size),
-    )
-    n_regions, label = connected_components(sub, directed=False)
-    dv = _align_on(top.dv_start, x0_m, ~bad)
-    mixed = x0_m.copy()
-    mixed[members] = dv[members]
-    ti, tj, *_ = top.terms
-    touching = np.flatnonzero(grown[ti] | grown[tj])  # the terms the regions' costs sum
-    now = np.bincount(label, _costs_on(top, x0_m, touching)[members], n_regions)
-    then = np.bincount(label, _costs_on(top, mixed, touching)[members], n_regions)
-    take = members[(then < now)[label]]
-    out = x0_m.copy()
-    out[take] = dv[take]
-    return out
-
-
-def _costs_on(top: Topology, x: np.ndarray, terms: np.ndarray) -> np.ndarray:
-    """(n,) `local_costs` summed over the given term indices (h',) only."""
-    i, j, t, w, k = top.terms
-    ii, jj = i[terms], j[terms]
-    d = np.linalg.norm(x[jj] - x[ii], axis=1)
-    r = d - t[terms]
-    hinge = terms >= k
-    r[hinge] = np.minimum(r[hinge], 0.0)
-    sq = w[terms] * r * r
-    n = top.n_nodes
-    return 0.5 * (np.bincount(ii, sq, n) + np.bincount(jj, sq, n))
-
-
-def _align_on(x_m: np.ndarray, ref_m: np.ndarray, on: np.ndarray) -> np.ndarray:
-    """(n, 2): x_m (n, 2) moved by the rigid motion (reflection allowed) that best fits its
-    rows `on` (n,) to ref_m's (orthogonal Procrustes; the UAV gathers 6 sums)."""
-    a, b = x_m[on], ref_m[on]
-    ma, mb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((a - ma).T @ (b - mb))
-    return np.asarray((x_m - ma) @ (u @ vt) + mb)
-
-
 def _sum(v: np.ndarray) -> float:
     return float(np.sum(v))  # numpy's pairwise sum: fixed order, one thread
 
 
 def solve(
-    p: Problem, x0_m: np.ndarray, cfg: SolverConfig, iterations: int | None = None
+    p: Problem,
+    x0_m: np.ndarray,
+    cfg: SolverConfig,
+    iterations: int | None = None,
+    memo: dict[str, Any] | None = None,
 ) -> SolveResult:
     """Start (warm or DV), then `iterations` (default cfg.iterations) majorization
     iterations with flip repair every FLIP_EVERY. x0_m: (n, 2). alpha is the relaxation
@@ -638,10 +292,14 @@ def solve(
     A full solve (iterations None, at least RESTART_MIN_ITERATIONS) from an unsettled
     start, of at most RESTART_MAX_NODES robots, whose fit is inconsistent (`inconsistent`)
     is run again from RESTARTS circle starts (`circle_start`, a quarter of the budget
-    each); the cheapest (`fit_cost`), finished, replaces it if it costs less."""
+    each); the cheapest (`fit_cost`), finished, replaces it if it costs less.
+
+    memo: what the caller's earlier solves remember (an engine's ticks: the regions whose
+    restart was refused while unchanged are not tested again, `dcl_gcs.mds_regions`)."""
     k = cfg.iterations if iterations is None else iterations
     top = _topology_of(p)
-    x, settled = _start(top, x0_m)
+    kept = None if memo is None else memo.setdefault("restart", RestartMemo())
+    x, settled = start(top, x0_m, kept)
     est = _refine(top, p, x, k, cfg, settled)
     # a full solve only (the engine's ticks pass their iterations and never restart)
     full = iterations is None and k >= RESTART_MIN_ITERATIONS
@@ -729,7 +387,7 @@ def inconsistent(top: Topology, x_m: np.ndarray) -> bool:
 def fit_cost(top: Topology, x_m: np.ndarray, loss: str, sigma_m: float) -> float:
     """The robust stress of a fit x_m (n, 2): the loss of its range residuals at scale
     sigma_m plus half the squared hinge residuals (what the restarts compare)."""
-    r = _residuals(top, x_m)
+    r = residuals(top, x_m)
     k = top.range_i.size
     return _sum(rho(r[:k], loss, sigma_m)) + 0.5 * _sum(r[k:] * r[k:])
 
@@ -738,7 +396,7 @@ def circle_start(top: Topology, seed: int) -> np.ndarray:
     """(n, 2) a restart: each robot on its UAV-range circle (`_uav_ranges`) at an angle of
     its own, drawn from a generator seeded by (seed, robot id) (no messages at all)."""
     u = top.uav if top.uav is not None else 0
-    r = _uav_ranges(top, u) if top.n_nodes > 1 else np.zeros(top.n_nodes)
+    r = uav_ranges(top, u) if top.n_nodes > 1 else np.zeros(top.n_nodes)
     angle = np.random.default_rng([RESTART_SEED, seed]).uniform(0.0, 2 * np.pi, top.n_nodes)
     x = r[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
     x[u] = 0.0

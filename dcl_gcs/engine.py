@@ -193,6 +193,7 @@ class Localizer:
         self._weighted: tuple[Problem, np.ndarray, np.ndarray] | None = None
         self._measured_weight: np.ndarray | None = None
         self._status_key: tuple[object, ...] = ()
+        self._memo: dict[str, Any] = {}  # what the method's solves keep between ticks
 
     # -- events -------------------------------------------------------------------------
     def add_robot(self, robot_id: int, is_uav: bool = False) -> None:
@@ -224,6 +225,7 @@ class Localizer:
         self._index = {rid: i for i, rid in enumerate(self._ids)}
         self._uav.discard(robot_id)
         self._flush().drop_robot(robot_id)
+        self._memo = {}
 
     def add_range(self, report: RangeReport) -> None:
         """Keep `report` as the latest measurement of its edge (both robots become known).
@@ -329,6 +331,7 @@ class Localizer:
     def reconfigure(self, config: EngineConfig) -> None:
         """Change method or gains, keeping robots, edges and estimates (a warm restart)."""
         self.config = config
+        self._memo = {}
         _warm_up(config.method)
 
     # -- queries ------------------------------------------------------------------------
@@ -477,10 +480,15 @@ class Localizer:
             while done < k:
                 n = min(size, k - done)
                 done += n
+                cfg_n = replace(solver, iterations=n)
                 try:
-                    res = method.solve(problem, self._pos, replace(solver, iterations=n), n)
+                    if method.memo:
+                        res = method.solve_memo(problem, self._pos, cfg_n, n, self._memo)
+                    else:
+                        res = method.solve(problem, self._pos, cfg_n, n)
                 except DivergenceError as exc:
                     self.divergences += 1
+                    self._memo = {}
                     log.warning("engine diverged (%s); restarting from random estimates", exc)
                     self._pos = self._rng.uniform(0.0, cfg.init_span_m, size=(len(self._ids), 2))
                     break

@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +24,8 @@ from dcl_gcs.graph import RangeGraph, S1Edges, s1_edges
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult, curvature_floor
 
 SolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None], SolveResult]
+# ... with a memo the caller keeps between its solves (one per engine, emptied on a reset)
+MemoSolveFn = Callable[[Problem, np.ndarray, SolverConfig, int | None, dict[str, Any]], SolveResult]
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,8 @@ class Method:
     importing the registry (the CLI's `--help`) does not import scipy.
     batchable: its solver is the synchronous kernel, so many trials can run as one
     disjoint-union problem (see `dcl_gcs.trials`).
+    memo: its solver takes a fifth argument, a dict it may keep state in between an
+    engine's solves (`solve_memo`; a full solve passes none).
     """
 
     name: str
@@ -41,11 +46,20 @@ class Method:
     summary: str
     solver: str = "dcl_gcs.solver:iterate"
     batchable: bool = True
+    memo: bool = False
 
     @property
     def solve(self) -> SolveFn:
         module, _, func = self.solver.partition(":")
         fn: SolveFn = getattr(importlib.import_module(module), func)
+        return fn
+
+    @property
+    def solve_memo(self) -> MemoSolveFn:
+        """The solver, taking the caller's memo (only for a method with `memo`)."""
+        if not self.memo:
+            raise ConfigError(f"method {self.name!r} keeps no memo")
+        fn: MemoSolveFn = self.solve  # type: ignore[assignment]
         return fn
 
 
@@ -84,6 +98,7 @@ register(
         "distributed stress majorization: DV start, 2-hop hinges, flip repair (beyond the paper)",
         solver="dcl_gcs.dcl_mds:solve",
         batchable=False,
+        memo=True,
     )
 )
 
