@@ -68,6 +68,13 @@ the hop diameter), 3 floats to the UAV (or 1 float within a region and 6 sums fo
 alignment), 2 bits back.
 Not batchable: the start picks landmarks per connected swarm, and the start choice is one
 decision per swarm, so a disjoint union of trials would couple them.
+
+Modules: `mds_topology` (the terms by role, the kept sparse structure, local costs),
+`mds_dv` (the floods and the DV start), `mds_regions` (the start choice, the regional
+restart and the memo an engine keeps between ticks); here the refinement, flip repair and
+the full solve's restarts. An engine's tick passes a memo (`solve(..., memo)`): regions
+refused while unchanged are not tested again, and a chunk's edge weights are computed only
+when read (`SolveResult.weights`).
 """
 
 from __future__ import annotations
@@ -80,9 +87,17 @@ import numpy as np
 from dcl_gcs.errors import DivergenceError
 from dcl_gcs.mds_dv import uav_ranges
 from dcl_gcs.mds_regions import RestartMemo, is_settled, start
-from dcl_gcs.mds_topology import Topology, local_costs, residuals, topology
+from dcl_gcs.mds_topology import (
+    Topology,
+    lengths,
+    local_costs,
+    range_residuals,
+    range_rms,
+    residuals,
+    topology,
+)
 from dcl_gcs.robust import rho, robust_sigma, weights
-from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult, residual_rms
+from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult
 
 log = logging.getLogger(__name__)
 
@@ -133,7 +148,7 @@ def term_weights(
     if loss == "plain":
         return None
     *_, w, k = top.terms
-    r = np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z
+    r = range_residuals(top, x)
     # a first-order method converges slowly: residuals not yet converged are not outliers,
     # so the scale is at least RMS_SCALE_FRACTION of the RMS residual
     rms = float(np.sqrt(np.mean(r * r))) if r.size and not converged else 0.0
@@ -149,11 +164,13 @@ def step(
     alpha: float,
     term_weight: np.ndarray | None = None,
     near: np.ndarray | None = None,
+    range_denom: np.ndarray | None = None,
 ) -> np.ndarray:
     """One synchronous majorization iteration. xy: (2, n), updated in place.
     term_weight: (terms,) IRLS weights in place of the plain ones (`term_weights`).
     near: (h',) ascending indices of the hinge pairs that may be closer than R (the others
-    are known to be farther: `near_hinges`); None tests them all.
+    are known to be farther: `near_hinges`); None tests them all. range_denom: (n,)
+    `range_denominator(top, term_weight)`, when the caller keeps it for these weights.
 
     The range terms go through their (n, k) incidence; of the hinge terms only the active
     ones (closer than R: few, once the estimate has spread) are gathered and summed."""
@@ -171,7 +188,7 @@ def step(
     inc = top.range_incidence
     ux = inc @ (g * dx)
     uy = inc @ (g * dy)
-    denom = top.range_degree if term_weight is None else top.range_incidence_abs @ w[:k]
+    denom = range_denom if range_denom is not None else range_denominator(top, term_weight)
     hi, hj, wh = top.hinge_i, top.hinge_j, w[k:]
     if near is not None:
         hi, hj, wh = hi[near], hj[near], wh[near]
@@ -192,6 +209,14 @@ def step(
     x += alpha * ux / denom
     y += alpha * uy / denom
     return xy
+
+
+def range_denominator(top: Topology, term_weight: np.ndarray | None) -> np.ndarray:
+    """(n,) each robot's summed range-term weight: its range degree for the plain weights,
+    else of term_weight (terms,)."""
+    if term_weight is None:
+        return top.range_degree
+    return np.asarray(top.range_incidence_abs @ term_weight[: top.range_i.size])
 
 
 def near_hinges(top: Topology, xy: np.ndarray, reach_m: float) -> np.ndarray:
@@ -316,7 +341,10 @@ def solve(
             other = _refine(top, p, fits[best], k - short, cfg, False)
             if fit_cost(top, other, FIT_LOSS, sigma) < fit_cost(top, est, FIT_LOSS, sigma):
                 est = other
-    return SolveResult(est, k, residual_rms(est, p), _edge_weights(p, top, est, cfg.loss))
+    rms = range_rms(top, est)
+    if memo is not None:  # an engine's chunk: its weights are computed only if read
+        return SolveResult(est, k, rms, None, lambda: _edge_weights(p, top, est, cfg.loss))
+    return SolveResult(est, k, rms, _edge_weights(p, top, est, cfg.loss))
 
 
 def _refine(
@@ -332,6 +360,7 @@ def _refine(
     # robust loss starts at a settled warm start, else after the first half of the budget.
     robust_from = 0 if cfg.loss != "plain" and settled else k // 2
     tw = term_weights(top, x, cfg.loss) if robust_from == 0 else None
+    denom = range_denominator(top, tw)  # kept while tw stands
     margin = HINGE_MARGIN_FRACTION * p.radius_m
     near, moved = None, 0.0  # the hinge pairs that may be active; how far robots moved since
     vel: np.ndarray | None = None  # each robot's last move (momentum)
@@ -341,7 +370,7 @@ def _refine(
             if near is None or moved >= 0.5 * margin:
                 near, moved = near_hinges(top, xy, p.radius_m + margin), 0.0
             before = xy.copy()
-            step(top, xy, alpha, tw, near)
+            step(top, xy, alpha, tw, near, denom)
             if momentum > 0.0:
                 if vel is not None:
                     ahead = np.sum((xy - before) * vel, axis=0) > 0.0
@@ -353,6 +382,7 @@ def _refine(
             if done >= robust_from and done % REWEIGHT_EVERY == 0 and done < k:
                 late = done >= k // 2 and cfg.loss != "plain" and is_settled(top, xy.T)
                 tw = term_weights(top, xy.T, cfg.loss, late)
+                denom = range_denominator(top, tw)
             if done % FLIP_EVERY == 0 and done < k:
                 xy = flip_repair(top, xy.T)[0].T.copy()
                 near, vel = None, None
@@ -364,12 +394,8 @@ def _refine(
 
 
 # -- 5. restarts ---------------------------------------------------------------------------
-def _range_residuals(top: Topology, x: np.ndarray) -> np.ndarray:
-    return np.asarray(np.linalg.norm(x[top.range_j] - x[top.range_i], axis=1) - top.range_z)
-
-
 def _fit_sigma(top: Topology, x: np.ndarray) -> float:
-    return robust_sigma(_range_residuals(top, x), SIGMA_FLOOR_FRACTION * top.radius_m)
+    return robust_sigma(range_residuals(top, x), SIGMA_FLOOR_FRACTION * top.radius_m)
 
 
 def inconsistent(top: Topology, x_m: np.ndarray) -> bool:
@@ -377,9 +403,9 @@ def inconsistent(top: Topology, x_m: np.ndarray) -> bool:
     sigmas, or a 2-hop non-neighbour closer than R by as much: the mark of a fold, a local
     minimum the ranges disagree with (the UAV gathers one float per robot: its worst)."""
     sigma = _fit_sigma(top, x_m)
-    worst = float(np.max(np.abs(_range_residuals(top, x_m)), initial=0.0))
+    worst = float(np.max(np.abs(range_residuals(top, x_m)), initial=0.0))
     if top.hinge_i.size:
-        d = np.linalg.norm(x_m[top.hinge_j] - x_m[top.hinge_i], axis=1)
+        d = lengths(x_m, top.hinge_i, top.hinge_j)
         worst = max(worst, float(np.max(top.radius_m - d, initial=0.0)))
     return worst > INCONSISTENT_SIGMAS * sigma
 

@@ -22,7 +22,7 @@ from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeColumns, RangeReport
 from dcl_gcs.graph import RangeGraph, S1Cache
 from dcl_gcs.localizability import assess_problem, mark_uncertain, warm_up
 from dcl_gcs.methods import build_problem, get_method
-from dcl_gcs.solver import Problem, SolverConfig
+from dcl_gcs.solver import Problem, SolverConfig, SolveResult
 from dcl_gcs.uncertainty import robot_std
 
 log = logging.getLogger(__name__)
@@ -192,6 +192,7 @@ class Localizer:
         self._edge_weight: dict[tuple[int, int], float] | None = {}
         self._weighted: tuple[Problem, np.ndarray, np.ndarray] | None = None
         self._measured_weight: np.ndarray | None = None
+        self._weigh: tuple[Problem, SolveResult, np.ndarray] | None = None  # not read yet
         self._status_key: tuple[object, ...] = ()
         self._memo: dict[str, Any] = {}  # what the method's solves keep between ticks
 
@@ -427,20 +428,32 @@ class Localizer:
         self._status_key = key
         self._std_m = None
         if len(self._ids) <= MAX_STD_ROBOTS:
+            self._read_weights()
             self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
             self._status = mark_uncertain(loc, self._std_m, sigma or loc.sigma_m).status
 
-    def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
-        """Keep the robust loss's weight of each measured edge; the mapping by robot ids is
-        made when asked for (`edge_weights`), not once per solve chunk."""
+    def _keep_edge_weights(self, problem: Problem, res: SolveResult) -> None:
+        """Keep the robust loss's weight of each measured edge: computed when first read
+        (`_read_weights`; a chunk's weights the next chunk replaces are never computed by
+        a solver that defers them), mapped by robot ids when asked for (`edge_weights`)."""
         self._edge_weight = None
+        self._weigh = (problem, res, np.array(self._ids))
+
+    def _read_weights(self) -> None:
+        """Compute the kept solve's weights, if not done yet (`_keep_edge_weights`)."""
+        if self._weigh is None:
+            return
+        problem, res, ids = self._weigh
+        self._weigh = None
+        weight = res.weights()
         self._measured_weight = None if weight is None else weight[~problem.gated]
-        self._weighted = None if weight is None else (problem, weight, np.array(self._ids))
+        self._weighted = None if weight is None else (problem, weight, ids)
 
     def edge_weights(self) -> dict[tuple[int, int], float]:
         """The last solve's robust weight in (0, 1] of each measured edge (ids a < b); an
         edge below OUTLIER_WEIGHT is an outlier. Empty for a plain-loss method."""
         if self._edge_weight is None:
+            self._read_weights()
             self._edge_weight = {}
             if self._weighted is not None:
                 problem, weight, ids = self._weighted
@@ -495,7 +508,7 @@ class Localizer:
                 self._pos = res.estimate_m
                 self.residual_m = res.residual_m
                 self.iterations += n
-                self._keep_edge_weights(problem, res.edge_weight)
+                self._keep_edge_weights(problem, res)
                 if budget_s is not None and time.perf_counter() - t0 >= budget_s:
                     break
             self._assess_status(problem)

@@ -152,10 +152,31 @@ def topology(p: Problem) -> Topology:
 
 
 # -- each robot's cost --------------------------------------------------------------------
+def lengths(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(m,) |x_j - x_i| of x (n, 2) over the pairs i, j (m,): the bits of
+    `np.linalg.norm(x[j] - x[i], axis=1)` without its (m, 2) gathers and row reduction."""
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    return np.asarray(np.sqrt(dx * dx + dy * dy))
+
+
+def range_residuals(top: Topology, x: np.ndarray) -> np.ndarray:
+    """(k,) |x_j - x_i| - z of x (n, 2) over the range terms."""
+    return np.asarray(lengths(x, top.range_i, top.range_j) - top.range_z)
+
+
+def range_rms(top: Topology, x: np.ndarray) -> float:
+    """The RMS range residual of x (n, 2): `solver.residual_rms` of the Problem (its
+    measured edges are the range terms, in order: the same bits)."""
+    if not top.range_i.size:
+        return 0.0
+    return float(np.sqrt(np.mean(range_residuals(top, x) ** 2)))
+
+
 def residuals(top: Topology, x: np.ndarray) -> np.ndarray:
     """(terms,) weighted residuals: range terms d - z, hinge terms max(0, R - d)."""
     i, j, t, w, k = top.terms
-    d = np.linalg.norm(x[j] - x[i], axis=1)
+    d = lengths(x, i, j)
     r = d - t
     r[k:] = np.minimum(r[k:], 0.0)
     return np.sqrt(w) * r
@@ -171,7 +192,7 @@ def costs_on(top: Topology, x: np.ndarray, terms: np.ndarray) -> np.ndarray:
     """(n,) `local_costs` of x (n, 2) summed over the given term indices (h',) only."""
     i, j, t, w, k = top.terms
     ii, jj = i[terms], j[terms]
-    d = np.linalg.norm(x[jj] - x[ii], axis=1)
+    d = lengths(x, ii, jj)
     r = d - t[terms]
     hinge = terms >= k
     r[hinge] = np.minimum(r[hinge], 0.0)

@@ -22,7 +22,8 @@ keeps the gathers contiguous; the public functions take and return (n, 2).
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
 
@@ -202,12 +203,19 @@ def curvature_floor(cfg: SolverConfig, radius_m: float) -> float:
 class SolveResult:
     """estimate_m: (n, 2); residual_m: RMS of |x_i - x_j| - z over the ungated edges;
     edge_weight: (m,) the robust loss's final weight of each edge of the Problem, in (0, 1]
-    (1: trusted; gated edges 1), None for a plain-loss solve."""
+    (1: trusted; gated edges 1), None for a plain-loss solve. weigh: where a solver left
+    the weights to be computed when read (`weights`), as an engine's chunk does whose
+    weights the next chunk replaces."""
 
     estimate_m: np.ndarray
     iterations: int
     residual_m: float
     edge_weight: np.ndarray | None = None
+    weigh: Callable[[], np.ndarray | None] | None = field(default=None, repr=False, compare=False)
+
+    def weights(self) -> np.ndarray | None:
+        """`edge_weight`, or `weigh()` computed now where the solver deferred it."""
+        return self.edge_weight if self.weigh is None else self.weigh()
 
 
 def step_sync(xy: np.ndarray, p: Problem) -> np.ndarray:
