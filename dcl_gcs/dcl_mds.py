@@ -69,8 +69,8 @@ alignment), 2 bits back.
 Not batchable: the start picks landmarks per connected swarm, and the start choice is one
 decision per swarm, so a disjoint union of trials would couple them.
 
-Modules: `mds_topology` (the terms by role, the kept sparse structure, local costs),
-`mds_dv` (the floods and the DV start), `mds_regions` (the start choice, the regional
+Modules: `dcl_mds_topology` (the terms by role, the kept sparse structure, local costs),
+`dcl_mds_dv` (the floods and the DV start), `dcl_mds_regions` (the start choice, the regional
 restart and the memo an engine keeps between ticks); here the refinement, flip repair and
 the full solve's restarts. An engine's tick passes a memo (`solve(..., memo)`): regions
 refused while unchanged are not tested again, and a chunk's edge weights are computed only
@@ -84,10 +84,9 @@ from typing import Any
 
 import numpy as np
 
-from dcl_gcs.errors import DivergenceError
-from dcl_gcs.mds_dv import uav_ranges
-from dcl_gcs.mds_regions import RestartMemo, is_settled, start
-from dcl_gcs.mds_topology import (
+from dcl_gcs.dcl_mds_dv import uav_ranges
+from dcl_gcs.dcl_mds_regions import RestartMemo, is_settled, start
+from dcl_gcs.dcl_mds_topology import (
     Topology,
     lengths,
     local_costs,
@@ -96,6 +95,7 @@ from dcl_gcs.mds_topology import (
     residuals,
     topology,
 )
+from dcl_gcs.errors import DivergenceError
 from dcl_gcs.robust import rho, robust_sigma, weights
 from dcl_gcs.solver import CHECK_EVERY, Problem, SolverConfig, SolveResult
 
@@ -320,7 +320,7 @@ def solve(
     each); the cheapest (`fit_cost`), finished, replaces it if it costs less.
 
     memo: what the caller's earlier solves remember (an engine's ticks: the regions whose
-    restart was refused while unchanged are not tested again, `dcl_gcs.mds_regions`)."""
+    restart was refused while unchanged are not tested again, `dcl_gcs.dcl_mds_regions`)."""
     k = cfg.iterations if iterations is None else iterations
     top = _topology_of(p)
     kept = None if memo is None else memo.setdefault("restart", RestartMemo())

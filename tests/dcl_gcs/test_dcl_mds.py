@@ -3,7 +3,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import shortest_path
 
-from dcl_gcs import dcl_mds, mds_dv, mds_regions
+from dcl_gcs import dcl_mds, dcl_mds_dv, dcl_mds_regions
 from dcl_gcs.engine import EngineConfig, Localizer
 from dcl_gcs.errors import ConfigError
 from dcl_gcs.methods import build_problem, get_method
@@ -83,7 +83,7 @@ def test_a_robot_update_uses_only_its_two_hop_neighbourhood():
 def test_flood_distances_match_shortest_paths():
     sc = make_scenario("random", 30, radius_m=0.35, seed=3)
     top = dcl_mds.topology(problem_of(sc))
-    d, rounds = mds_dv.flood_distances(top, [0, 7])
+    d, rounds = dcl_mds_dv.flood_distances(top, [0, 7])
     adj = sp.csr_matrix((top.ground_z, (top.ground_i, top.ground_j)), shape=(30, 30))
     ref = shortest_path(adj, directed=False, indices=[0, 7]).T
     assert np.allclose(d, ref, rtol=1e-12) and 1 < rounds < 30
@@ -153,7 +153,7 @@ def test_a_fold_the_dv_start_falls_into_is_left_by_the_restarts():
     p = problem_of(sc)
     top = dcl_mds.topology(p)
     first = dcl_mds._refine(
-        top, p, mds_regions.start_point(top, initial_estimates(sc)), 2000, CFG, False
+        top, p, dcl_mds_regions.start_point(top, initial_estimates(sc)), 2000, CFG, False
     )
     assert dcl_mds.inconsistent(top, first)
     res = dcl_mds.solve(p, initial_estimates(sc), CFG)
@@ -234,14 +234,14 @@ def _settled_swarm(seed=4):
 
 def test_a_settled_warm_start_runs_no_floods(monkeypatch):
     sc, p, top = _settled_swarm()
-    assert not mds_regions.unsettled(top, sc.truth_m).any()
+    assert not dcl_mds_regions.unsettled(top, sc.truth_m).any()
 
     def no_floods(*_):
         raise AssertionError("a settled start flooded")
 
-    monkeypatch.setattr(mds_dv, "flood_distances", no_floods)
-    monkeypatch.setattr(mds_dv, "flood_paths", no_floods)
-    assert np.array_equal(mds_regions.start_point(top, sc.truth_m), sc.truth_m)
+    monkeypatch.setattr(dcl_mds_dv, "flood_distances", no_floods)
+    monkeypatch.setattr(dcl_mds_dv, "flood_paths", no_floods)
+    assert np.array_equal(dcl_mds_regions.start_point(top, sc.truth_m), sc.truth_m)
     dcl_mds.solve(p, sc.truth_m, CFG, 10)
 
 
@@ -252,9 +252,9 @@ def test_a_robot_off_a_settled_swarm_restarts_alone_from_the_dv_start():
     x0 = sc.truth_m.copy()
     robot = 11
     x0[robot] = [5.0, -4.0]  # a new robot's random start, far off
-    bad = mds_regions.unsettled(top, x0)
-    assert bad[robot] and bad.mean() < mds_regions.REGIONAL_FRACTION
-    x = mds_regions.start_point(top, x0)
+    bad = dcl_mds_regions.unsettled(top, x0)
+    assert bad[robot] and bad.mean() < dcl_mds_regions.REGIONAL_FRACTION
+    x = dcl_mds_regions.start_point(top, x0)
     region = bad.copy()
     region[top.ground_adj[np.flatnonzero(bad)].indices] = True
     assert np.array_equal(x[~region], x0[~region])
@@ -276,7 +276,7 @@ def test_a_step_over_the_near_hinge_pairs_gives_the_same_bits():
 def test_flood_rounds_are_the_bellman_ford_rounds():
     sc = make_scenario("random", 120, radius_m=0.16, seed=5)
     top = dcl_mds.topology(problem_of(sc))
-    d, rounds = mds_dv.flood_distances(top, [0, 9])
+    d, rounds = dcl_mds_dv.flood_distances(top, [0, 9])
     # the robots' rounds: relax every arc until nothing changes
     ref = np.full_like(d, np.inf)
     ref[[0, 9], [0, 1]] = 0.0

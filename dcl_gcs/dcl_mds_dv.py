@@ -10,7 +10,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 if TYPE_CHECKING:
-    from dcl_gcs.mds_topology import Topology
+    from dcl_gcs.dcl_mds_topology import Topology
 
 _EPS = 1e-12
 

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dcl_gcs import dcl_mds, mds_regions
+from dcl_gcs import dcl_mds, dcl_mds_regions
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.scenario import make_scenario
 from dcl_gcs.solver import SolverConfig
@@ -26,8 +26,8 @@ def swarm():
 
 def _tested(monkeypatch) -> list[int]:
     calls: list[int] = []
-    real = mds_regions.costs_on
-    monkeypatch.setattr(mds_regions, "costs_on", lambda *a: calls.append(1) or real(*a))
+    real = dcl_mds_regions.costs_on
+    monkeypatch.setattr(dcl_mds_regions, "costs_on", lambda *a: calls.append(1) or real(*a))
     return calls
 
 
@@ -43,36 +43,38 @@ def _without_an_edge_of(p, robot: int):
 def test_a_refused_region_waits_for_a_change_of_its_terms(swarm, monkeypatch):
     sc, p, folded = swarm
     top = dcl_mds.topology(p)
-    bad = mds_regions.unsettled(top, folded)
-    assert bad[ROBOT] and bad.mean() < mds_regions.REGIONAL_FRACTION
+    bad = dcl_mds_regions.unsettled(top, folded)
+    assert bad[ROBOT] and bad.mean() < dcl_mds_regions.REGIONAL_FRACTION
     # without a memo the folded robot's region takes the DV start
-    assert np.linalg.norm(mds_regions.restart_regions(top, folded, bad)[ROBOT] - folded[ROBOT]) > 1
-    memo = mds_regions.RestartMemo()
+    assert (
+        np.linalg.norm(dcl_mds_regions.restart_regions(top, folded, bad)[ROBOT] - folded[ROBOT]) > 1
+    )
+    memo = dcl_mds_regions.RestartMemo()
     tested = _tested(monkeypatch)
     # at the truth the same regions are refused (their DV start costs more) ...
-    assert np.array_equal(mds_regions.restart_regions(top, sc.truth_m, bad, memo), sc.truth_m)
+    assert np.array_equal(dcl_mds_regions.restart_regions(top, sc.truth_m, bad, memo), sc.truth_m)
     assert tested and memo.refused
     # ... and, unchanged, not tested again: the folded robot stays where it is
     tested.clear()
     memo.solves += 1
-    assert np.array_equal(mds_regions.restart_regions(top, folded, bad, memo), folded)
+    assert np.array_equal(dcl_mds_regions.restart_regions(top, folded, bad, memo), folded)
     assert not tested
     # one of its edges gone: its region is tested again and restarted
     fewer = dcl_mds.topology(_without_an_edge_of(p, ROBOT))
-    x = mds_regions.restart_regions(fewer, folded, bad, memo)
+    x = dcl_mds_regions.restart_regions(fewer, folded, bad, memo)
     assert tested and np.linalg.norm(x[ROBOT] - sc.truth_m[ROBOT]) < sc.radius_m
 
 
 def test_a_refusal_expires_after_retest_every_solves(swarm):
     sc, p, folded = swarm
     top = dcl_mds.topology(p)
-    bad = mds_regions.unsettled(top, folded)
-    memo = mds_regions.RestartMemo()
-    mds_regions.restart_regions(top, sc.truth_m, bad, memo)
-    memo.solves += mds_regions.RETEST_EVERY - 1
-    assert np.array_equal(mds_regions.restart_regions(top, folded, bad, memo), folded)
+    bad = dcl_mds_regions.unsettled(top, folded)
+    memo = dcl_mds_regions.RestartMemo()
+    dcl_mds_regions.restart_regions(top, sc.truth_m, bad, memo)
+    memo.solves += dcl_mds_regions.RETEST_EVERY - 1
+    assert np.array_equal(dcl_mds_regions.restart_regions(top, folded, bad, memo), folded)
     memo.solves += 1
-    x = mds_regions.restart_regions(top, folded, bad, memo)
+    x = dcl_mds_regions.restart_regions(top, folded, bad, memo)
     assert np.linalg.norm(x[ROBOT] - sc.truth_m[ROBOT]) < sc.radius_m
 
 
@@ -93,9 +95,9 @@ def test_region_keys_follow_robots_and_terms_not_ranges(swarm):
     top = dcl_mds.topology(p)
     members = np.array([3, 5, ROBOT, 20])
     label = np.array([0, 0, 1, 1])
-    keys = mds_regions.region_keys(top, members, label, 2)
+    keys = dcl_mds_regions.region_keys(top, members, label, 2)
     again = dcl_mds.topology(replace(p, target_m=p.target_m * 1.01))  # re-measured ranges
-    assert np.array_equal(mds_regions.region_keys(again, members, label, 2), keys)
+    assert np.array_equal(dcl_mds_regions.region_keys(again, members, label, 2), keys)
     fewer = dcl_mds.topology(_without_an_edge_of(p, ROBOT))
-    changed = mds_regions.region_keys(fewer, members, label, 2)
+    changed = dcl_mds_regions.region_keys(fewer, members, label, 2)
     assert changed[0] == keys[0] and changed[1] != keys[1]

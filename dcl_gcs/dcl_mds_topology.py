@@ -78,7 +78,7 @@ class Topology:
         """`dv_start(self)`, computed once: an engine tick solves its one Problem in chunks,
         and each unsettled chunk asks for the same DV start (its floods are most of a
         10,000-robot tick). Never written to: callers take a copy."""
-        from dcl_gcs.mds_dv import dv_start
+        from dcl_gcs.dcl_mds_dv import dv_start
 
         return dv_start(self)
 

@@ -21,8 +21,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from dcl_gcs import settle
+from dcl_gcs.dcl_mds_topology import Topology, costs_on, local_costs
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.mds_topology import Topology, costs_on, local_costs
 
 REGIONAL_FRACTION = 0.5  # at most this fraction unsettled: restart only their regions
 RETEST_EVERY = 20  # solves (one second of 10 Hz ticks in chunks of 10) a refusal stands
