@@ -5,7 +5,8 @@ and the UAV at the boundary node. A `Localizer` with the service's defaults gets
 once per tick with fresh noise (a steady swarm: same topology), through `add_range_columns`
 as gateway datagrams arrive, and runs `run_tick(20, chunk=10)`, what a 10 Hz service tick
 runs. Reported per method and size: the cold tick (the first: start, S1 plan, structures)
-and the median of the warm ticks after it, with `add_range_columns`' share.
+and the median of the warm ticks after it (wall and process CPU, each with its p90), with
+`add_range_columns`' share.
 
 A method whose warm tick passes `--budget-s` is not run at larger sizes (the plot shows
 where it stopped). Writes benchmarks/results/bench_cost_vs_n.json and, with matplotlib,
@@ -47,7 +48,7 @@ def tick_costs(method: str, n: int, ticks: int) -> dict[str, Any]:
     std = np.full(g.n_edges, 0.01)
     loc = Localizer(EngineConfig(method=method, radius_m=1.5, init_span_m=side_m, seed=0))
     loc.add_robot(int(ids[sc.emitter]), is_uav=True)
-    add_ms, tick_ms = [], []
+    add_ms, tick_ms, cpu_ms = [], [], []
     for k in range(ticks + 1):
         t_ns = k * 100_000_000
         cols = RangeColumns(
@@ -59,17 +60,21 @@ def tick_costs(method: str, n: int, ticks: int) -> dict[str, Any]:
         )
         t0 = time.perf_counter()
         loc.add_range_columns(cols)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         loc.run_tick(20, t_ns, chunk=10)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         add_ms.append(1e3 * (t1 - t0))
         tick_ms.append(1e3 * (t2 - t1))
+        cpu_ms.append(1e3 * (c2 - c1))
     return {
         "method": method,
         "robots": n,
         "edges": int(g.n_edges),
         "cold_tick_ms": tick_ms[0],
         "warm_tick_ms": float(np.median(tick_ms[1:])),
+        "warm_tick_p90_ms": float(np.percentile(tick_ms[1:], 90)),
+        "warm_cpu_ms": float(np.median(cpu_ms[1:])),
+        "warm_cpu_p90_ms": float(np.percentile(cpu_ms[1:], 90)),
         "add_ranges_ms": float(np.median(add_ms[1:])),
     }
 
@@ -133,7 +138,8 @@ def main() -> None:
         rows.append(r)
         tqdm.write(
             f"{method:>10} {n:>6,} robots {r['edges']:>7,} edges: warm tick "
-            f"{r['warm_tick_ms']:9.1f} ms, cold {r['cold_tick_ms']:9.1f} ms, "
+            f"{r['warm_tick_ms']:9.1f} ms (p90 {r['warm_tick_p90_ms']:.1f}; CPU "
+            f"{r['warm_cpu_ms']:.1f}, p90 {r['warm_cpu_p90_ms']:.1f}), cold {r['cold_tick_ms']:9.1f} ms, "
             f"add_range_columns {r['add_ranges_ms']:6.1f} ms"
         )
         if r["warm_tick_ms"] > 1e3 * args.budget_s:
