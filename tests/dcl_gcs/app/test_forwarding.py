@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from pymavlink.dialects.v20 import common
@@ -88,7 +89,7 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     rx.setblocking(False)
     parser = dialect().MAVLink(None, 1, 1)  # the project's dialect: it knows DCL_RANGE
     parser.robust_parsing = True
-    got = []
+    got: list[Any] = []  # pymavlink messages
     sent = 0
 
     def drain() -> None:
@@ -130,7 +131,8 @@ def test_mavproxy_relays_the_vehicles_to_a_second_port_without_an_echo_loop(tmp_
     assert {m.get_srcSystem() for m in geo} == {1, 2}
     assert all(m.get_srcComponent() == 197 for m in geo)
     assert all(abs(m.lat - 470_000_000) < 1000 and abs(m.lon - 80_000_000) < 1000 for m in geo)
-    relay = service.forwarding.relay  # type: ignore[union-attr]
+    assert service.forwarding is not None  # --forward was given
+    relay = service.forwarding.relay
     assert relay.relayed <= sent  # each vehicle frame relayed at most once: no loop
     assert relay.echoes > 0  # the frames that came back through MAVProxy stopped here
 
