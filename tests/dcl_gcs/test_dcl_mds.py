@@ -1,3 +1,5 @@
+from typing import Any
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -9,7 +11,7 @@ from dcl_gcs.errors import ConfigError
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse, crlb_rmse
 from dcl_gcs.scenario import make_scenario
-from dcl_gcs.solver import SolverConfig
+from dcl_gcs.solver import Problem, SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, run_trial
 from tests.dcl_gcs.driving import drive
 
@@ -207,7 +209,8 @@ def test_a_ticks_chunks_share_its_topology_and_dv_start_with_the_same_bits(monke
 
     def ticks() -> np.ndarray:
         loc = Localizer(EngineConfig(method="dcl-mds", radius_m=0.3, seed=0))
-        loc.add_robot(int(sc.emitter) + 1, is_uav=True)
+        assert sc.emitter is not None
+        loc.add_robot(sc.emitter + 1, is_uav=True)
         for k in range(3):
             loc.add_ranges(
                 [
@@ -221,7 +224,12 @@ def test_a_ticks_chunks_share_its_topology_and_dv_start_with_the_same_bits(monke
     shared = ticks()
     calls: list[int] = []
     fresh = dcl_mds.topology
-    monkeypatch.setattr(dcl_mds, "_topology_of", lambda p: calls.append(1) or fresh(p))
+
+    def counted(p: Problem) -> Any:
+        calls.append(1)
+        return fresh(p)
+
+    monkeypatch.setattr(dcl_mds, "_topology_of", counted)
     assert np.array_equal(ticks(), shared)
     assert len(calls) >= 4  # the patched path really ran, once per chunk
 

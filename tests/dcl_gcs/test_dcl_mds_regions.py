@@ -2,6 +2,7 @@
 unchanged is not tested again; a change of its terms, or RETEST_EVERY solves, tests it."""
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -27,7 +28,12 @@ def swarm():
 def _tested(monkeypatch) -> list[int]:
     calls: list[int] = []
     real = dcl_mds_regions.costs_on
-    monkeypatch.setattr(dcl_mds_regions, "costs_on", lambda *a: calls.append(1) or real(*a))
+
+    def counted(*a: Any) -> Any:
+        calls.append(1)
+        return real(*a)
+
+    monkeypatch.setattr(dcl_mds_regions, "costs_on", counted)
     return calls
 
 
@@ -87,7 +93,9 @@ def test_a_first_solve_with_a_memo_has_the_bits_of_one_without(swarm):
     kept = dcl_mds.solve(p, folded, cfg, 10, {})
     assert np.array_equal(kept.estimate_m, plain.estimate_m)
     assert kept.residual_m == plain.residual_m
-    assert kept.edge_weight is None and np.array_equal(kept.weights(), plain.edge_weight)
+    weights = kept.weights()
+    assert kept.edge_weight is None and weights is not None and plain.edge_weight is not None
+    assert np.array_equal(weights, plain.edge_weight)
 
 
 def test_region_keys_follow_robots_and_terms_not_ranges(swarm):

@@ -5,12 +5,15 @@ import numpy as np
 from dcl_gcs import settle
 from dcl_gcs.central import non_neighbour_pairs
 from dcl_gcs.methods import build_problem, get_method
-from dcl_gcs.scenario import make_scenario
+from dcl_gcs.scenario import Scenario, make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import measured_graph
 
+Parts = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
 
-def _parts(seed=0):
+
+def _parts(seed: int = 0) -> tuple[Scenario, Parts]:
+    """A scenario and settle's arguments after x: its ranges, its hinge pairs and R."""
     sc = make_scenario("random", 60, radius_m=0.3, noise_std_m=0.01, seed=seed)
     p = build_problem(measured_graph(sc), get_method("central"), SolverConfig(), sc.radius_m)
     a, b = non_neighbour_pairs(p)
@@ -45,7 +48,7 @@ def test_every_robot_settled_means_the_swarm_is():
         rng = np.random.default_rng(seed)
         for noise in (0.01, 0.03, 0.06, 0.1):
             x = sc.truth_m + rng.normal(0, noise, sc.truth_m.shape)
-            bad, settled = settle.settle_state(x, *parts, per_robot=True)
+            bad, settled = settle.settle_state(x, *parts, True)  # per robot
             assert settled == settle.is_settled(x, *parts)
             if not bad.any():
                 assert settled

@@ -31,7 +31,9 @@ async def live_session(tmp: Path, seconds: float, noise: float = 0.01) -> Path:
     )
     stop = asyncio.Event()
     task = await service.start(stop)
-    path = Path(service.recording.status().path)
+    recording = service.recording.status().path
+    assert recording is not None  # record=True: a file is open
+    path = Path(recording)
     emu = EmulatorConfig(robots=25, radius_m=0.4, noise_std_m=noise, seed=3)
     await run_emulator(emu, f"udpout:127.0.0.1:{port}", asyncio.Event(), duration_s=seconds)
     await asyncio.sleep(0.3)
