@@ -34,7 +34,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -52,6 +52,13 @@ from bridges.codec import (
     uav_types,
 )
 from bridges.errors import SigningError
+from bridges.frame_batch import (
+    ALTITUDE_ID,
+    RANGE_ID,
+    RANGE_REASONS,
+    FrameTable,
+    tabulate,
+)
 from bridges.links import Link, Peer
 from bridges.mavlink import GCS_SYSTEM_ID, TRUTH_SYSTEM_ID, dialect
 from bridges.range_batch import REASONS, decode_batches, to_columns
@@ -212,6 +219,110 @@ class Ingest:
         tail per (link, peer). Never raises."""
         tail = self._pending.pop((link, peer), b"")
         return self._guarded(tail + bytes(data), len(data), t_ns, link, peer, final=False)
+
+    def feed_batch(
+        self,
+        datagrams: Sequence[bytes],
+        t_ns: Sequence[int],
+        links: Sequence[str],
+        peers: Sequence[Peer] | None = None,
+    ) -> list[Decoded]:
+        """What `feed` of each datagram in turn gives, with the same stats, the plain ones
+        (a vehicle's run of valid DCL_RANGE and HEARTBEAT frames: `frame_batch.tabulate`)
+        decoded in array passes; each Decoded's ranges come as one RangeColumns. Never
+        raises."""
+        datas = [bytes(d) for d in datagrams]
+        peer_of = peers if peers is not None else [None] * len(datas)
+        try:
+            table = tabulate(datas)
+        except Exception:  # the per-frame path then says what is wrong with what
+            log.exception("batch decoding failed on %d datagrams", len(datas))
+            return [self.feed(*a) for a in zip(datas, t_ns, links, peer_of, strict=True)]
+        plain = table.plain.tolist()
+        if not any(plain):
+            return [self.feed(*a) for a in zip(datas, t_ns, links, peer_of, strict=True)]
+        return _PlainRun(self, table, datas, t_ns, links, peer_of).decoded(plain)
+
+    def _plain_ok(self, table: FrameTable, k: int, lo: int, hi: int) -> bool:
+        """Whether plain datagram k's frames are all accepted (a refused system id, or a
+        signature the per-frame path refuses, sends it there); with a signing key the
+        accepted signatures' timestamps are then taken as that path takes them."""
+        if int(table.system_id[k]) in _REFUSED_IDS:
+            return False
+        key = self.config.signing_key
+        if key is None:
+            return True
+        if not table.signed[k]:
+            return False
+        sid, comp = int(table.system_id[k]), int(table.component_id[k])
+        seen: dict[tuple[int, int, int], int] = {}
+        newest = self._sign_newest
+        data = table.data
+        for at, size in zip(table.start[lo:hi].tolist(), table.size[lo:hi].tolist(), strict=True):
+            raw = data[at : at + size]
+            if not signature_ok(raw, key):
+                return False
+            link_id, ts = signature_fields(raw)
+            stream = (link_id, sid, comp)
+            last = seen[stream] if stream in seen else self._streams.get(stream)
+            if (last is not None and ts <= last) or (
+                last is None and ts + NEW_STREAM_SLACK < newest
+            ):
+                return False
+            seen[stream] = ts
+            newest = max(newest, ts)
+        self._streams.update(seen)
+        self._sign_newest = newest
+        return True
+
+    def _plain_frames(
+        self, table: FrameTable, k: int, lo: int, hi: int, t_ns: int, link: str, peer: Peer
+    ) -> tuple[VehicleStats, LinkStats]:
+        """Account for plain datagram k's frames (lo:hi) as `_frame` does one by one."""
+        ls = self._links.get(link)
+        if ls is None:
+            ls = self._links[link] = LinkStats(link)
+        n = hi - lo
+        ls.datagrams += 1
+        ls.bytes += int(table.start[hi - 1] + table.size[hi - 1] - table.start[lo])
+        v = self._vehicle(int(table.system_id[k]))
+        if self.config.signing_key is not None:
+            v.signing_accepted += n
+            ls.signing_accepted += n
+        v.last_link = link
+        v.last_peer = peer
+        seq = v.per_link.get(link)
+        if seq is None:
+            seq = v.per_link[link] = SeqCounter()
+        elif v.last_ns >= 0 and t_ns - v.last_ns > self._down_ns:
+            seq.last_seq.clear()  # back after being down: as `_frame`
+        comp = int(table.component_id[k])
+        seqs = table.seq[lo:hi].tolist()
+        late = seq.out_of_order
+        gap = seq.see(comp, seqs[0])
+        if n > 1:  # the rest go forward (tabulate checked): their gaps are known
+            if seq.out_of_order != late:  # unless the first was late: then one by one
+                for s_ in seqs[1:]:
+                    gap += seq.see(comp, s_)
+            else:
+                inner = int(table.lost[k])
+                seq.packets += n - 1
+                seq.lost += inner
+                seq.last_seq[comp] = seqs[-1]
+                gap += inner
+        v.packets += n
+        v.lost += gap
+        ls.packets += n
+        ls.lost += gap
+        if v.first_ns < 0:
+            v.first_ns = t_ns
+        if ls.first_ns < 0:
+            ls.first_ns = t_ns
+        v.last_ns = t_ns
+        ls.last_ns = t_ns
+        v.rate.hit_many(t_ns, n)
+        ls.rate.hit_many(t_ns, n)
+        return v, ls
 
     def forget(self, link: str, peer: Peer = None) -> None:
         """Drop the pending tail of a stream that closed."""
@@ -411,12 +522,7 @@ class Ingest:
             run.payloads.append(f.payload)
             run.senders.append(v)
         elif mid == _HEARTBEAT.msg_id:
-            (mav_type,) = _HEARTBEAT(f.payload)
-            if mav_type not in self._non_vehicle:
-                v.is_vehicle = True
-                v.mav_type = mav_type
-                v.is_uav = mav_type in self._uav_types
-                out.append(VehicleSeen(t_ns, f.system_id, v.is_uav, link))
+            self._heartbeat(f.payload, v, t_ns, link, out)
         elif mid == _TRUTH.msg_id:
             robot, x, y = _TRUTH(f.payload)
             if f.system_id != self.config.truth_system_id:
@@ -440,6 +546,16 @@ class Ingest:
         else:
             self._unused[_NAMES[mid]] += 1
         return True
+
+    def _heartbeat(
+        self, payload: bytes, v: VehicleStats, t_ns: int, link: str, out: list[Part | _Batches]
+    ) -> None:
+        (mav_type,) = _HEARTBEAT(payload)
+        if mav_type not in self._non_vehicle:
+            v.is_vehicle = True
+            v.mav_type = mav_type
+            v.is_uav = mav_type in self._uav_types
+            out.append(VehicleSeen(t_ns, v.system_id, v.is_uav, link))
 
     def _reject(self, v: VehicleStats, ls: LinkStats, kind: str) -> None:
         self._rejected[kind] += 1
@@ -568,3 +684,194 @@ class Ingest:
             unrecorded_bytes=sum(ls.unrecorded_bytes for ls in self._links.values()),
             cut_short=sum(ls.cut_short for ls in self._links.values()),
         )
+
+
+class _PlainRun:
+    """`Ingest.feed_batch` over one batch: the datagrams in order, each plain one's stats
+    taken datagram by datagram and its DCL_RANGE frames decoded as columns of the whole
+    batch (made horizontal with the altitudes known when its datagram came)."""
+
+    def __init__(
+        self,
+        ingest: Ingest,
+        table: FrameTable,
+        datas: list[bytes],
+        t_ns: Sequence[int],
+        links: Sequence[str],
+        peers: Sequence[Peer],
+    ) -> None:
+        self.ingest, self.table, self.datas = ingest, table, datas
+        self.t_ns, self.links, self.peers = t_ns, links, peers
+
+    def decoded(self, plain: list[bool]) -> list[Decoded]:
+        ing, table = self.ingest, self.table
+        first = table.first.tolist()
+        is_range = table.msg_id == RANGE_ID
+        all_ranges = np.logical_and.reduceat(is_range, table.first[:-1]) if is_range.size else []
+        out: list[Decoded | None] = []
+        taken: list[tuple[int, VehicleStats, LinkStats, np.ndarray, list[Part]]] = []
+        for k, data in enumerate(self.datas):
+            t, link, peer = self.t_ns[k], self.links[k], self.peers[k]
+            lo, hi = first[k], first[k + 1]
+            if not plain[k] or not ing._plain_ok(table, k, lo, hi):
+                out.append(ing._guarded(data, len(data), t, link, peer, final=True))
+                continue
+            try:
+                v, ls = ing._plain_frames(table, k, lo, hi, t, link, peer)
+                seen: list[Part] = []
+                if not all_ranges[k]:  # HEARTBEATs, ALTITUDEs: in order
+                    self._others(lo, hi, v, ls, t, link, seen)
+                taken.append((k, v, ls, ing._alt_m, seen))
+                out.append(None)
+            except Exception:  # as `_guarded`: the bridge survives anything
+                log.exception("ingest failed on %d bytes from %s", len(data), link)
+                ing._rejected["internal_error"] += 1
+                out.append(_NOTHING)
+        for k, parts in self._ranges(taken, is_range):
+            out[k] = Decoded(parts, first[k + 1] - first[k], b"")
+        return out  # type: ignore[return-value]
+
+    def _others(
+        self,
+        lo: int,
+        hi: int,
+        v: VehicleStats,
+        ls: LinkStats,
+        t_ns: int,
+        link: str,
+        seen: list[Part],
+    ) -> None:
+        """The datagram's HEARTBEATs and ALTITUDEs in order: each HEARTBEAT's VehicleSeen,
+        after a placeholder (its index) for each range before it, so that the events keep
+        their order."""
+        table, data = self.table, self.table.data
+        ids = table.msg_id[lo:hi].tolist()
+        starts = table.start[lo:hi].tolist()
+        for j, mid in enumerate(ids):
+            if mid == RANGE_ID:
+                seen.append(lo + j)  # type: ignore[arg-type]
+                continue
+            at = starts[j]
+            payload = data[at + 10 : at + 10 + data[at + 1]]
+            if mid == ALTITUDE_ID:  # before every range of the datagram (tabulate checked)
+                self.ingest._altitude(v, ls, _ALTITUDE(payload)[0])
+            else:
+                events: list[Part | _Batches] = []
+                self.ingest._heartbeat(payload, v, t_ns, link, events)
+                seen.extend(events)  # type: ignore[arg-type]
+
+    def _ranges(
+        self,
+        taken: list[tuple[int, VehicleStats, LinkStats, np.ndarray, list[Part]]],
+        is_range: np.ndarray,
+    ) -> Iterator[tuple[int, tuple[Part, ...]]]:
+        """Each taken datagram's parts: its usable ranges as one RangeColumns (per run
+        between HEARTBEATs), every refused one counted as the per-frame path counts it."""
+        ing, table = self.ingest, self.table
+        first = table.first
+        reason = table.reason.copy()
+        reason[~is_range] = -2
+        z, std = table.range_m, table.std_m
+        frame_dg = np.repeat(np.arange(first.size - 1), np.diff(first))
+        src = table.system_id[frame_dg]
+        t_all = np.asarray(self.t_ns, dtype=np.int64)[frame_dg]
+        tgt = table.target
+        flo = first.tolist()
+        refused = np.flatnonzero(reason >= 0)
+        if refused.size:
+            owner = {k: (v, ls) for k, v, ls, _, _ in taken}
+            for j, why in zip(refused.tolist(), reason[refused].tolist(), strict=True):
+                vl = owner.get(int(frame_dg[j]))
+                if vl is not None:
+                    ing._reject(vl[0], vl[1], RANGE_REASONS[why])
+        good = reason == -1
+        for k, v, _, _, _ in taken:
+            n = int(np.count_nonzero(good[flo[k] : flo[k + 1]]))
+            if n:
+                v.is_vehicle = True
+                v.ranges += n
+        z, std, good = self._horizontal(taken, z, std, good, src, tgt, frame_dg)
+        for k, _, _, _, seen in taken:
+            lo, hi = flo[k], flo[k + 1]
+            link = self.links[k]
+            if not seen:
+                yield k, _columns(good, lo, hi, t_all, src, tgt, z, std, link)
+                continue
+            parts: list[Part] = []
+            run: list[int] = []
+            for p in [*seen, None]:
+                if isinstance(p, int):
+                    run.append(p)
+                    continue
+                if run:
+                    parts.extend(_columns(good, run[0], run[-1] + 1, t_all, src, tgt, z, std, link))
+                    run = []
+                if p is not None:
+                    parts.append(p)
+            yield k, tuple(parts)
+
+    def _horizontal(
+        self,
+        taken: list[tuple[int, VehicleStats, LinkStats, np.ndarray, list[Part]]],
+        z: np.ndarray,
+        std: np.ndarray,
+        good: np.ndarray,
+        src: np.ndarray,
+        tgt: np.ndarray,
+        frame_dg: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The usable slant ranges made horizontal as `Ingest._range` does, each with the
+        altitudes of its datagram's time; a range whose std overflowed is refused there."""
+        ing = self.ingest
+        dh_std = ing._dh_std_m
+        first = self.table.first
+        groups: dict[int, tuple[np.ndarray, list[int]]] = {}
+        for k, _, _, alt, _ in taken:
+            if dh_std or alt.any():
+                groups.setdefault(id(alt), (alt, []))[1].append(k)
+        if not groups:
+            return z, std, good
+        z, std, good = z.copy(), std.copy(), good.copy()
+        owner = {k: (v, ls) for k, v, ls, _, _ in taken}
+        for alt, ks in groups.values():
+            at = np.concatenate([np.arange(first[k], first[k + 1]) for k in ks])
+            at = at[good[at]]
+            dh = alt[src[at]] - alt[tgt[at]]
+            proj = at[(dh != 0.0) | bool(dh_std)]
+            dh_of = dict(zip(at.tolist(), dh.tolist(), strict=True))
+            for j in proj.tolist():
+                try:
+                    h_m, h_std = horizontal_range(float(z[j]), dh_of[j], float(std[j]), dh_std)
+                except (ArithmeticError, ValueError):  # the per-frame path's internal error
+                    ing._rejected["internal_error"] += 1
+                    good[j] = False
+                    continue
+                why = RangeReport(0, int(src[j]), int(tgt[j]), h_m, h_std).problem()
+                if why is not None:
+                    vl = owner[int(frame_dg[j])]
+                    ing._reject(vl[0], vl[1], why)
+                    good[j] = False
+                else:
+                    z[j], std[j] = h_m, h_std
+        return z, std, good
+
+
+def _columns(
+    good: np.ndarray,
+    lo: int,
+    hi: int,
+    t_ns: np.ndarray,
+    src: np.ndarray,
+    tgt: np.ndarray,
+    z: np.ndarray,
+    std: np.ndarray,
+    link: str,
+) -> tuple[Part, ...]:
+    """The usable ranges among frames lo:hi as one RangeColumns (() if none)."""
+    g = good[lo:hi]
+    if g.all():
+        return (RangeColumns(t_ns[lo:hi], src[lo:hi], tgt[lo:hi], z[lo:hi], std[lo:hi], link),)
+    if not g.any():
+        return ()
+    s = slice(lo, hi)
+    return (RangeColumns(t_ns[s][g], src[s][g], tgt[s][g], z[s][g], std[s][g], link),)

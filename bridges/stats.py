@@ -32,6 +32,15 @@ class RateCounter:
         else:
             b.append([sec, 1])
 
+    def hit_many(self, t_ns: int, n: int) -> None:
+        """`hit(t_ns)` n times."""
+        sec = t_ns // NS
+        b = self.buckets
+        if b and b[-1][0] == sec:
+            b[-1][1] += n
+        else:
+            b.append([sec, n])
+
     def rate_hz(self, now_ns: int, first_ns: int) -> float:
         now_s = now_ns // NS
         lo = now_s - RATE_WINDOW_S

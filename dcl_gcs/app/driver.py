@@ -37,6 +37,14 @@ def dispatch(session: Session, ev: object) -> None:
         raise ConfigError(f"not a session event: {type(ev).__name__}")
 
 
+MAX_BATCH = 4096  # raw frames decoded together at most (a tick's worth, usually)
+
+
+def _batches(session: Session) -> bool:
+    """Whether the session's ingest decodes runs of datagrams together."""
+    return session.ingest is not None and hasattr(session.ingest, "feed_batch")
+
+
 @dataclass
 class DriveResult:
     """What a drive fed: events by type name, the time they spanned, the wall time taken."""
@@ -62,6 +70,8 @@ def drive(
     counts = result.counts
     first = last = -1
     on_data, tick = session.on_data, session.tick
+    # a run of raw frames is decoded together (array passes) when the ingest can
+    batch: list[RawFrame] | None = [] if _batches(session) else None
     t0 = time.perf_counter()
     try:
         for ev in events:  # `dispatch`, with the bulk of every source (frames, ticks) inlined
@@ -72,6 +82,15 @@ def drive(
                     first = t
                 if t > last:
                     last = t
+            if ev.__class__ is RawFrame and batch is not None:
+                batch.append(ev)  # type: ignore[arg-type]
+                if len(batch) >= MAX_BATCH:
+                    session.on_datagrams(batch)
+                    batch = []
+                continue
+            if batch:
+                session.on_datagrams(batch)
+                batch = []
             if isinstance(ev, RawFrame):
                 on_data(ev.data, ev.t_ns, ev.link, ev.peer)
             elif isinstance(ev, Tick):
@@ -84,6 +103,8 @@ def drive(
                 observe(ev)
             else:
                 raise ConfigError(f"not a session event: {type(ev).__name__}")
+        if batch:
+            session.on_datagrams(batch)
     finally:
         result.wall_s = time.perf_counter() - t0
         result.first_t_ns, result.last_t_ns = first, last

@@ -38,6 +38,7 @@ from dcl_gcs.events import (
     Event,
     RangeColumns,
     RangeReport,
+    RawFrame,
     TruthSample,
     VehicleSeen,
 )
@@ -58,6 +59,13 @@ DEFAULT_CHUNK_ITERATIONS = 20  # = the default iterations per tick: one solve un
 class IngestLike(Protocol):
     def feed(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
     def feed_stream(self, data: bytes, t_ns: int, link: str, peer: Hashable = None) -> Decoded: ...
+    def feed_batch(
+        self,
+        datagrams: Sequence[bytes],
+        t_ns: Sequence[int],
+        links: Sequence[str],
+        peers: Sequence[Hashable] | None = None,
+    ) -> list[Decoded]: ...
     def stats(self, now_ns: int) -> IngestReport: ...
     def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]: ...
     def altitude_m(self, system_id: int) -> float | None: ...
@@ -206,6 +214,36 @@ class Session:
         self.counters.frames += 1
         self.counters.bytes += len(data)
         self._land(decoded.parts, checked=True)
+
+    def on_datagrams(self, frames: Sequence[RawFrame]) -> None:
+        """What `on_data` of each in turn does, the datagrams decoded together
+        (`Ingest.feed_batch`: array passes); a stream link's chunks go one by one."""
+        if self.ingest is None:
+            raise ConfigError("this session has no MAVLink ingest")
+        streams = self._stream_links
+        for f in frames:
+            if streams.get(f.link) is not False:
+                if f.link not in streams:
+                    streams[f.link] = is_stream_link(f.link)
+                if streams[f.link]:  # a stream in the batch: every frame as it came
+                    for g in frames:
+                        self.on_data(g.data, g.t_ns, g.link, g.peer)
+                    return
+        datas = [f.data for f in frames]
+        decoded = self.ingest.feed_batch(
+            datas, [f.t_ns for f in frames], [f.link for f in frames], [f.peer for f in frames]
+        )
+        recorder, taps, counters, land = self.recorder, self.taps, self.counters, self._land
+        for f, data, dec in zip(frames, datas, decoded, strict=True):
+            if dec.valid_frames:  # a datagram is recorded whole, as on_data does
+                if recorder is not None:
+                    recorder.raw_frame(f.t_ns, f.link, data)
+                for tap in taps:
+                    tap(data, f.link)
+            counters.frames += 1
+            counters.bytes += len(data)
+            if dec.parts:
+                land(dec.parts, checked=True)
 
     def on_events(self, events: Sequence[Event | RangeColumns]) -> None:
         """Decoded events in order, as `on_event` one by one would do, with each run of
