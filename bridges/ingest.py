@@ -243,18 +243,18 @@ class Ingest:
             return [self.feed(*a) for a in zip(datas, t_ns, links, peer_of, strict=True)]
         return _PlainRun(self, table, datas, t_ns, links, peer_of).decoded(plain)
 
-    def _plain_ok(self, table: FrameTable, k: int, lo: int, hi: int) -> bool:
+    def _plain_ok(self, table: FrameTable, k: int, sid: int, lo: int, hi: int) -> bool:
         """Whether plain datagram k's frames are all accepted (a refused system id, or a
         signature the per-frame path refuses, sends it there); with a signing key the
         accepted signatures' timestamps are then taken as that path takes them."""
-        if int(table.system_id[k]) in _REFUSED_IDS:
+        if sid in _REFUSED_IDS:
             return False
         key = self.config.signing_key
         if key is None:
             return True
         if not table.signed[k]:
             return False
-        sid, comp = int(table.system_id[k]), int(table.component_id[k])
+        comp = int(table.component_id[k])
         seen: dict[tuple[int, int, int], int] = {}
         newest = self._sign_newest
         data = table.data
@@ -276,16 +276,29 @@ class Ingest:
         return True
 
     def _plain_frames(
-        self, table: FrameTable, k: int, lo: int, hi: int, t_ns: int, link: str, peer: Peer
+        self,
+        sid: int,
+        comp: int,
+        seqs: tuple[int, int],
+        n: int,
+        inner_lost: int,
+        n_bytes: int,
+        t_ns: int,
+        link: str,
+        peer: Peer,
+        all_seqs: list[int],
     ) -> tuple[VehicleStats, LinkStats]:
-        """Account for plain datagram k's frames (lo:hi) as `_frame` does one by one."""
+        """Account for a plain datagram's n frames of sender (sid, comp) as `_frame` does
+        one by one: seqs, its first and last sequence numbers; inner_lost, the frames missing
+        between them; all_seqs, every one (read only when the first came late)."""
         ls = self._links.get(link)
         if ls is None:
             ls = self._links[link] = LinkStats(link)
-        n = hi - lo
         ls.datagrams += 1
-        ls.bytes += int(table.start[hi - 1] + table.size[hi - 1] - table.start[lo])
-        v = self._vehicle(int(table.system_id[k]))
+        ls.bytes += n_bytes
+        v = self._vehicles.get(sid)
+        if v is None:
+            v = self._vehicles[sid] = VehicleStats(sid)
         if self.config.signing_key is not None:
             v.signing_accepted += n
             ls.signing_accepted += n
@@ -296,20 +309,17 @@ class Ingest:
             seq = v.per_link[link] = SeqCounter()
         elif v.last_ns >= 0 and t_ns - v.last_ns > self._down_ns:
             seq.last_seq.clear()  # back after being down: as `_frame`
-        comp = int(table.component_id[k])
-        seqs = table.seq[lo:hi].tolist()
         late = seq.out_of_order
         gap = seq.see(comp, seqs[0])
         if n > 1:  # the rest go forward (tabulate checked): their gaps are known
             if seq.out_of_order != late:  # unless the first was late: then one by one
-                for s_ in seqs[1:]:
+                for s_ in all_seqs[1:]:
                     gap += seq.see(comp, s_)
             else:
-                inner = int(table.lost[k])
                 seq.packets += n - 1
-                seq.lost += inner
-                seq.last_seq[comp] = seqs[-1]
-                gap += inner
+                seq.lost += inner_lost
+                seq.last_seq[comp] = seqs[1]
+                gap += inner_lost
         v.packets += n
         v.lost += gap
         ls.packets += n
@@ -706,28 +716,39 @@ class _PlainRun:
     def decoded(self, plain: list[bool]) -> list[Decoded]:
         ing, table = self.ingest, self.table
         first = table.first.tolist()
+        counts = np.diff(table.first)
         is_range = table.msg_id == RANGE_ID
-        all_ranges = np.logical_and.reduceat(is_range, table.first[:-1]) if is_range.size else []
+        frame_dg = np.repeat(np.arange(counts.size), counts)
+        n_ranges = np.bincount(frame_dg, weights=is_range, minlength=counts.size)
+        only_ranges = (n_ranges == counts).tolist()
+        sids, comps = table.system_id.tolist(), table.component_id.tolist()
+        lost = table.lost.tolist()
+        seq_all = table.seq.tolist()
         out: list[Decoded | None] = []
         taken: list[tuple[int, VehicleStats, LinkStats, np.ndarray, list[Part]]] = []
+        plain_frames, others = ing._plain_frames, self._others
         for k, data in enumerate(self.datas):
             t, link, peer = self.t_ns[k], self.links[k], self.peers[k]
             lo, hi = first[k], first[k + 1]
-            if not plain[k] or not ing._plain_ok(table, k, lo, hi):
+            if not plain[k] or not ing._plain_ok(table, k, sids[k], lo, hi):
                 out.append(ing._guarded(data, len(data), t, link, peer, final=True))
                 continue
             try:
-                v, ls = ing._plain_frames(table, k, lo, hi, t, link, peer)
+                seqs = (seq_all[lo], seq_all[hi - 1])
+                v, ls = plain_frames(
+                    sids[k], comps[k], seqs, hi - lo, lost[k], len(data), t, link, peer,
+                    seq_all[lo:hi] if hi - lo > 1 else [],
+                )  # fmt: skip
                 seen: list[Part] = []
-                if not all_ranges[k]:  # HEARTBEATs, ALTITUDEs: in order
-                    self._others(lo, hi, v, ls, t, link, seen)
+                if not only_ranges[k]:  # HEARTBEATs, ALTITUDEs: in order
+                    others(lo, hi, v, ls, t, link, seen)
                 taken.append((k, v, ls, ing._alt_m, seen))
                 out.append(None)
             except Exception:  # as `_guarded`: the bridge survives anything
                 log.exception("ingest failed on %d bytes from %s", len(data), link)
                 ing._rejected["internal_error"] += 1
                 out.append(_NOTHING)
-        for k, parts in self._ranges(taken, is_range):
+        for k, parts in self._ranges(taken, is_range, frame_dg):
             out[k] = Decoded(parts, first[k + 1] - first[k], b"")
         return out  # type: ignore[return-value]
 
@@ -764,19 +785,18 @@ class _PlainRun:
         self,
         taken: list[tuple[int, VehicleStats, LinkStats, np.ndarray, list[Part]]],
         is_range: np.ndarray,
+        frame_dg: np.ndarray,
     ) -> Iterator[tuple[int, tuple[Part, ...]]]:
         """Each taken datagram's parts: its usable ranges as one RangeColumns (per run
         between HEARTBEATs), every refused one counted as the per-frame path counts it."""
         ing, table = self.ingest, self.table
-        first = table.first
         reason = table.reason.copy()
         reason[~is_range] = -2
         z, std = table.range_m, table.std_m
-        frame_dg = np.repeat(np.arange(first.size - 1), np.diff(first))
         src = table.system_id[frame_dg]
         t_all = np.asarray(self.t_ns, dtype=np.int64)[frame_dg]
         tgt = table.target
-        flo = first.tolist()
+        flo = table.first.tolist()
         refused = np.flatnonzero(reason >= 0)
         if refused.size:
             owner = {k: (v, ls) for k, v, ls, _, _ in taken}
@@ -785,17 +805,27 @@ class _PlainRun:
                 if vl is not None:
                     ing._reject(vl[0], vl[1], RANGE_REASONS[why])
         good = reason == -1
+        n_good = np.bincount(frame_dg, weights=good, minlength=len(flo) - 1).astype(np.int64)
+        usable = n_good.tolist()
         for k, v, _, _, _ in taken:
-            n = int(np.count_nonzero(good[flo[k] : flo[k + 1]]))
-            if n:
+            if usable[k]:
                 v.is_vehicle = True
-                v.ranges += n
+                v.ranges += usable[k]
         z, std, good = self._horizontal(taken, z, std, good, src, tgt, frame_dg)
+        whole = (
+            np.bincount(frame_dg, weights=good, minlength=len(flo) - 1) == np.diff(table.first)
+        ).tolist()
         for k, _, _, _, seen in taken:
             lo, hi = flo[k], flo[k + 1]
             link = self.links[k]
             if not seen:
-                yield k, _columns(good, lo, hi, t_all, src, tgt, z, std, link)
+                if whole[k]:  # every frame a usable range: views of the batch's columns
+                    cols = RangeColumns(
+                        t_all[lo:hi], src[lo:hi], tgt[lo:hi], z[lo:hi], std[lo:hi], link
+                    )
+                    yield k, (cols,)
+                else:
+                    yield k, _columns(good, lo, hi, t_all, src, tgt, z, std, link)
                 continue
             parts: list[Part] = []
             run: list[int] = []

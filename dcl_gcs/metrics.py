@@ -18,18 +18,20 @@ def pairwise_distances(pos_m: np.ndarray) -> np.ndarray:
 ALE_BLOCK_PAIRS = 1 << 20  # pairs per block of rows: a few tens of MB of temporaries
 
 
-def ale(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+def ale(truth_m: np.ndarray, estimate_m: np.ndarray, truth_d_m: np.ndarray | None = None) -> float:
     """The paper's ALE: sum over ordered pairs i != j of | |x_i - x_j| - |xh_i - xh_j| |.
 
     truth_m, estimate_m: (n, 2). n(n-1) terms (600 for 25 robots); the diagonal is zero.
     Summed over blocks of rows of about ALE_BLOCK_PAIRS pairs: one block (the same bits as
     one (n, n) sum) up to 1,024 robots; beyond, memory stays bounded (10,000 robots took
-    two (n, n, 2) arrays, 3.2 GB, and 3.8 s at 5,000 robots)."""
+    two (n, n, 2) arrays, 3.2 GB, and 3.8 s at 5,000 robots). truth_d_m: the (n, n)
+    `pairwise_distances(truth_m)` when the caller keeps them (a swarm that stands still)."""
     t, e = np.asarray(truth_m, dtype=float), np.asarray(estimate_m, dtype=float)
     n = t.shape[0]
     rows = max(1, ALE_BLOCK_PAIRS // max(n, 1))
     if rows >= n:
-        return float(np.abs(pairwise_distances(t) - pairwise_distances(e)).sum())
+        d_t = pairwise_distances(t) if truth_d_m is None else truth_d_m
+        return float(np.abs(d_t - pairwise_distances(e)).sum())
     total = 0.0
     for a in range(0, n, rows):
         dt, de = t[a : a + rows, None, :] - t[None, :, :], e[a : a + rows, None, :] - e[None, :, :]

@@ -9,13 +9,14 @@ The truth is held as arrays (a ring of TRUTH_TRACK samples per robot), so that s
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 from dcl_gcs.events import Estimate, TruthSample
-from dcl_gcs.metrics import ale, ale_sampled, align_rigid
+from dcl_gcs.metrics import ALE_BLOCK_PAIRS, ale, ale_sampled, align_rigid, pairwise_distances
 
 ALE_EXACT_UP_TO = 512  # robots: 261,632 pairs, about 13 ms (ale, every tick); beyond, sampled
 ALE_SAMPLED_PAIRS = 1 << 18  # about the same work, whatever the swarm's size
@@ -149,6 +150,7 @@ class Scorer:
         self.truth = truth
         self._key: tuple[tuple[int, ...], int, int] | None = None
         self._rows = np.zeros(0, dtype=np.int64)
+        self._truth: tuple[np.ndarray, np.ndarray] | None = None
 
     def due(self, est: Estimate, last: Scored | None) -> bool:
         """Whether `est` is to be scored, `last` being the latest score (see
@@ -162,7 +164,17 @@ class Scorer:
         key = (est.robot_ids, len(self.truth), self.truth.generation)
         if self._key is None or self._key != key:
             self._key, self._rows = key, self.truth.rows(est.robot_ids)
-        return _score(est, self.truth, self._rows)
+        return _score(est, self.truth, self._rows, self._truth_distances)
+
+    def _truth_distances(self, truth_m: np.ndarray) -> np.ndarray | None:
+        """`pairwise_distances(truth_m)`, kept while the truth stands still (the same
+        bits: computed from equal positions), None where `ale` blocks its rows."""
+        if truth_m.shape[0] * truth_m.shape[0] > ALE_BLOCK_PAIRS:
+            return None
+        last = self._truth
+        if last is None or not np.array_equal(last[0], truth_m):
+            last = self._truth = (truth_m.copy(), pairwise_distances(truth_m))
+        return last[1]
 
 
 def score(est: Estimate, truth: TruthTrack) -> Scored | None:
@@ -172,7 +184,12 @@ def score(est: Estimate, truth: TruthTrack) -> Scored | None:
     return _score(est, truth, truth.rows(est.robot_ids))
 
 
-def _score(est: Estimate, truth: TruthTrack, rows: np.ndarray) -> Scored | None:
+def _score(
+    est: Estimate,
+    truth: TruthTrack,
+    rows: np.ndarray,
+    truth_distances: Callable[[np.ndarray], np.ndarray | None] | None = None,
+) -> Scored | None:
     has = rows >= 0
     m = int(np.count_nonzero(has))
     if m < 3:
@@ -188,7 +205,9 @@ def _score(est: Estimate, truth: TruthTrack, rows: np.ndarray) -> Scored | None:
     return Scored(
         t_ns=est.t_ns,
         tick=est.tick,
-        ale=ale(t, e) if m <= ALE_EXACT_UP_TO else ale_sampled(t, e, ALE_SAMPLED_PAIRS),
+        ale=ale(t, e, None if truth_distances is None else truth_distances(t))
+        if m <= ALE_EXACT_UP_TO
+        else ale_sampled(t, e, ALE_SAMPLED_PAIRS),
         rmse_m=float(np.sqrt(np.mean(np.sum(err * err, axis=1)))),
         robot_ids=ids if m == len(ids) else ids[has],
         aligned=aligned,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -78,10 +78,16 @@ class SessionLog:
             yield LogMessage(topic, log_time_ns, seq, payload)
 
     def payloads(
-        self, topics: Iterable[str] | None = None, progress: Callable[[], object] | None = None
-    ) -> Iterator[tuple[str, int, int, dict[str, Any]]]:
-        """As `messages`, as plain (topic, log_time_ns, seq, payload) tuples (the fast path)."""
+        self,
+        topics: Iterable[str] | None = None,
+        progress: Callable[[], object] | None = None,
+        fast: Mapping[str, Callable[[bytes], Any]] | None = None,
+    ) -> Iterator[tuple[str, int, int, Any]]:
+        """As `messages`, as plain (topic, log_time_ns, seq, payload) tuples (the fast path).
+        fast: a decoder of a topic's raw bytes, its result the payload unless it returns
+        None (then the JSON is decoded as for any topic)."""
         wanted = frozenset(topics) if topics is not None else None
+        fast = fast or {}
         wraps = 0
         last = -1
         loads = json.loads
@@ -96,6 +102,11 @@ class SessionLog:
                 progress()
             if info[4] != "json":
                 continue
+            if fast:
+                decode = fast.get(info[0])
+                if decode is not None and (value := decode(data)) is not None:
+                    yield info[0], log_time_ns, seq, value
+                    continue
             try:
                 payload = loads(data)
             except (ValueError, UnicodeDecodeError):

@@ -143,14 +143,26 @@ def iter_session_events(
     log = path if isinstance(path, SessionLog) else open_session(path)
     topics = _REPLAY_TOPICS + (_EVENT_TOPICS if include_events else ())
     raw_topic, a2b = s.RAW, binascii.a2b_base64
-    for topic, _t, seq, p in log.payloads(topics):
+    for topic, _t, seq, p in log.payloads(topics, fast=_FAST):
         if topic == raw_topic:  # the bulk of a session: decoded inline
+            if p.__class__ is RawFrame:
+                yield p
+                continue
             try:
                 yield RawFrame(int(p["t_ns"]), str(p["link"]), a2b(p["data_b64"], strict_mode=True))
                 continue
             except (KeyError, TypeError, ValueError, binascii.Error):
                 pass  # decode_events says what is wrong
         yield from decode_events(topic, seq, p)
+
+
+def _raw_frame(payload: bytes) -> RawFrame | None:
+    """The RawFrame of a /mavlink/raw payload as the recorder writes it (None otherwise)."""
+    got = s.decode_raw_written(payload)
+    return None if got is None else RawFrame(*got)
+
+
+_FAST = {s.RAW: _raw_frame}
 
 
 def read_estimates(path: str | Path | SessionLog) -> list[RecordedEstimate]:

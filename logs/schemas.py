@@ -203,6 +203,41 @@ def encode_raw(t_ns: int, link: str, data: bytes) -> bytes:
     )
 
 
+_RAW_HEAD, _RAW_LINK, _RAW_DATA, _RAW_TAIL = b'{"t_ns":', b',"link":"', b'","data_b64":"', b'"}'
+_LINKS_READ: dict[bytes, str] = {}
+
+
+def decode_raw_written(payload: bytes) -> tuple[int, str, bytes] | None:
+    """(t_ns, link, data) of a /mavlink/raw payload in the exact form `encode_raw` writes
+    (what json.loads and base64 would give, without them); None for any other form (a
+    link with escapes, other spacing or key order): decode that as JSON."""
+    if not (payload.startswith(_RAW_HEAD) and payload.endswith(_RAW_TAIL)):
+        return None
+    i = payload.find(_RAW_LINK, 8)
+    j = payload.find(_RAW_DATA, i + 9)
+    if i < 0 or j < 0:
+        return None
+    t = payload[8:i]
+    if not t.isdigit() or (t[0] == 0x30 and len(t) > 1):  # JSON has no leading zeros
+        return None
+    name = payload[i + 9 : j]
+    link = _LINKS_READ.get(name)
+    if link is None:
+        if b"\\" in name or b'"' in name or any(c < 0x20 for c in name):
+            return None
+        try:
+            link = name.decode("utf-8")
+        except UnicodeDecodeError:
+            return None
+        if len(_LINKS_READ) < 1024:
+            _LINKS_READ[name] = link
+    try:
+        data = binascii.a2b_base64(payload[j + 14 : -2], strict_mode=True)
+    except binascii.Error:
+        return None
+    return int(t), link, data
+
+
 _RANGE_FIELDS = attrgetter("source_id", "target_id", "range_m", "std_m")
 _BATCH_STRUCTS: dict[int, struct.Struct] = {}
 
