@@ -34,7 +34,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -226,11 +226,14 @@ class Ingest:
         t_ns: Sequence[int],
         links: Sequence[str],
         peers: Sequence[Peer] | None = None,
+        joined: bool = False,
     ) -> list[Decoded]:
         """What `feed` of each datagram in turn gives, with the same stats, the plain ones
         (a vehicle's run of valid DCL_RANGE and HEARTBEAT frames: `frame_batch.tabulate`)
-        decoded in array passes; each Decoded's ranges come as one RangeColumns. Never
-        raises."""
+        decoded in array passes; each Decoded's ranges come as one RangeColumns. joined:
+        the ranges of consecutive plain datagrams (ranges only, one link) come as one
+        RangeColumns, with the last of them (the same events in the same order, for a
+        caller that does not record each datagram's with it). Never raises."""
         datas = [bytes(d) for d in datagrams]
         peer_of = peers if peers is not None else [None] * len(datas)
         try:
@@ -241,7 +244,7 @@ class Ingest:
         plain = table.plain.tolist()
         if not any(plain):
             return [self.feed(*a) for a in zip(datas, t_ns, links, peer_of, strict=True)]
-        return _PlainRun(self, table, datas, t_ns, links, peer_of).decoded(plain)
+        return _PlainRun(self, table, datas, t_ns, links, peer_of, joined).decoded(plain)
 
     def _plain_ok(self, table: FrameTable, k: int, sid: int, lo: int, hi: int) -> bool:
         """Whether plain datagram k's frames are all accepted (a refused system id, or a
@@ -709,9 +712,11 @@ class _PlainRun:
         t_ns: Sequence[int],
         links: Sequence[str],
         peers: Sequence[Peer],
+        joined: bool,
     ) -> None:
         self.ingest, self.table, self.datas = ingest, table, datas
         self.t_ns, self.links, self.peers = t_ns, links, peers
+        self.joined = joined
 
     def decoded(self, plain: list[bool]) -> list[Decoded]:
         ing, table = self.ingest, self.table
@@ -812,20 +817,29 @@ class _PlainRun:
                 v.is_vehicle = True
                 v.ranges += usable[k]
         z, std, good = self._horizontal(taken, z, std, good, src, tgt, frame_dg)
-        whole = (
-            np.bincount(frame_dg, weights=good, minlength=len(flo) - 1) == np.diff(table.first)
-        ).tolist()
+        cum = np.zeros(good.size + 1, dtype=np.int64)
+        np.cumsum(good, out=cum[1:])
+        count_good = cum.tolist()
+
+        def columns(lo: int, hi: int, link: str) -> tuple[Part, ...]:
+            if count_good[hi] - count_good[lo] == hi - lo:  # all usable: views of the batch's
+                return (
+                    RangeColumns(t_all[lo:hi], src[lo:hi], tgt[lo:hi], z[lo:hi], std[lo:hi], link),
+                )
+            return _columns(good, lo, hi, t_all, src, tgt, z, std, link)
+
+        run_of: list[int] = []  # joined: consecutive datagrams of ranges only, one link
         for k, _, _, _, seen in taken:
             lo, hi = flo[k], flo[k + 1]
             link = self.links[k]
+            if run_of and (seen or k != run_of[-1] + 1 or link != self.links[run_of[-1]]):
+                yield from self._joined(run_of, flo, columns)
+                run_of = []
             if not seen:
-                if whole[k]:  # every frame a usable range: views of the batch's columns
-                    cols = RangeColumns(
-                        t_all[lo:hi], src[lo:hi], tgt[lo:hi], z[lo:hi], std[lo:hi], link
-                    )
-                    yield k, (cols,)
+                if self.joined:
+                    run_of.append(k)
                 else:
-                    yield k, _columns(good, lo, hi, t_all, src, tgt, z, std, link)
+                    yield k, columns(lo, hi, link)
                 continue
             parts: list[Part] = []
             run: list[int] = []
@@ -834,11 +848,21 @@ class _PlainRun:
                     run.append(p)
                     continue
                 if run:
-                    parts.extend(_columns(good, run[0], run[-1] + 1, t_all, src, tgt, z, std, link))
+                    parts.extend(columns(run[0], run[-1] + 1, link))
                     run = []
                 if p is not None:
                     parts.append(p)
             yield k, tuple(parts)
+        if run_of:
+            yield from self._joined(run_of, flo, columns)
+
+    def _joined(
+        self, ks: list[int], flo: list[int], columns: Callable[[int, int, str], tuple[Part, ...]]
+    ) -> Iterator[tuple[int, tuple[Part, ...]]]:
+        """A run of datagrams' ranges as one RangeColumns, given with the last of them."""
+        for k in ks[:-1]:
+            yield k, ()
+        yield ks[-1], columns(flo[ks[0]], flo[ks[-1] + 1], self.links[ks[0]])
 
     def _horizontal(
         self,

@@ -65,6 +65,7 @@ class IngestLike(Protocol):
         t_ns: Sequence[int],
         links: Sequence[str],
         peers: Sequence[Hashable] | None = None,
+        joined: bool = False,
     ) -> list[Decoded]: ...
     def stats(self, now_ns: int) -> IngestReport: ...
     def vehicles(self, now_ns: int) -> tuple[VehicleReport, ...]: ...
@@ -231,7 +232,11 @@ class Session:
                     return
         datas = [f.data for f in frames]
         decoded = self.ingest.feed_batch(
-            datas, [f.t_ns for f in frames], [f.link for f in frames], [f.peer for f in frames]
+            datas,
+            [f.t_ns for f in frames],
+            [f.link for f in frames],
+            [f.peer for f in frames],
+            joined=self.recorder is None,  # a recorder keeps each datagram's ranges with it
         )
         recorder, taps, counters, land = self.recorder, self.taps, self.counters, self._land
         for f, data, dec in zip(frames, datas, decoded, strict=True):
@@ -340,7 +345,14 @@ class Session:
 
     def on_event(self, ev: Event) -> None:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
-        if self._columns and not isinstance(ev, TruthSample):
+        # with robots_on_range, a vehicle seen sets its kind (the columns' new robots join
+        # with it when they land, as they would have before it came) or a known robot's:
+        # the same engine either way
+        if (
+            self._columns
+            and not isinstance(ev, TruthSample)
+            and not (self.robots_on_range and ev.__class__ is VehicleSeen)
+        ):
             self.land()
         if self.recorder is not None:
             self.recorder.event(ev)

@@ -102,17 +102,21 @@ def _mixed_datagrams(rng: np.random.Generator, key: bytes | None = None) -> list
 
 
 def _both_ways(datagrams: list[bytes], times: list[int], config: IngestConfig | None = None):
-    one, many = Ingest(config), Ingest(config)
+    one, many, joined = Ingest(config), Ingest(config), Ingest(config)
     links = ["udp:a" if k % 3 else "udp:b" for k in range(len(datagrams))]
     singly = [one.feed(d, t, lk) for d, t, lk in zip(datagrams, times, links, strict=True)]
     batched = many.feed_batch(datagrams, times, links)
-    return one, many, singly, batched
+    together = joined.feed_batch(datagrams, times, links, joined=True)
+    return one, (many, joined), singly, (batched, together)
 
 
-def _assert_same(one, many, singly, batched, now_ns):
-    assert [b.valid_frames for b in batched] == [s.valid_frames for s in singly]
-    assert [b.events for b in batched] == [s.events for s in singly]
-    assert many.stats(now_ns).as_dict() == one.stats(now_ns).as_dict()
+def _assert_same(one, manys, singly, batcheds, now_ns):
+    for many, batched in zip(manys, batcheds, strict=True):
+        assert [b.valid_frames for b in batched] == [s.valid_frames for s in singly]
+        assert many.stats(now_ns).as_dict() == one.stats(now_ns).as_dict()
+    assert [b.events for b in batcheds[0]] == [s.events for s in singly]
+    # joined: the same events in the same order, a run's ranges with its last datagram
+    assert [e for b in batcheds[1] for e in b.events] == [e for s in singly for e in s.events]
 
 
 @pytest.mark.parametrize("key", [None, KEY], ids=["unsigned", "signed"])
@@ -124,7 +128,7 @@ def test_a_batch_gives_what_each_datagram_gives_alone(key, seed):
     config = IngestConfig(signing_key=key)
     one, many, singly, batched = _both_ways(datagrams, times, config)
     _assert_same(one, many, singly, batched, times[-1])
-    st = many.stats(times[-1])
+    st = many[0].stats(times[-1])
     assert st.packets > 0 and st.lost > 0
     assert {"bad_crc", "unknown_message", "self_range", "bad_target", "gcs_system_id"} <= set(
         st.rejected
@@ -156,7 +160,7 @@ def test_the_altitude_known_when_a_datagram_came_makes_its_ranges_horizontal():
     ]
     one, many, singly, batched = _both_ways(datagrams, [0, 1, 2, 3, 4, 5, 6, 7])
     _assert_same(one, many, singly, batched, 7)
-    assert [round(e.range_m, 6) for e in batched[2].events] == [4.0, 5.0]
+    assert [round(e.range_m, 6) for e in batched[0][2].events] == [4.0, 5.0]
     for config in (IngestConfig(altitude_std_m=0.1), IngestConfig(altitude_std_m=2.0)):
         _assert_same(*_both_ways(datagrams, [0, 1, 2, 3, 4, 5, 6, 7], config), 7)
 
@@ -171,10 +175,12 @@ def test_an_emulated_swarm_decodes_the_same_both_ways_and_as_columns():
     datagrams, times = [g.data for g in dgs], [g.t_ns for g in dgs]
     one, many, singly, batched = _both_ways(datagrams, times)
     _assert_same(one, many, singly, batched, times[-1])
-    in_columns = sum(len(p) for b in batched for p in b.parts if isinstance(p, RangeColumns))
+    in_columns = sum(len(p) for b in batched[0] for p in b.parts if isinstance(p, RangeColumns))
     ranges = sum(isinstance(e, RangeReport) for s in singly for e in s.events)
     assert in_columns == ranges > 0  # every vehicle's datagram took the array path
-    assert many.stats(times[-1]).lost > 0
+    assert many[0].stats(times[-1]).lost > 0
+    n_cols = [sum(isinstance(p, RangeColumns) for b in bs for p in b.parts) for bs in batched]
+    assert n_cols[1] < n_cols[0] // 2 * 1.5  # runs of datagrams on one link: one each
 
 
 def test_the_array_crc_is_mavlinks():
@@ -183,3 +189,10 @@ def test_the_array_crc_is_mavlinks():
     extra = rng.integers(0, 256, 50).astype(np.uint32)
     want = [x25_crc(r.tobytes() + bytes([int(e)])) for r, e in zip(rows, extra, strict=True)]
     assert x25_crcs(rows, extra).tolist() == want
+
+
+@pytest.mark.parametrize("tail", [b"", b"noise only", b"\xfd\x09"])
+def test_datagrams_without_a_frame_anywhere_in_a_batch(tail):
+    v = Sender(2)
+    datagrams = [tail, v.range(3, 1.0), tail, v.range(4, 1.0) + v.range(5, 1.0), tail]
+    _assert_same(*_both_ways(datagrams, [0, 1, 2, 3, 4]), 4)
