@@ -345,14 +345,7 @@ class Session:
 
     def on_event(self, ev: Event) -> None:
         """A decoded event. Truth goes to scoring only; the engine never sees it."""
-        # with robots_on_range, a vehicle seen sets its kind (the columns' new robots join
-        # with it when they land, as they would have before it came) or a known robot's:
-        # the same engine either way
-        if (
-            self._columns
-            and not isinstance(ev, TruthSample)
-            and not (self.robots_on_range and ev.__class__ is VehicleSeen)
-        ):
+        if self._columns and not isinstance(ev, TruthSample):
             self.land()
         if self.recorder is not None:
             self.recorder.event(ev)
