@@ -45,27 +45,41 @@ RANGE_REASONS = ("self_range", "non_finite", "negative", "absurd", "bad_std", "b
 _REFUSED_TARGETS = (0, 255)
 
 
-def _crc_table() -> np.ndarray:
-    table = np.zeros(256, dtype=np.uint32)
-    for i in range(256):
-        c = i
-        for _ in range(8):
-            c = (c >> 1) ^ 0x8408 if c & 1 else c >> 1
-        table[i] = c
-    return table
+def _crc_tables() -> tuple[np.ndarray, np.ndarray]:
+    """The CRC's state after one byte and after two bytes (uint16, 256 and 65536 entries):
+    a 16-bit register fed 16 bits is replaced by the table's value at register ^ word."""
+    v = np.arange(1 << 16, dtype=np.uint32)
+    tables = []
+    for bits in (8, 16):
+        c = v[: 1 << bits].copy()
+        for _ in range(bits):
+            c = np.where(c & 1, (c >> 1) ^ 0x8408, c >> 1)
+        tables.append(c.astype(np.uint16))
+    return tables[0], tables[1]
 
 
-_TABLE = _crc_table()
+_TABLE8, _TABLE16 = _crc_tables()
 
 
 def x25_crcs(rows: np.ndarray, extra: np.ndarray) -> np.ndarray:
     """CRC-16/MCRF4XX of each row of `rows` ((n, k) uint8) followed by its crc_extra byte
-    (`extra`, (n,)): (n,) uint32, as `codec.x25_crc` of each."""
-    crc = np.full(rows.shape[0], 0xFFFF, dtype=np.uint32)
-    table = _TABLE
-    for col in rows.T:
-        crc = (crc >> 8) ^ table[(crc ^ col) & 0xFF]
-    return (crc >> 8) ^ table[(crc ^ extra) & 0xFF]
+    (`extra`, (n,)): (n,) uint16, as `codec.x25_crc` of each (two bytes a step)."""
+    n, k = rows.shape
+    if k % 2:  # the extra byte completes the last word
+        m = np.empty((n, k + 1), dtype=np.uint8)
+        m[:, :k] = rows
+        m[:, k] = extra
+        last = None
+    else:
+        m = np.ascontiguousarray(rows)
+        last = extra
+    crc = np.full(n, 0xFFFF, dtype=np.uint16)
+    table = _TABLE16
+    for word in m.view("<u2").T:
+        crc = table[crc ^ word]
+    if last is not None:
+        crc = (crc >> 8) ^ _TABLE8[(crc ^ last.astype(np.uint16)) & 0xFF]
+    return crc
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,34 +144,33 @@ def _frame_starts(data: bytes, at: int, out: list[int]) -> bool:
 def tabulate(datagrams: Sequence[bytes]) -> FrameTable:
     """The plain datagrams among `datagrams` and their frames as columns (see FrameTable)."""
     d = len(datagrams)
-    plain = np.zeros(d, dtype=bool)
-    counts = np.zeros(d, dtype=np.int64)
     starts: list[int] = []
+    plain_of: list[bool] = []
+    count_of: list[int] = []
     at = 0
-    for k, data in enumerate(datagrams):
+    for data in datagrams:
         before = len(starts)
-        if _frame_starts(data, at, starts):
-            plain[k] = True
-            counts[k] = len(starts) - before
+        ok = _frame_starts(data, at, starts)
+        plain_of.append(ok)
+        if ok:
+            count_of.append(len(starts) - before)
         else:
+            count_of.append(0)
             del starts[before:]
         at += len(data)
+    plain = np.array(plain_of, dtype=bool)
+    counts = np.array(count_of, dtype=np.int64)
     data = b"".join(datagrams)
     buf = np.frombuffer(data, dtype=np.uint8)
     st = np.array(starts, dtype=np.int64)
     dg = np.repeat(np.arange(d), counts)
     first = np.zeros(d + 1, dtype=np.int64)
     np.cumsum(counts, out=first[1:])
-    plen = buf[st + 1].astype(np.int64)
-    signed = buf[st + 2].astype(bool)
-    seq = buf[st + 4].astype(np.int64)
-    sys_id = buf[st + 5].astype(np.int64)
-    comp = buf[st + 6].astype(np.int64)
-    mid = (
-        buf[st + 7].astype(np.int64)
-        | (buf[st + 8].astype(np.int64) << 8)
-        | (buf[st + 9].astype(np.int64) << 16)
-    )
+    head = buf[st[:, None] + np.arange(_HEADER)].astype(np.int64)  # (n, 10) headers
+    plen = head[:, 1]
+    signed = head[:, 2].astype(bool)
+    seq, sys_id, comp = head[:, 4], head[:, 5], head[:, 6]
+    mid = head[:, 7] | (head[:, 8] << 8) | (head[:, 9] << 16)
     is_range = mid == RANGE_ID
     is_alt = mid == ALTITUDE_ID
     bad = ~(is_range | is_alt | (mid == HEARTBEAT_ID))
@@ -176,12 +189,12 @@ def tabulate(datagrams: Sequence[bytes]) -> FrameTable:
     bad |= gap >= 128  # a late or repeated frame: `SeqCounter.see` one by one
     extra = np.select(
         kinds, [_CRC_EXTRA[RANGE_ID], _CRC_EXTRA[ALTITUDE_ID]], _CRC_EXTRA[HEARTBEAT_ID]
-    ).astype(np.uint32)
+    ).astype(np.uint8)
     for p in np.unique(plen[~bad]).tolist():  # the CRC, per payload length
         rows_at = np.flatnonzero((plen == p) & ~bad)
         cols = st[rows_at, None] + np.arange(1, _HEADER + p)
         end = st[rows_at] + _HEADER + p
-        wire = buf[end].astype(np.uint32) | (buf[end + 1].astype(np.uint32) << 8)
+        wire = buf[end].astype(np.uint16) | (buf[end + 1].astype(np.uint16) << 8)
         bad[rows_at] = x25_crcs(buf[cols], extra[rows_at]) != wire
     if bad.any():
         plain[np.unique(dg[bad])] = False
@@ -227,8 +240,11 @@ def _ranges(
     if at.size:
         width = RANGE_DTYPE.itemsize
         pos = st[at, None] + _HEADER + np.arange(width)
-        have = np.arange(width) < np.minimum(plen[at], width)[:, None]  # trimmed: zeros
-        rows = np.where(have, buf[np.minimum(pos, buf.size - 1)], 0).astype(np.uint8)
+        if (plen[at] == width).all():
+            rows = buf[pos]
+        else:  # trimmed payloads: their zeros restored
+            have = np.arange(width) < np.minimum(plen[at], width)[:, None]
+            rows = np.where(have, buf[np.minimum(pos, buf.size - 1)], 0).astype(np.uint8)
         rec = rows.reshape(-1).view(RANGE_DTYPE)
         z = rec["distance"].astype(np.float64)
         sd = rec["distance_std"].astype(np.float64)

@@ -880,8 +880,12 @@ class _PlainRun:
         dh_std = ing._dh_std_m
         first = self.table.first
         groups: dict[int, tuple[np.ndarray, list[int]]] = {}
+        level: dict[int, bool] = {}  # per altitude array (a run shares one): all zero?
         for k, _, _, alt, _ in taken:
-            if dh_std or alt.any():
+            flat = level.get(id(alt))
+            if flat is None:
+                flat = level[id(alt)] = not dh_std and not alt.any()
+            if not flat:
                 groups.setdefault(id(alt), (alt, []))[1].append(k)
         if not groups:
             return z, std, good

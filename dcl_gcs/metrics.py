@@ -10,9 +10,16 @@ from dcl_gcs.graph import RangeGraph
 
 
 def pairwise_distances(pos_m: np.ndarray) -> np.ndarray:
-    """(n, n) Euclidean distances of (n, 2) positions."""
-    diff = pos_m[:, None, :] - pos_m[None, :, :]
-    return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+    """(n, n) Euclidean distances of (n, 2) positions (by column: the bits of the
+    (n, n, 2) einsum it replaced, 5x faster at 200 robots)."""
+    return _block_distances(pos_m, pos_m)
+
+
+def _block_distances(rows_m: np.ndarray, pos_m: np.ndarray) -> np.ndarray:
+    """(r, n) distances from each of rows_m (r, 2) to each of pos_m (n, 2)."""
+    dx = rows_m[:, 0, None] - pos_m[None, :, 0]
+    dy = rows_m[:, 1, None] - pos_m[None, :, 1]
+    return np.sqrt(dx * dx + dy * dy)
 
 
 ALE_BLOCK_PAIRS = 1 << 20  # pairs per block of rows: a few tens of MB of temporaries
@@ -34,8 +41,7 @@ def ale(truth_m: np.ndarray, estimate_m: np.ndarray, truth_d_m: np.ndarray | Non
         return float(np.abs(d_t - pairwise_distances(e)).sum())
     total = 0.0
     for a in range(0, n, rows):
-        dt, de = t[a : a + rows, None, :] - t[None, :, :], e[a : a + rows, None, :] - e[None, :, :]
-        d = np.sqrt(np.einsum("ijk,ijk->ij", dt, dt)) - np.sqrt(np.einsum("ijk,ijk->ij", de, de))
+        d = _block_distances(t[a : a + rows], t) - _block_distances(e[a : a + rows], e)
         total += float(np.abs(d).sum())
     return total
 

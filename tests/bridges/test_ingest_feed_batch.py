@@ -183,10 +183,11 @@ def test_an_emulated_swarm_decodes_the_same_both_ways_and_as_columns():
     assert n_cols[1] < n_cols[0] // 2 * 1.5  # runs of datagrams on one link: one each
 
 
-def test_the_array_crc_is_mavlinks():
-    rng = np.random.default_rng(5)
-    rows = rng.integers(0, 256, (50, 27), dtype=np.uint8)
-    extra = rng.integers(0, 256, 50).astype(np.uint32)
+@pytest.mark.parametrize("width", [1, 2, 18, 27, 44])
+def test_the_array_crc_is_mavlinks(width):
+    rng = np.random.default_rng(width)
+    rows = rng.integers(0, 256, (50, width), dtype=np.uint8)
+    extra = rng.integers(0, 256, 50).astype(np.uint8)
     want = [x25_crc(r.tobytes() + bytes([int(e)])) for r, e in zip(rows, extra, strict=True)]
     assert x25_crcs(rows, extra).tolist() == want
 
