@@ -83,7 +83,7 @@ def drive(
                 if t > last:
                     last = t
             if ev.__class__ is RawFrame and batch is not None:
-                batch.append(ev)  # type: ignore[arg-type]
+                batch.append(ev)
                 if len(batch) >= MAX_BATCH:
                     session.on_datagrams(batch)
                     batch = []
