@@ -64,14 +64,19 @@ def drive(
     events: Iterable[object],
     pace: Pace | None = None,
     observe: Callable[[object], None] | None = None,
+    batch_frames: bool = False,
 ) -> DriveResult:
-    """Feed `events` to `session` in order; ticks wait for `pace` when given."""
+    """Feed `events` to `session` in order; ticks wait for `pace` when given.
+    batch_frames: each run of raw frames (up to the next other event) is decoded together
+    (`Session.on_datagrams`, array passes): for a source that is read ahead, a recording or
+    the synthetic swarm, not for one whose events interleave with calls (the engine
+    thread's), which would then see the frames before them not yet fed."""
     result = DriveResult()
     counts = result.counts
     first = last = -1
     on_data, tick = session.on_data, session.tick
     # a run of raw frames is decoded together (array passes) when the ingest can
-    batch: list[RawFrame] | None = [] if _batches(session) else None
+    batch: list[RawFrame] | None = [] if batch_frames and _batches(session) else None
     t0 = time.perf_counter()
     try:
         for ev in events:  # `dispatch`, with the bulk of every source (frames, ticks) inlined

@@ -131,7 +131,7 @@ def replay_file(
             on_session(session)
         pace = RealTime(options.speed) if options.speed is not None else None
         observe = Verifier(session, result) if options.verify else ignore
-        drove = drive(session, counted(events, progress), pace, observe)
+        drove = drive(session, counted(events, progress), pace, observe, batch_frames=True)
     finally:
         if recorder is not None:
             recorder.close()

@@ -40,7 +40,7 @@ def run_synthetic(
     )
     events = synthetic_events(Swarm(emulator, signing_t0_unix_ns=T0_NS), duration_s, T0_NS, tick_hz)
     try:
-        drive(session, chain([session.start_control(T0_NS)], events))
+        drive(session, chain([session.start_control(T0_NS)], events), batch_frames=True)
     finally:
         if recorder is not None:
             recorder.close()
