@@ -19,6 +19,9 @@ A batched range's time is its receive time minus its stated age (`time_offset_us
 A datagram's run of batch frames is decoded in one numpy pass (`bridges.range_batch`) into
 one `RangeColumns` part: `Decoded.parts` carries it to the session and the recorder without
 an object per range; `Decoded.events` gives the same ranges as RangeReports when asked.
+`feed_batch` takes many datagrams at once (a replay's, between two ticks): those that are a
+vehicle's plain run of frames (`bridges.frame_batch`) are checked and decoded in array passes
+and their stats taken datagram by datagram, with the same events and stats as `feed` of each.
 
 Routes (for the downlink): the (link, peer) each system id's last accepted frame came from;
 a route lasts while the vehicle is up (down_after_s), and there are at most max_routes.
