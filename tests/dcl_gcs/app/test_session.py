@@ -90,3 +90,44 @@ def test_columns_landed_at_each_tick_give_the_estimates_of_landing_each_datagram
         each.land()
     assert batched.counters.ticks == each.counters.ticks > 10
     assert batched.counters.ranges == each.counters.ranges > 500
+
+
+@pytest.mark.parametrize("record", [False, True], ids=["bare", "recorded"])
+def test_runs_of_datagrams_fed_together_give_what_feeding_each_gives(tmp_path, record) -> None:
+    """drive(batch_frames=True) hands each run of raw frames to on_datagrams (array passes):
+    the same estimates bit for bit, the same counters and link stats, the same recording."""
+    from bridges.emulator import EmulatorConfig, Swarm
+    from bridges.ingest import Ingest
+    from dcl_gcs.app.driver import drive
+    from dcl_gcs.app.sources import T0_NS, synthetic_events
+    from dcl_gcs.engine import EngineConfig
+    from logs.reader import open_session
+    from logs.recorder import Recorder
+
+    cfg = EmulatorConfig(
+        formation="random", robots=40, radius_m=0.3, noise_std_m=0.01, loss_pct=3, uavs=1, seed=2
+    )
+    runs = []
+    for batched in (False, True):
+        path = tmp_path / f"{batched}.mcap"
+        rec = Recorder(path, {}) if record else None
+        s = Session(Localizer(EngineConfig(radius_m=0.3)), Ingest(), rec, views=False)
+        ests = []
+        s.subscribers.append(lambda est, _score, ests=ests: ests.append(est))
+        events = synthetic_events(Swarm(cfg, signing_t0_unix_ns=T0_NS), 3.0)
+        drive(s, [s.start_control(T0_NS), *events], batch_frames=batched)
+        if rec is not None:
+            rec.close()
+        topics = (
+            [(m.topic, m.log_time_ns, m.payload) for m in open_session(path).messages()]
+            if record
+            else []
+        )
+        runs.append((s, ests, topics))
+    (a, ea, ta), (b, eb, tb) = runs
+    assert len(ea) == len(eb) == 31
+    for x, y in zip(ea, eb, strict=True):
+        assert x.robot_ids == y.robot_ids and (x.position_m == y.position_m).all()
+    assert a.counters == b.counters and a.counters.ranges > 1000
+    assert a.report(T0_NS + 3 * 10**9).as_dict() == b.report(T0_NS + 3 * 10**9).as_dict()
+    assert ta == tb
