@@ -38,10 +38,11 @@ import sys
 import threading
 import time
 import urllib.request
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from multiprocessing import get_context
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -128,22 +129,6 @@ def descendants(pid: int) -> list[int]:
             out.append(c)
             todo.append(c)
     return out
-
-
-def pin_browser(cpus: set[int], skip: set[int]) -> int:
-    """Pin every thread of every process under this one but `skip` (the browser and its
-    driver) to `cpus`; the number of threads that now run only there."""
-    pinned = 0
-    for pid in descendants(os.getpid()):
-        if pid in skip:
-            continue
-        for task in Path(f"/proc/{pid}/task").glob("*"):
-            try:
-                os.sched_setaffinity(int(task.name), cpus)
-                pinned += os.sched_getaffinity(int(task.name)) == cpus
-            except (OSError, ValueError):
-                pass  # the thread ended meanwhile
-    return pinned
 
 
 def emulate_on(cpus: set[int], emu: EmulatorConfig, link: str, seconds: float) -> EmulatorStats:
@@ -275,29 +260,94 @@ def measure(svc: LiveService, probe: TickProbe, seconds: float) -> dict[str, Any
     }
 
 
-def open_pages(
-    url: str, pages: int, pinned: bool, work: Callable[[list[Any], list[int]], dict[str, Any]]
-) -> dict[str, Any]:
-    from playwright.sync_api import sync_playwright
-
-    keep = set(descendants(os.getpid()))  # the emulator's processes: not the browser's
-    with on_cpus(CLIENT_CPUS if pinned else os.sched_getaffinity(0)):
-        pw = sync_playwright().start()
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+def comm(pid: int) -> str:
     try:
-        tabs = [browser.new_page(viewport={"width": 1280, "height": 800}) for _ in range(pages)]
-        for tab in tabs:
-            tab.goto(url)
-        for tab in tabs:
-            tab.wait_for_function(
-                "document.getElementById('conn').textContent === 'live'", timeout=20_000
-            )
-        pinned_threads = pin_browser(CLIENT_CPUS, keep) if pinned else 0
-        procs = [pid for pid in descendants(os.getpid()) if pid not in keep]
-        return {"browser_threads_pinned": pinned_threads, **work(tabs, procs)}
-    finally:
-        browser.close()
-        pw.stop()
+        return Path(f"/proc/{pid}/comm").read_text().strip()
+    except OSError:
+        return ""
+
+
+def drive_pages(conn: Connection, url: str, n: int, cpus: set[int], frames_probe: str) -> None:
+    """In a child process (on `cpus`, as are Chromium and Playwright's driver, which inherit
+    it): open `n` tabs of one headless Chromium on `url`; on "start", reset the pages' figures
+    and start the frame probe; on "stop", send the pages' figures and the CPU per second of
+    Chromium's processes and of the driver (Playwright's node process and this one) meanwhile.
+    The service's process then runs none of the browser's traffic (Playwright's client takes
+    the GIL for every CDP message it handles)."""
+    os.sched_setaffinity(0, cpus)
+    try:
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+            try:
+                tabs = [browser.new_page(viewport={"width": 1280, "height": 800}) for _ in range(n)]
+                for tab in tabs:
+                    tab.goto(url)
+                for tab in tabs:
+                    tab.wait_for_function(
+                        "document.getElementById('conn').textContent === 'live'", timeout=30_000
+                    )
+                conn.send({"ready": True})
+                conn.recv()  # start
+                for tab in tabs:
+                    tab.evaluate(RESET)
+                    tab.evaluate(SAMPLED if frames_probe == "sampled" else PROBE)
+                procs = descendants(os.getpid())
+                ours = [pid for pid in procs if "chrom" in comm(pid)]
+                # Chromium moves a few of its browser process's threads to CPU 0 itself
+                # ("Thread<00>", "Thread<01>"): back to `cpus` with the rest
+                repinned = pin_threads(procs, cpus)
+                driver = [os.getpid()] + [pid for pid in procs if pid not in set(ours)]
+                c0, d0, t0 = process_cpu_s(ours), process_cpu_s(driver), time.perf_counter()
+                conn.send({"started": True})
+                conn.recv()  # stop
+                wall = time.perf_counter() - t0
+                out = {
+                    "browser_cpu_per_s": (process_cpu_s(ours) - c0) / wall,
+                    "driver_cpu_per_s": (process_cpu_s(driver) - d0) / wall,
+                    "browser_processes": len(ours),
+                    "browser_on_cpus": sorted(cpus),
+                    "browser_threads_repinned": repinned,
+                    "browser_threads_off_cpus": threads_off(ours, cpus),
+                }
+                conn.send(out | page_figures(tabs))
+            finally:
+                browser.close()
+    except BaseException as e:  # the parent reports it
+        conn.send({"error": f"{type(e).__name__}: {e}"})
+
+
+def pin_threads(pids: list[int], cpus: set[int]) -> int:
+    """Pin every thread of `pids` to `cpus`; how many were allowed elsewhere before."""
+    moved = 0
+    for pid in pids:
+        for task in Path(f"/proc/{pid}/task").glob("*"):
+            with suppress(OSError, ValueError):  # the thread ended meanwhile
+                tid = int(task.name)
+                if not os.sched_getaffinity(tid) <= cpus:
+                    os.sched_setaffinity(tid, cpus)
+                    moved += 1
+    return moved
+
+
+def threads_off(pids: list[int], cpus: set[int]) -> int:
+    """Threads of `pids` allowed to run anywhere but `cpus` (0 when all are pinned there)."""
+    off = 0
+    for pid in pids:
+        for task in Path(f"/proc/{pid}/task").glob("*"):
+            with suppress(OSError, ValueError):  # the thread ended meanwhile
+                off += not os.sched_getaffinity(int(task.name)) <= cpus
+    return off
+
+
+def answer(conn: Connection, timeout_s: float) -> dict[str, Any]:
+    if not conn.poll(timeout_s):
+        raise RuntimeError(f"the browser process did not answer within {timeout_s} s")
+    got: dict[str, Any] = conn.recv()
+    if "error" in got:
+        raise RuntimeError("the browser process: " + got["error"])
+    return got
 
 
 def page_figures(tabs: list[Any]) -> dict[str, Any]:
@@ -312,6 +362,7 @@ def page_figures(tabs: list[Any]) -> dict[str, Any]:
         gaps += tab.evaluate("window.__gaps.slice(1)")
     return {
         "robots_drawn": int(tabs[0].get_attribute("#map", "data-robots")),
+        "trails_drawn": int(tabs[0].get_attribute("#map", "data-trails") or 0),
         "rows_in_table": int(
             tabs[0].evaluate("document.querySelectorAll('#vehicles tbody tr').length")
         ),
@@ -361,6 +412,7 @@ def one_round(
     probe = TickProbe(svc)
     run_s = warm_s + seconds + 1.0  # headless clients
     out: dict[str, Any] = {"mode": "pinned" if pinned else "unpinned", "kind": kind, "n": n}
+    out["load_average"] = os.getloadavg()[0]
     if kind == "pages":
         out["probe"] = frames_probe
     ctx = get_context("spawn")
@@ -374,18 +426,22 @@ def one_round(
             if kind == "headless":
                 clients = pool.submit(stream_as_pages, client_cpus, svc.url, n, run_s)
             if kind == "pages":
-
-                def work(tabs: list[Any], browser: list[int]) -> dict[str, Any]:
+                here, there = ctx.Pipe()
+                args = (there, svc.url + "/", n, client_cpus, frames_probe)
+                driver = ctx.Process(target=drive_pages, args=args, daemon=True)
+                driver.start()
+                try:
+                    answer(here, 120.0)  # the tabs stream
                     time.sleep(warm_s)
-                    for tab in tabs:
-                        tab.evaluate(RESET)
-                        tab.evaluate(SAMPLED if frames_probe == "sampled" else PROBE)
-                    c0, t0 = process_cpu_s(browser), time.perf_counter()
-                    ticks = measure(svc, probe, seconds)
-                    cpu = (process_cpu_s(browser) - c0) / (time.perf_counter() - t0)
-                    return {**ticks, "browser_cpu_per_s": cpu, **page_figures(tabs)}
-
-                out |= open_pages(svc.url + "/", n, pinned, work)
+                    here.send("start")
+                    answer(here, 30.0)
+                    out |= measure(svc, probe, seconds)
+                    here.send("stop")
+                    out |= answer(here, 60.0)
+                finally:
+                    driver.join(30)
+                    if driver.is_alive():
+                        driver.terminate()
             else:
                 time.sleep(warm_s)
                 out |= measure(svc, probe, seconds)
@@ -429,12 +485,51 @@ def summary(rounds: list[dict[str, Any]], mode: str, pages: int) -> dict[str, An
     out["loop_cpu_per_s_no_page"] = of("none", 0, "loop_cpu_per_s")
     out[f"loop_cpu_per_s_{pages}_pages"] = of("pages", pages, "loop_cpu_per_s")
     out[f"ws_dropped_{pages}_pages"] = of("pages", pages, "ws_dropped")
+    out["ranges_per_s_no_page"] = of("none", 0, "ranges_per_s")
+    out[f"ranges_per_s_{pages}_pages"] = of("pages", pages, "ranges_per_s")
     for n in (1, pages):
         out[f"browser_cpu_per_s_{n}_pages"] = of("pages", n, "browser_cpu_per_s")
+        out[f"driver_cpu_per_s_{n}_pages"] = of("pages", n, "driver_cpu_per_s")
     for n in (1, pages):
         for key in ("draw_ms_p50", "draw_ms_p99", "frame_gap_ms_p50", "frame_gap_ms_p99"):
             out[f"{key}_{n}_pages"] = of("pages", n, key)
     return out
+
+
+TICK_TARGET = 1.05  # the service's tick p99 with the pages open, against no page
+FRAME_TARGET_MS = 50.0  # the page's frame (one animation frame's script) p99
+
+
+def verdict(m: dict[str, Any], mode: str, pages: int, rounds: list[dict[str, Any]]) -> str:
+    """The summary of one mode against issue 16's targets, in words."""
+
+    def f(v: float | None, unit: str = "", d: int = 1) -> str:
+        return "-" if v is None else f"{v:.{d}f}{unit}"
+
+    loads = [r["load_average"] for r in rounds if r["mode"] == mode]
+    r_wall, r_cpu = m[f"tick_ms_p99_ratio_{pages}_pages"], m[f"tick_cpu_ms_p99_ratio_{pages}_pages"]
+    draw = m[f"draw_ms_p99_{pages}_pages"]
+    met = lambda ok: "met" if ok else "NOT met"  # noqa: E731
+    return "\n".join(
+        [
+            f"== {mode}: {m['rounds_kept']} rounds kept, {m['rounds_starved']} left out (swarm "
+            f"starved); load average {min(loads, default=0):.1f}-{max(loads, default=0):.1f}",
+            f"  swarm ranges/s: no page {f(m['ranges_per_s_no_page'], '', 0)}, {pages} pages "
+            f"{f(m[f'ranges_per_s_{pages}_pages'], '', 0)}",
+            f"  (a) tick p99 wall: no page {f(m['tick_ms_p99_no_page'], ' ms')}, {pages} pages "
+            f"{f(m[f'tick_ms_p99_{pages}_pages'], ' ms')} ({f(r_wall, 'x', 2)}; target <= "
+            f"{TICK_TARGET}x: {met(r_wall is not None and r_wall <= TICK_TARGET)}); engine CPU per "
+            f"tick p99 {f(m['tick_cpu_ms_p99_no_page'], ' ms')} vs "
+            f"{f(m[f'tick_cpu_ms_p99_{pages}_pages'], ' ms')} ({f(r_cpu, 'x', 2)})",
+            f"  (b) frame p99, {pages} pages: {f(draw, ' ms')} (target < {FRAME_TARGET_MS:.0f} ms: "
+            f"{met(draw is not None and draw < FRAME_TARGET_MS)}); 1 page "
+            f"{f(m['draw_ms_p99_1_pages'], ' ms')}; frame gap p99 {pages} pages "
+            f"{f(m[f'frame_gap_ms_p99_{pages}_pages'], ' ms', 0)}",
+            f"  Chromium CPU: 1 page {f(m['browser_cpu_per_s_1_pages'], ' core', 2)}, {pages} pages "
+            f"{f(m[f'browser_cpu_per_s_{pages}_pages'], ' core', 2)}; Playwright's driver "
+            f"{f(m[f'driver_cpu_per_s_{pages}_pages'], ' core', 2)} (not the service's process)",
+        ]
+    )
 
 
 def main() -> None:
@@ -474,6 +569,7 @@ def main() -> None:
                 rounds.append(one_round(emu, kind, n, pinned, a.seconds, a.warm, a.probe))
                 print(json.dumps(rounds[-1]), file=sys.stderr, flush=True)
     out = {
+        "load_average": [r["load_average"] for r in rounds],
         "robots": a.robots,
         "pages": a.pages,
         "seconds_per_round": a.seconds,
@@ -481,6 +577,8 @@ def main() -> None:
         "rounds": rounds,
     }
     print(json.dumps(out, indent=1))
+    for mode in modes:
+        print(verdict(out[mode], mode, a.pages, rounds))
     res = ROOT / "benchmarks" / "results"
     res.mkdir(exist_ok=True)
     (res / "console.json").write_text(json.dumps(out, indent=1))

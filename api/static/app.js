@@ -150,17 +150,20 @@ function drawMap() {
   // trails of the robots that move
   const trailS = Number($("trail-s").value);
   let trails = 0;
-  if (trailS > 0) {
+  if (trailS > 0 && S.trailFrame.pos === pos) { // (not when truth was toggled since the tick)
     const path = new Path2D();
+    // trail points are in the swarm-following reference frame: back to this tick's frame
+    const B = rigidInverse(S.toRef);
+    const TX = (x, y) => X(B.c * x - B.s * y + B.tx), TY = (x, y) => Y(B.s * x + B.c * y + B.ty);
     for (const [id, tr] of S.trails) {
       if (!tr.moving || !pos.has(id)) continue;
       trails++;
       // a point closer than TRAIL_STEP_PX to the last one drawn is left out (the line stays
       // within that of the full one): a slow robot's 100 points are then a few segments
-      let lx = X(tr[0][1]), ly = Y(tr[0][2]);
+      let lx = TX(tr[0][1], tr[0][2]), ly = TY(tr[0][1], tr[0][2]);
       path.moveTo(lx, ly);
       for (let k = 1, last = tr.length - 1; k <= last; k++) {
-        const x = X(tr[k][1]), y = Y(tr[k][2]);
+        const x = TX(tr[k][1], tr[k][2]), y = TY(tr[k][1], tr[k][2]);
         if (k < last && Math.abs(x - lx) < TRAIL_STEP_PX && Math.abs(y - ly) < TRAIL_STEP_PX) continue;
         path.lineTo(x, y); lx = x; ly = y;
       }
@@ -282,15 +285,24 @@ function spanOf(pos) {
   for (const [x, y] of pos.values()) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
   return Number.isFinite(x0) ? Math.max(x1 - x0, y1 - y0, 1e-6) : 1;
 }
-// A robot moves when its trail spans more than 3 of its std (or 1% of the swarm): only those draw one.
+// A robot moves when the means of its trail's points over each MOVE_WINDOW_S span more than
+// 3 of its std or MOVE_SPAN of the swarm's extent: the means average out the estimate's jitter
+// from tick to tick, a motion stays in them. (At 200 robots in a 1 m square, ranges with 1 cm
+// noise, a still swarm's estimate wanders 1.5 cm p50, 3 cm p99 in 10 s relative to the swarm,
+// beside its frame's drift; its std is not always known.)
+const MOVE_WINDOW_S = 1, MOVE_SPAN = 0.04;
 function moving(tr, std, span) {
   if (tr.length < 2) return false;
   let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
-  for (let k = 0; k < tr.length; k++) {
-    const x = tr[k][1], y = tr[k][2];
+  const t0 = tr[0][0];
+  for (let k = 0; k < tr.length;) {
+    const end = t0 + MOVE_WINDOW_S * (Math.floor((tr[k][0] - t0) / MOVE_WINDOW_S) + 1);
+    let n = 0, sx = 0, sy = 0;
+    for (; k < tr.length && tr[k][0] < end; k++) { n++; sx += tr[k][1]; sy += tr[k][2]; }
+    const x = sx / n, y = sy / n;
     if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
   }
-  return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), 0.01 * span);
+  return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), MOVE_SPAN * span);
 }
 
 // -- vehicle table --------------------------------------------------------------------------
@@ -566,10 +578,44 @@ document.addEventListener("visibilitychange", () => {
 // -- stream ---------------------------------------------------------------------------------
 const TRAILS_JUDGED_EVERY_S = 1;
 S.trailsJudgedAt = -Infinity;
+// Trail points are kept in a reference frame that follows the swarm: each tick, the common
+// rigid motion since the previous tick (rigidFit of this tick's positions onto the previous
+// tick's) is composed into S.toRef, which maps this tick's frame to that reference. A robot
+// then moves when it moves relative to the swarm, not when the anchor-free frame drifts (or
+// the alignment to truth, fitted anew each tick); its trail is drawn mapped back to this
+// tick's frame. A swarm that moves as one rigid body draws no trail.
+S.toRef = RIGID_IDENTITY;
+S.trailFrame = { pos: null, truth: null };
+function keepTrails(msg, t, trailS) {
+  const [pos, useTruth] = positions(msg);
+  const was = S.trailFrame;
+  if (was.truth !== useTruth) { S.trails.clear(); S.toRef = RIGID_IDENTITY; } // another frame
+  else if (was.pos) {
+    const fit = rigidFit(pos, was.pos); // this tick's frame -> the previous tick's
+    if (fit) S.toRef = rigidThen(fit, S.toRef);
+  }
+  S.trailFrame = { pos, truth: useTruth };
+  const span = spanOf(pos), T = S.toRef;
+  // whether each trail moves, judged once a second of tick time (it spans seconds)
+  const judge = !(t >= S.trailsJudgedAt && t - S.trailsJudgedAt < TRAILS_JUDGED_EVERY_S);
+  for (const [id, [x, y]] of pos) {
+    let tr = S.trails.get(id) || [];
+    const [rx, ry] = rigidApply(T, x, y), last = tr[tr.length - 1];
+    if (last && Math.hypot(rx - last[1], ry - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
+    tr.push([t, rx, ry]);
+    let old = 0;
+    while (old < tr.length && tr[old][0] < t - trailS) old++;
+    if (old) tr.splice(0, old);
+    if (judge) tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
+    S.trails.set(id, tr);
+  }
+  for (const id of S.trails.keys()) if (!pos.has(id)) S.trails.delete(id);
+  if (judge) S.trailsJudgedAt = t;
+}
 function onTick(msg) {
   if (S.prev.method !== null && S.prev.method !== msg.method) logEvent(`method changed: ${S.prev.method} → ${msg.method}`);
   S.prev.method = msg.method;
-  if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); logEvent(`ticks restarted at ${msg.tick}`); }
+  if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); S.trailFrame = { pos: null, truth: null }; logEvent(`ticks restarted at ${msg.tick}`); }
   for (const r of msg.robots) {
     const was = S.prev.up.get(r.id);
     if (was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
@@ -594,24 +640,7 @@ function onTick(msg) {
   push(S.series.residual, t, msg.residual_m);
   if (msg.ale !== null && msg.ale !== undefined) $("chart-note").textContent = "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.";
   const trailS = Number($("trail-s").value);
-  if (trailS > 0) {
-    const [pos] = positions(msg);
-    const span = spanOf(pos);
-    // whether each trail moves, judged once a second of tick time (it spans seconds)
-    const judge = !(t >= S.trailsJudgedAt && t - S.trailsJudgedAt < TRAILS_JUDGED_EVERY_S);
-    for (const [id, [x, y]] of pos) {
-      let tr = S.trails.get(id) || [];
-      const last = tr[tr.length - 1];
-      if (last && Math.hypot(x - last[1], y - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
-      tr.push([t, x, y]);
-      let old = 0;
-      while (old < tr.length && tr[old][0] < t - trailS) old++;
-      if (old) tr.splice(0, old);
-      if (judge) tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
-      S.trails.set(id, tr);
-    }
-    if (judge) S.trailsJudgedAt = t;
-  }
+  if (trailS > 0) keepTrails(msg, t, trailS);
   scheduleTable(); // positions, states and degrees: at most every TABLE_EVERY_MS
   schedule();
 }
