@@ -2,16 +2,20 @@
 measured in the same run (alternating rounds), and the page's own frame times.
 
 The swarm (emulator) runs in its own process, as other machines would. The pages are tabs of
-one headless Chromium (Debian's, driven by Playwright); "headless clients" are a separate
-process that streams and polls as n pages do, without a browser (the service's own cost).
+one headless Chromium (Debian's), driven by Playwright from a child process of its own: the
+benchmark's process runs only the service (Playwright's client handles a message for every
+CDP event it hears and would take the GIL from the service's threads). "Headless clients" are
+a separate process that streams and polls as n pages do, without a browser (the service's
+own cost).
 
 On this 2-core machine the browser competes with the service for the same cores, which an
 operator's laptop does not: so each configuration runs twice,
 - unpinned: everything shares both cores (what this machine gives; a browser's CPU lands on
   the service's cores);
 - pinned: the service (its engine thread and event loop) and the emulator on CPU 0, Chromium
-  (every process and thread of it) and the headless clients on CPU 1 (`sched_setaffinity`):
-  the browser on another machine, as in real use.
+  (every process and thread of it, with Playwright's driver) and the headless clients on CPU
+  1 (`sched_setaffinity`; Chromium moves two threads of its browser process to CPU 0 itself,
+  and they are moved back): the browser on another machine, as in real use.
 Other jobs on the machine still share both cores, so rounds alternate and medians are kept.
 
 Figures, per mode:
@@ -24,6 +28,11 @@ Figures, per mode:
   gaps between animation frames of a probe loop (p50/p99: what a user feels as jank), with 1
   page and with n pages; with `--probe sampled`, instead, the wait for a frame asked every
   100 ms (the 60 Hz loop is itself about 0.05 core a page of Chromium's frames).
+
+- Chromium's CPU per second (its processes, from /proc), and the driver's (Playwright's node
+  process and the child that runs it) apart.
+It ends with a summary per mode against issue 16's targets: (a) tick p99 with n pages within
+5% of no page, (b) the frame's p99 under 50 ms with n pages.
 
     .venv/bin/python benchmarks/bench_console.py [--robots 200] [--pages 5] [--seconds 10]
 """

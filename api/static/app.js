@@ -134,12 +134,13 @@ function drawMap() {
   // edges: one path per style (outliers, from the graph view, dashed red)
   if ($("show-edges").checked) {
     const plain = new Path2D(), uav = new Path2D(), out = new Path2D();
-    const edges = S.edges;
+    const edges = S.edges, scr = new Map(); // id -> [px, py], once per robot
+    for (const [id, [x, y]] of pos) scr.set(id, [X(x), Y(y)]);
     for (let k = 0; k < edges.length; k += 2) {
-      const a = edges[k], b = edges[k + 1], pa = pos.get(a), pb = pos.get(b);
+      const a = edges[k], b = edges[k + 1], pa = scr.get(a), pb = scr.get(b);
       if (!pa || !pb) continue;
       const path = outliers && outliers.has(a + ":" + b) ? out : uavIds.has(a) || uavIds.has(b) ? uav : plain;
-      path.moveTo(X(pa[0]), Y(pa[1])); path.lineTo(X(pb[0]), Y(pb[1]));
+      path.moveTo(pa[0], pa[1]); path.lineTo(pb[0], pb[1]);
     }
     ctx.lineWidth = 1;
     ctx.strokeStyle = "#d0d0d0"; ctx.stroke(plain);
@@ -335,7 +336,7 @@ function rows() {
 // Of a long table, only the rows in view and ROWS_AROUND on either side are written (at 200
 // robots about a quarter); the others are written when scrolled into view.
 const TABLE_EVERY_MS = 500;
-const TABLE_WAITS_FOR_TICK_MS = 150;
+const TABLE_WAITS_FOR_TICK_MS = 250; // more than DRAW_EVERY_MS
 const ROWS_AROUND = 10;
 const rowEls = new Map(); // id -> <tr>
 const tableWrap = $("vehicles").parentElement;
@@ -539,10 +540,25 @@ $("log-scale").addEventListener("change", () => { chartsAt = -Infinity; schedule
 // charts and events); none while the tab is hidden (it draws again when shown).
 let lastFrame = null, chartsAt = -Infinity, frameAsked = false, tableDue = false;
 const CHARTS_EVERY_MS = 500; // the charts move on a scale of seconds: redraw them at 2 Hz
+// What the stream and the polls bring is drawn at most every DRAW_EVERY_MS (5 Hz: ticks come
+// at up to 10 Hz, and each frame that changes the page costs Chromium its style, layout,
+// paint and compositing, whatever is drawn); what the user does (pan, zoom, select, an
+// option) is drawn in the next animation frame.
+const DRAW_EVERY_MS = 200;
+S.drawEveryMs = DRAW_EVERY_MS;
+let drawnAt = -Infinity, paceTimer = null;
 function schedule() {
   if (document.visibilityState === "hidden") { S.stale = true; return; }
   S.dirty = true;
   askFrame();
+}
+function scheduleTick() {
+  if (document.visibilityState === "hidden") { S.stale = true; return; }
+  S.dirty = true;
+  if (frameAsked || paceTimer !== null) return;
+  const wait = S.drawEveryMs - (performance.now() - drawnAt) - 8; // a frame comes within ~16 ms
+  if (wait <= 0) { askFrame(); return; }
+  paceTimer = setTimeout(() => { paceTimer = null; askFrame(); }, wait);
 }
 function askFrame() {
   if (frameAsked) return;
@@ -558,6 +574,8 @@ function frame(ts) {
   const t0 = performance.now();
   if (S.dirty) {
     S.dirty = false;
+    drawnAt = ts;
+    if (S.tick) writeHeader(S.tick);
     drawMap();
     if (ts - chartsAt > CHARTS_EVERY_MS) { drawCharts(); chartsAt = ts; }
   }
@@ -625,24 +643,27 @@ function onTick(msg) {
   S.est = new Map(msg.robots.map((r) => [r.id, r]));
   const uavs = msg.robots.filter((r) => r.kind === "UAV").map((r) => r.id);
   if (uavs.length !== S.uavs.size || !uavs.every((id) => S.uavs.has(id))) S.uavs = new Set(uavs); // kept while the same
-  $("method").textContent = msg.method;
-  $("tick").textContent = msg.tick;
-  $("robot-count").textContent = msg.robots.length;
-  $("down-count").textContent = msg.robots.filter((r) => !r.up).length;
-  $("ale").textContent = fmt(msg.ale, 2);
-  $("rmse").textContent = fmt(msg.rmse_m, 3);
-  $("residual").textContent = fmt(msg.residual_m, 4);
   const t = msg.t_ns / 1e9;
   const last = S.series.residual.length ? S.series.residual[S.series.residual.length - 1][0] : -Infinity;
   if (t < last) for (const k of Object.keys(S.series)) S.series[k].length = 0; // a seek back
   push(S.series.ale, t, msg.ale);
   push(S.series.rmse, t, msg.rmse_m);
   push(S.series.residual, t, msg.residual_m);
-  if (msg.ale !== null && msg.ale !== undefined) $("chart-note").textContent = "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.";
+  if (msg.ale !== null && msg.ale !== undefined) setText($("chart-note"), "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.");
   const trailS = Number($("trail-s").value);
   if (trailS > 0) keepTrails(msg, t, trailS);
   scheduleTable(); // positions, states and degrees: at most every TABLE_EVERY_MS
-  schedule();
+  scheduleTick();
+}
+// The header's figures of the tick drawn (in the frame that draws it).
+function writeHeader(msg) {
+  setText($("method"), msg.method);
+  setText($("tick"), String(msg.tick));
+  setText($("robot-count"), String(msg.robots.length));
+  setText($("down-count"), String(msg.robots.filter((r) => !r.up).length));
+  setText($("ale"), fmt(msg.ale, 2));
+  setText($("rmse"), fmt(msg.rmse_m, 3));
+  setText($("residual"), fmt(msg.residual_m, 4));
 }
 // The stream's lean form (`?format=columns`) as the page keeps a tick: robots and placed points
 // as objects; the edges (flat [a0, b0, a1, b1, ...] ids) come when they change and once a
@@ -688,7 +709,7 @@ async function pollRobots() {
   S.robotsAt = performance.now();
   scheduleTable();
   renderLinks(list);
-  schedule();
+  scheduleTick();
 }
 function renderLinks(list) {
   const links = new Map();
@@ -701,20 +722,23 @@ function renderLinks(list) {
       links.set(name, l);
     }
   }
-  $("links").tBodies[0].innerHTML = [...links].map(([name, l]) => {
+  setHTML($("links").tBodies[0], [...links].map(([name, l]) => {
     const loss = l.packets + l.lost ? (100 * l.lost) / (l.packets + l.lost) : 0;
     return `<tr><td>${name}</td><td class="st ${l.up ? "localized" : "down"}">${l.up ? "up" : "down"}</td>` +
       `<td>${l.up}/${l.vehicles}</td><td>${l.packets}</td><td>${l.lost}</td><td>${loss.toFixed(1)}</td><td>${l.rate.toFixed(1)}</td></tr>`;
-  }).join("") || '<tr><td colspan="7">no vehicle heard yet</td></tr>';
+  }).join("") || '<tr><td colspan="7">no vehicle heard yet</td></tr>');
 }
+// Write an element's HTML only when it changed (a write lays out and paints it again).
+const htmlOf = new WeakMap();
+function setHTML(el, html) { if (htmlOf.get(el) !== html) { el.innerHTML = html; htmlOf.set(el, html); } }
 async function pollHealth() {
   const [h, m] = await Promise.all([api("/health"), api("/metrics")]);
   const tk = h.ticking;
-  $("health-line").textContent = `${h.status}; up ${h.uptime_s.toFixed(0)} s; ${h.ticks} ticks; ` +
+  setText($("health-line"), `${h.status}; up ${h.uptime_s.toFixed(0)} s; ${h.ticks} ticks; ` +
     `tick p50 ${fmt(tk.p50_s && tk.p50_s * 1e3, 1)} ms, p99 ${fmt(tk.p99_s && tk.p99_s * 1e3, 1)} ms of ${fmt(tk.budget_s * 1e3, 0)} ms; ` +
-    `${tk.late_ticks} late, ${tk.overrun_ticks} cut short, ${tk.skipped_ticks} skipped; ${m.edges} edges; WebSocket ${m.websocket.clients} clients, ${m.websocket.dropped} dropped`;
+    `${tk.late_ticks} late, ${tk.overrun_ticks} cut short, ${tk.skipped_ticks} skipped; ${m.edges} edges; WebSocket ${m.websocket.clients} clients, ${m.websocket.dropped} dropped`);
   const rej = Object.entries(m.rejected).filter(([, n]) => n > 0);
-  $("rejects").textContent = rej.length ? "rejected: " + rej.map(([k, n]) => `${k} ${n}`).join(", ") : "nothing rejected";
+  setText($("rejects"), rej.length ? "rejected: " + rej.map(([k, n]) => `${k} ${n}`).join(", ") : "nothing rejected");
   const t = Date.now() / 1e3;
   if (tk.last_s !== null) push(S.series.tick, S.tick ? S.tick.t_ns / 1e9 : t, tk.last_s * 1e3);
   if (tk.p99_s !== null) push(S.series.tickP99, S.tick ? S.tick.t_ns / 1e9 : t, tk.p99_s * 1e3);
@@ -731,9 +755,10 @@ function showBanner(problems) {
   const items = [...problems];
   if (readError) items.unshift(readError);
   if ($("conn").className !== "ok" && S.tick) items.unshift("stream disconnected: reconnecting");
-  b.hidden = items.length === 0;
-  b.className = "banner" + (readError ? " bad" : "");
-  b.innerHTML = "<ul>" + items.map((p) => `<li>${p.replace(/</g, "&lt;")}</li>`).join("") + "</ul>";
+  if (b.hidden !== (items.length === 0)) b.hidden = items.length === 0;
+  const cls = "banner" + (readError ? " bad" : "");
+  if (b.className !== cls) b.className = cls;
+  setHTML(b, "<ul>" + items.map((p) => `<li>${p.replace(/</g, "&lt;")}</li>`).join("") + "</ul>");
 }
 function showRecording(rec) {
   const path = rec.active ? rec.path : null;
@@ -741,10 +766,10 @@ function showRecording(rec) {
     logEvent(path ? (S.prev.recPath ? `recording rotated: ${path}` : `recording started: ${path}`) : `recording stopped: ${S.prev.recPath}`);
   }
   S.prev.recPath = path;
-  $("rec-file").textContent = rec.path ? (rec.active ? rec.path : `${rec.path} (stopped)`) : "none";
+  setText($("rec-file"), rec.path ? (rec.active ? rec.path : `${rec.path} (stopped)`) : "none");
   $("rec-file").dataset.active = String(rec.active);
-  $("rec-size").textContent = rec.path ? `${(rec.bytes / 1e6).toFixed(2)} MB, ${rec.messages} messages${rec.parts > 1 ? `, ${rec.parts} parts` : ""}` : "";
-  $("rec-badge").textContent = rec.active ? "● recording" : rec.ok ? "not recording" : "recording failed";
+  setText($("rec-size"), rec.path ? `${(rec.bytes / 1e6).toFixed(2)} MB, ${rec.messages} messages${rec.parts > 1 ? `, ${rec.parts} parts` : ""}` : "");
+  setText($("rec-badge"), rec.active ? "● recording" : rec.ok ? "not recording" : "recording failed");
   $("rec-badge").className = rec.active ? "on" : "muted";
 }
 let methodsFilled = false;
