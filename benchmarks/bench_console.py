@@ -440,7 +440,7 @@ def one_round(
                 driver = ctx.Process(target=drive_pages, args=args, daemon=True)
                 driver.start()
                 try:
-                    answer(here, 120.0)  # the tabs stream
+                    answer(here, 300.0)  # the tabs stream (slow on a loaded machine)
                     time.sleep(warm_s)
                     here.send("start")
                     answer(here, 30.0)
