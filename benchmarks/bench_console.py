@@ -443,10 +443,10 @@ def one_round(
                     answer(here, 300.0)  # the tabs stream (slow on a loaded machine)
                     time.sleep(warm_s)
                     here.send("start")
-                    answer(here, 30.0)
+                    answer(here, 120.0)
                     out |= measure(svc, probe, seconds)
                     here.send("stop")
-                    out |= answer(here, 60.0)
+                    out |= answer(here, 300.0)  # five tabs on a starved core answer slowly
                 finally:
                     driver.join(30)
                     if driver.is_alive():
