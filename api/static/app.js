@@ -134,12 +134,13 @@ function drawMap() {
   // edges: one path per style (outliers, from the graph view, dashed red)
   if ($("show-edges").checked) {
     const plain = new Path2D(), uav = new Path2D(), out = new Path2D();
-    const edges = S.edges;
+    const edges = S.edges, scr = new Map(); // id -> [px, py], once per robot
+    for (const [id, [x, y]] of pos) scr.set(id, [X(x), Y(y)]);
     for (let k = 0; k < edges.length; k += 2) {
-      const a = edges[k], b = edges[k + 1], pa = pos.get(a), pb = pos.get(b);
+      const a = edges[k], b = edges[k + 1], pa = scr.get(a), pb = scr.get(b);
       if (!pa || !pb) continue;
       const path = outliers && outliers.has(a + ":" + b) ? out : uavIds.has(a) || uavIds.has(b) ? uav : plain;
-      path.moveTo(X(pa[0]), Y(pa[1])); path.lineTo(X(pb[0]), Y(pb[1]));
+      path.moveTo(pa[0], pa[1]); path.lineTo(pb[0], pb[1]);
     }
     ctx.lineWidth = 1;
     ctx.strokeStyle = "#d0d0d0"; ctx.stroke(plain);
@@ -150,17 +151,20 @@ function drawMap() {
   // trails of the robots that move
   const trailS = Number($("trail-s").value);
   let trails = 0;
-  if (trailS > 0) {
+  if (trailS > 0 && S.trailFrame.pos === pos) { // (not when truth was toggled since the tick)
     const path = new Path2D();
+    // trail points are in the swarm-following reference frame: back to this tick's frame
+    const B = rigidInverse(S.toRef);
+    const TX = (x, y) => X(B.c * x - B.s * y + B.tx), TY = (x, y) => Y(B.s * x + B.c * y + B.ty);
     for (const [id, tr] of S.trails) {
       if (!tr.moving || !pos.has(id)) continue;
       trails++;
       // a point closer than TRAIL_STEP_PX to the last one drawn is left out (the line stays
       // within that of the full one): a slow robot's 100 points are then a few segments
-      let lx = X(tr[0][1]), ly = Y(tr[0][2]);
+      let lx = TX(tr[0][1], tr[0][2]), ly = TY(tr[0][1], tr[0][2]);
       path.moveTo(lx, ly);
       for (let k = 1, last = tr.length - 1; k <= last; k++) {
-        const x = X(tr[k][1]), y = Y(tr[k][2]);
+        const x = TX(tr[k][1], tr[k][2]), y = TY(tr[k][1], tr[k][2]);
         if (k < last && Math.abs(x - lx) < TRAIL_STEP_PX && Math.abs(y - ly) < TRAIL_STEP_PX) continue;
         path.lineTo(x, y); lx = x; ly = y;
       }
@@ -282,15 +286,24 @@ function spanOf(pos) {
   for (const [x, y] of pos.values()) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
   return Number.isFinite(x0) ? Math.max(x1 - x0, y1 - y0, 1e-6) : 1;
 }
-// A robot moves when its trail spans more than 3 of its std (or 1% of the swarm): only those draw one.
+// A robot moves when the means of its trail's points over each MOVE_WINDOW_S span more than
+// 3 of its std or MOVE_SPAN of the swarm's extent: the means average out the estimate's jitter
+// from tick to tick, a motion stays in them. (At 200 robots in a 1 m square, ranges with 1 cm
+// noise, a still swarm's estimate wanders 1.5 cm p50, 3 cm p99 in 10 s relative to the swarm,
+// beside its frame's drift; its std is not always known.)
+const MOVE_WINDOW_S = 1, MOVE_SPAN = 0.04;
 function moving(tr, std, span) {
   if (tr.length < 2) return false;
   let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
-  for (let k = 0; k < tr.length; k++) {
-    const x = tr[k][1], y = tr[k][2];
+  const t0 = tr[0][0];
+  for (let k = 0; k < tr.length;) {
+    const end = t0 + MOVE_WINDOW_S * (Math.floor((tr[k][0] - t0) / MOVE_WINDOW_S) + 1);
+    let n = 0, sx = 0, sy = 0;
+    for (; k < tr.length && tr[k][0] < end; k++) { n++; sx += tr[k][1]; sy += tr[k][2]; }
+    const x = sx / n, y = sy / n;
     if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
   }
-  return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), 0.01 * span);
+  return Math.hypot(x1 - x0, y1 - y0) > Math.max(3 * (std || 0), MOVE_SPAN * span);
 }
 
 // -- vehicle table --------------------------------------------------------------------------
@@ -323,7 +336,7 @@ function rows() {
 // Of a long table, only the rows in view and ROWS_AROUND on either side are written (at 200
 // robots about a quarter); the others are written when scrolled into view.
 const TABLE_EVERY_MS = 500;
-const TABLE_WAITS_FOR_TICK_MS = 150;
+const TABLE_WAITS_FOR_TICK_MS = 250; // more than DRAW_EVERY_MS
 const ROWS_AROUND = 10;
 const rowEls = new Map(); // id -> <tr>
 const tableWrap = $("vehicles").parentElement;
@@ -527,10 +540,25 @@ $("log-scale").addEventListener("change", () => { chartsAt = -Infinity; schedule
 // charts and events); none while the tab is hidden (it draws again when shown).
 let lastFrame = null, chartsAt = -Infinity, frameAsked = false, tableDue = false;
 const CHARTS_EVERY_MS = 500; // the charts move on a scale of seconds: redraw them at 2 Hz
+// What the stream and the polls bring is drawn at most every DRAW_EVERY_MS (5 Hz: ticks come
+// at up to 10 Hz, and each frame that changes the page costs Chromium its style, layout,
+// paint and compositing, whatever is drawn); what the user does (pan, zoom, select, an
+// option) is drawn in the next animation frame.
+const DRAW_EVERY_MS = 200;
+S.drawEveryMs = DRAW_EVERY_MS;
+let drawnAt = -Infinity, paceTimer = null;
 function schedule() {
   if (document.visibilityState === "hidden") { S.stale = true; return; }
   S.dirty = true;
   askFrame();
+}
+function scheduleTick() {
+  if (document.visibilityState === "hidden") { S.stale = true; return; }
+  S.dirty = true;
+  if (frameAsked || paceTimer !== null) return;
+  const wait = S.drawEveryMs - (performance.now() - drawnAt) - 8; // a frame comes within ~16 ms
+  if (wait <= 0) { askFrame(); return; }
+  paceTimer = setTimeout(() => { paceTimer = null; askFrame(); }, wait);
 }
 function askFrame() {
   if (frameAsked) return;
@@ -546,6 +574,8 @@ function frame(ts) {
   const t0 = performance.now();
   if (S.dirty) {
     S.dirty = false;
+    drawnAt = ts;
+    if (S.tick) writeHeader(S.tick);
     drawMap();
     if (ts - chartsAt > CHARTS_EVERY_MS) { drawCharts(); chartsAt = ts; }
   }
@@ -566,10 +596,44 @@ document.addEventListener("visibilitychange", () => {
 // -- stream ---------------------------------------------------------------------------------
 const TRAILS_JUDGED_EVERY_S = 1;
 S.trailsJudgedAt = -Infinity;
+// Trail points are kept in a reference frame that follows the swarm: each tick, the common
+// rigid motion since the previous tick (rigidFit of this tick's positions onto the previous
+// tick's) is composed into S.toRef, which maps this tick's frame to that reference. A robot
+// then moves when it moves relative to the swarm, not when the anchor-free frame drifts (or
+// the alignment to truth, fitted anew each tick); its trail is drawn mapped back to this
+// tick's frame. A swarm that moves as one rigid body draws no trail.
+S.toRef = RIGID_IDENTITY;
+S.trailFrame = { pos: null, truth: null };
+function keepTrails(msg, t, trailS) {
+  const [pos, useTruth] = positions(msg);
+  const was = S.trailFrame;
+  if (was.truth !== useTruth) { S.trails.clear(); S.toRef = RIGID_IDENTITY; } // another frame
+  else if (was.pos) {
+    const fit = rigidFit(pos, was.pos); // this tick's frame -> the previous tick's
+    if (fit) S.toRef = rigidThen(fit, S.toRef);
+  }
+  S.trailFrame = { pos, truth: useTruth };
+  const span = spanOf(pos), T = S.toRef;
+  // whether each trail moves, judged once a second of tick time (it spans seconds)
+  const judge = !(t >= S.trailsJudgedAt && t - S.trailsJudgedAt < TRAILS_JUDGED_EVERY_S);
+  for (const [id, [x, y]] of pos) {
+    let tr = S.trails.get(id) || [];
+    const [rx, ry] = rigidApply(T, x, y), last = tr[tr.length - 1];
+    if (last && Math.hypot(rx - last[1], ry - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
+    tr.push([t, rx, ry]);
+    let old = 0;
+    while (old < tr.length && tr[old][0] < t - trailS) old++;
+    if (old) tr.splice(0, old);
+    if (judge) tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
+    S.trails.set(id, tr);
+  }
+  for (const id of S.trails.keys()) if (!pos.has(id)) S.trails.delete(id);
+  if (judge) S.trailsJudgedAt = t;
+}
 function onTick(msg) {
   if (S.prev.method !== null && S.prev.method !== msg.method) logEvent(`method changed: ${S.prev.method} → ${msg.method}`);
   S.prev.method = msg.method;
-  if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); logEvent(`ticks restarted at ${msg.tick}`); }
+  if (S.tick && msg.tick < S.tick.tick) { S.trails.clear(); S.trailFrame = { pos: null, truth: null }; logEvent(`ticks restarted at ${msg.tick}`); }
   for (const r of msg.robots) {
     const was = S.prev.up.get(r.id);
     if (was !== undefined && was !== r.up) logEvent(`vehicle ${r.id} ${r.up ? "up" : "down"}`);
@@ -579,41 +643,27 @@ function onTick(msg) {
   S.est = new Map(msg.robots.map((r) => [r.id, r]));
   const uavs = msg.robots.filter((r) => r.kind === "UAV").map((r) => r.id);
   if (uavs.length !== S.uavs.size || !uavs.every((id) => S.uavs.has(id))) S.uavs = new Set(uavs); // kept while the same
-  $("method").textContent = msg.method;
-  $("tick").textContent = msg.tick;
-  $("robot-count").textContent = msg.robots.length;
-  $("down-count").textContent = msg.robots.filter((r) => !r.up).length;
-  $("ale").textContent = fmt(msg.ale, 2);
-  $("rmse").textContent = fmt(msg.rmse_m, 3);
-  $("residual").textContent = fmt(msg.residual_m, 4);
   const t = msg.t_ns / 1e9;
   const last = S.series.residual.length ? S.series.residual[S.series.residual.length - 1][0] : -Infinity;
   if (t < last) for (const k of Object.keys(S.series)) S.series[k].length = 0; // a seek back
   push(S.series.ale, t, msg.ale);
   push(S.series.rmse, t, msg.rmse_m);
   push(S.series.residual, t, msg.residual_m);
-  if (msg.ale !== null && msg.ale !== undefined) $("chart-note").textContent = "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.";
+  if (msg.ale !== null && msg.ale !== undefined) setText($("chart-note"), "ALE: sum over ordered pairs, m; RMSE after the best rigid alignment; both from the source's ground truth.");
   const trailS = Number($("trail-s").value);
-  if (trailS > 0) {
-    const [pos] = positions(msg);
-    const span = spanOf(pos);
-    // whether each trail moves, judged once a second of tick time (it spans seconds)
-    const judge = !(t >= S.trailsJudgedAt && t - S.trailsJudgedAt < TRAILS_JUDGED_EVERY_S);
-    for (const [id, [x, y]] of pos) {
-      let tr = S.trails.get(id) || [];
-      const last = tr[tr.length - 1];
-      if (last && Math.hypot(x - last[1], y - last[2]) > 0.05 * span) tr = []; // a jump, not a motion
-      tr.push([t, x, y]);
-      let old = 0;
-      while (old < tr.length && tr[old][0] < t - trailS) old++;
-      if (old) tr.splice(0, old);
-      if (judge) tr.moving = moving(tr, (S.est.get(id) || {}).std_m, span);
-      S.trails.set(id, tr);
-    }
-    if (judge) S.trailsJudgedAt = t;
-  }
+  if (trailS > 0) keepTrails(msg, t, trailS);
   scheduleTable(); // positions, states and degrees: at most every TABLE_EVERY_MS
-  schedule();
+  scheduleTick();
+}
+// The header's figures of the tick drawn (in the frame that draws it).
+function writeHeader(msg) {
+  setText($("method"), msg.method);
+  setText($("tick"), String(msg.tick));
+  setText($("robot-count"), String(msg.robots.length));
+  setText($("down-count"), String(msg.robots.filter((r) => !r.up).length));
+  setText($("ale"), fmt(msg.ale, 2));
+  setText($("rmse"), fmt(msg.rmse_m, 3));
+  setText($("residual"), fmt(msg.residual_m, 4));
 }
 // The stream's lean form (`?format=columns`) as the page keeps a tick: robots and placed points
 // as objects; the edges (flat [a0, b0, a1, b1, ...] ids) come when they change and once a
@@ -658,27 +708,30 @@ async function pollRobots() {
   S.robots = now;
   S.robotsAt = performance.now();
   scheduleTable();
-  schedule();
+  scheduleTick();
 }
 // One row per link, from /links: its state, the vehicles heard on it, what it read, and
 // what it refused (CRC errors and rejects by kind).
 async function pollLinks() {
   const list = await api("/links");
-  $("links").tBodies[0].innerHTML = list.map((l) => {
+  setHTML($("links").tBodies[0], list.map((l) => {
     const rej = Object.entries(l.rejected).filter(([, n]) => n > 0).map(([k, n]) => `${k} ${n}`).join(", ") || "none";
     return `<tr data-link="${l.name}"><td>${l.name}</td><td class="st ${l.up ? "localized" : "down"}">${l.up ? "up" : "down"}</td>` +
       `<td>${l.vehicles_up}/${l.vehicles}</td><td>${l.reads}</td><td>${l.packets}</td><td>${l.lost}</td><td>${l.loss_pct.toFixed(1)}</td>` +
       `<td>${l.rate_hz.toFixed(1)}</td><td class="crc">${l.crc_errors}</td><td class="rejects">${rej}</td></tr>`;
-  }).join("") || '<tr><td colspan="10">no link has read anything yet</td></tr>';
+  }).join("") || '<tr><td colspan="10">no link has read anything yet</td></tr>');
 }
+// Write an element's HTML only when it changed (a write lays out and paints it again).
+const htmlOf = new WeakMap();
+function setHTML(el, html) { if (htmlOf.get(el) !== html) { el.innerHTML = html; htmlOf.set(el, html); } }
 async function pollHealth() {
   const [h, m] = await Promise.all([api("/health"), api("/metrics")]);
   const tk = h.ticking;
-  $("health-line").textContent = `${h.status}; up ${h.uptime_s.toFixed(0)} s; ${h.ticks} ticks; ` +
+  setText($("health-line"), `${h.status}; up ${h.uptime_s.toFixed(0)} s; ${h.ticks} ticks; ` +
     `tick p50 ${fmt(tk.p50_s && tk.p50_s * 1e3, 1)} ms, p99 ${fmt(tk.p99_s && tk.p99_s * 1e3, 1)} ms of ${fmt(tk.budget_s * 1e3, 0)} ms; ` +
-    `${tk.late_ticks} late, ${tk.overrun_ticks} cut short, ${tk.skipped_ticks} skipped; ${m.edges} edges; WebSocket ${m.websocket.clients} clients, ${m.websocket.dropped} dropped`;
+    `${tk.late_ticks} late, ${tk.overrun_ticks} cut short, ${tk.skipped_ticks} skipped; ${m.edges} edges; WebSocket ${m.websocket.clients} clients, ${m.websocket.dropped} dropped`);
   const rej = Object.entries(m.rejected).filter(([, n]) => n > 0);
-  $("rejects").textContent = rej.length ? "rejected: " + rej.map(([k, n]) => `${k} ${n}`).join(", ") : "nothing rejected";
+  setText($("rejects"), rej.length ? "rejected: " + rej.map(([k, n]) => `${k} ${n}`).join(", ") : "nothing rejected");
   const t = Date.now() / 1e3;
   if (tk.last_s !== null) push(S.series.tick, S.tick ? S.tick.t_ns / 1e9 : t, tk.last_s * 1e3);
   if (tk.p99_s !== null) push(S.series.tickP99, S.tick ? S.tick.t_ns / 1e9 : t, tk.p99_s * 1e3);
@@ -695,9 +748,10 @@ function showBanner(problems) {
   const items = [...problems];
   if (readError) items.unshift(readError);
   if ($("conn").className !== "ok" && S.tick) items.unshift("stream disconnected: reconnecting");
-  b.hidden = items.length === 0;
-  b.className = "banner" + (readError ? " bad" : "");
-  b.innerHTML = "<ul>" + items.map((p) => `<li>${p.replace(/</g, "&lt;")}</li>`).join("") + "</ul>";
+  if (b.hidden !== (items.length === 0)) b.hidden = items.length === 0;
+  const cls = "banner" + (readError ? " bad" : "");
+  if (b.className !== cls) b.className = cls;
+  setHTML(b, "<ul>" + items.map((p) => `<li>${p.replace(/</g, "&lt;")}</li>`).join("") + "</ul>");
 }
 function showRecording(rec) {
   const path = rec.active ? rec.path : null;
@@ -705,10 +759,10 @@ function showRecording(rec) {
     logEvent(path ? (S.prev.recPath ? `recording rotated: ${path}` : `recording started: ${path}`) : `recording stopped: ${S.prev.recPath}`);
   }
   S.prev.recPath = path;
-  $("rec-file").textContent = rec.path ? (rec.active ? rec.path : `${rec.path} (stopped)`) : "none";
+  setText($("rec-file"), rec.path ? (rec.active ? rec.path : `${rec.path} (stopped)`) : "none");
   $("rec-file").dataset.active = String(rec.active);
-  $("rec-size").textContent = rec.path ? `${(rec.bytes / 1e6).toFixed(2)} MB, ${rec.messages} messages${rec.parts > 1 ? `, ${rec.parts} parts` : ""}` : "";
-  $("rec-badge").textContent = rec.active ? "● recording" : rec.ok ? "not recording" : "recording failed";
+  setText($("rec-size"), rec.path ? `${(rec.bytes / 1e6).toFixed(2)} MB, ${rec.messages} messages${rec.parts > 1 ? `, ${rec.parts} parts` : ""}` : "");
+  setText($("rec-badge"), rec.active ? "● recording" : rec.ok ? "not recording" : "recording failed");
   $("rec-badge").className = rec.active ? "on" : "muted";
 }
 let methodsFilled = false;
