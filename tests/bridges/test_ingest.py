@@ -12,9 +12,16 @@ from bridges.ingest import Ingest, IngestConfig
 from bridges.links import Link
 from bridges.mavlink import dialect, packer
 from dcl_gcs.errors import ConfigError
-from dcl_gcs.events import RangeReport, TruthSample, VehicleSeen
+from dcl_gcs.events import Event, RangeReport, TruthSample, VehicleSeen
 
 S = 1_000_000_000
+
+
+def _ranges(events: tuple[Event, ...]) -> list[RangeReport]:
+    """events, all of them RangeReports (asserted)."""
+    ranges = [e for e in events if isinstance(e, RangeReport)]
+    assert len(ranges) == len(events)
+    return ranges
 
 
 class Sender:
@@ -67,7 +74,7 @@ def test_heartbeat_and_range_become_domain_events():
 def test_unusable_ranges_are_counted_by_kind_and_never_emitted(target, dist, std, kind):
     s = Sender(2)
     ing = Ingest()
-    ev = ing.feed(s.range(target, dist, std) + s.range(3, 0.7), 5, "l").events
+    ev = _ranges(ing.feed(s.range(target, dist, std) + s.range(3, 0.7), 5, "l").events)
     assert len(ev) == 1 and ev[0].range_m == pytest.approx(0.7)
     st_ = ing.stats(5)
     assert st_.rejected == {kind: 1}
@@ -82,7 +89,7 @@ def test_bad_crc_and_unknown_ids_are_counted_and_the_rest_survives():
     unknown = bytearray(s.range(3, 3.0))
     unknown[7:10] = (59999).to_bytes(3, "little")  # an id nobody defines
     ing = Ingest()
-    ev = ing.feed(good + bytes(bad) + bytes(unknown) + good, 1, "l").events
+    ev = _ranges(ing.feed(good + bytes(bad) + bytes(unknown) + good, 1, "l").events)
     assert [e.range_m for e in ev] == pytest.approx([1.0, 1.0])
     st_ = ing.stats(1)
     assert st_.rejected["bad_crc"] >= 1
@@ -124,16 +131,16 @@ def test_slant_ranges_become_horizontal_with_the_reported_altitudes():
     uav, ugv = Sender(1), Sender(2)
     ing = Ingest()
     ing.feed(uav.heartbeat(d.MAV_TYPE_QUADROTOR) + uav.altitude(3.0), 0, "l")
-    ev = ing.feed(uav.range(2, 5.0, 0.1), 1, "l").events
+    ev = _ranges(ing.feed(uav.range(2, 5.0, 0.1), 1, "l").events)
     assert ev[0].range_m == pytest.approx(4.0)
     assert ev[0].std_m == pytest.approx(0.1 * 5.0 / 4.0)
     # the robot's own altitude (LOCAL_POSITION_NED is z down) counts too
     ing.feed(ugv.pack(ugv.mav.local_position_ned_encode(0, 0, 0, -1.0, 0, 0, 0)), 2, "l")
-    ev = ing.feed(uav.range(2, math.hypot(2.0, 2.0), 0.0), 3, "l").events
+    ev = _ranges(ing.feed(uav.range(2, math.hypot(2.0, 2.0), 0.0), 3, "l").events)
     assert ev[0].range_m == pytest.approx(2.0, abs=1e-5)
     gpi = uav.mav.global_position_int_encode(0, 0, 0, 0, 1000, 0, 0, 0, 0)
     ing.feed(uav.pack(gpi), 4, "l")  # relative_alt 1000 mm: level with the robot
-    ev = ing.feed(uav.range(2, 2.5, 0.0), 5, "l").events
+    ev = _ranges(ing.feed(uav.range(2, 2.5, 0.0), 5, "l").events)
     assert ev[0].range_m == pytest.approx(2.5)
 
 
@@ -179,9 +186,9 @@ def test_stream_feeding_reassembles_frames_split_anywhere():
     data = b"".join(s.range(3, 0.1 * k) for k in range(1, 6))
     for cut in (1, 7, 29, 31, 100):
         ing = Ingest()
-        ev = []
+        ev: list[RangeReport] = []
         for i in range(0, len(data), cut):
-            ev += ing.feed_stream(data[i : i + cut], i, "tcp").events
+            ev += _ranges(ing.feed_stream(data[i : i + cut], i, "tcp").events)
         assert [round(e.range_m, 3) for e in ev] == [0.1, 0.2, 0.3, 0.4, 0.5]
 
 
@@ -290,7 +297,9 @@ def test_stream_frame_bytes_replay_to_the_same_events():
         for dg in Swarm(EmulatorConfig(robots=9, seed=12)).datagrams(0.5)
     )
     live, replay = Ingest(), Ingest()
-    live_ev, replay_ev, kept = [], [], 0
+    live_ev: list[Event] = []
+    replay_ev: list[Event] = []
+    kept = 0
     i = k = 0
     while i < len(data):
         cut = int(rng.integers(1, 400))
@@ -346,8 +355,8 @@ def test_reports_are_frozen_and_json_ready_with_the_links_write_drops():
     rep = ing.stats(S, [link])
     with pytest.raises(dataclasses.FrozenInstanceError):
         rep.packets = 0  # type: ignore[misc]
-    (link,) = rep.links
-    assert (link.dropped_frames, link.dropped_bytes, link.signing_accepted) == (3, 300, 2)
+    (report,) = rep.links
+    assert (report.dropped_frames, report.dropped_bytes, report.signing_accepted) == (3, 300, 2)
     doc = json.loads(json.dumps(rep.as_dict()))
     assert doc["vehicles"][0]["link"] == "udpin:x" and doc["vehicles"][0]["has_ranged"]
     assert doc["links"][0]["dropped_bytes"] == 300 and doc["routes"] == 1

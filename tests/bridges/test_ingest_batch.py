@@ -6,7 +6,7 @@ import pytest
 
 from bridges.ingest import Ingest, robot_id
 from bridges.mavlink import dialect, packer
-from dcl_gcs.events import RangeReport, TruthSample
+from dcl_gcs.events import Event, RangeReport, TruthSample
 
 S = 1_000_000_000
 PAD = 12
@@ -26,17 +26,27 @@ def _batch(mav, entries, age_us=None, count=None) -> bytes:
     return buf
 
 
+def _ranges(events: tuple[Event, ...]) -> list[RangeReport]:
+    """events, all of them RangeReports (asserted)."""
+    ranges = [e for e in events if isinstance(e, RangeReport)]
+    assert len(ranges) == len(events)
+    return ranges
+
+
 def test_a_batch_becomes_one_report_per_entry_with_node_ids_and_ages():
     gw = packer(200)
     ing = Ingest()
     big = 4_000_000_000
-    ev = ing.feed(
-        _batch(gw, [(1000, big, 1.5, 0.02), (big, 7, 2.0, 0.05)], age_us=[0, 250]), 10 * S, "g"
-    ).events
-    assert ev == (
-        RangeReport(10 * S, 1000, big, 1.5, pytest.approx(0.02), "g"),
-        RangeReport(10 * S - 250_000, big, 7, 2.0, pytest.approx(0.05), "g"),
+    ev = _ranges(
+        ing.feed(
+            _batch(gw, [(1000, big, 1.5, 0.02), (big, 7, 2.0, 0.05)], age_us=[0, 250]), 10 * S, "g"
+        ).events
     )
+    assert [(e.t_ns, e.source_id, e.target_id, e.range_m, e.link) for e in ev] == [
+        (10 * S, 1000, big, 1.5, "g"),
+        (10 * S - 250_000, big, 7, 2.0, "g"),
+    ]
+    assert [e.std_m for e in ev] == pytest.approx([0.02, 0.05])  # float32 on the wire
     st = ing.stats(10 * S)
     assert st.vehicles == ()  # a gateway is not a robot
     assert st.rejected == {}
@@ -55,7 +65,7 @@ def test_bad_entries_are_counted_by_kind_and_the_good_ones_kept():
         (5, 6, 1.0, math.inf),
         (8, 9, 2.0, 0.0),
     ]
-    ev = ing.feed(_batch(gw, entries), S, "g").events
+    ev = _ranges(ing.feed(_batch(gw, entries), S, "g").events)
     assert [(e.source_id, e.target_id) for e in ev] == [(5, 6), (8, 9)]
     assert ing.stats(S).rejected == {
         "self_range": 1,
@@ -75,7 +85,7 @@ def test_a_node_that_is_also_a_vehicle_at_altitude_gets_horizontal_ranges():
     hb = uav.heartbeat_encode(d.MAV_TYPE_QUADROTOR, 0, 0, 0, 4, 3).pack(uav)
     alt = uav.altitude_encode(0, 3.0, 0.0, 3.0, 3.0, 0.0, 0.0).pack(uav)
     ing.feed(hb + alt, 0, "u")
-    (rep,) = ing.feed(_batch(gw, [(3, 5000, 5.0, 0.1)]), 1, "g").events
+    (rep,) = _ranges(ing.feed(_batch(gw, [(3, 5000, 5.0, 0.1)]), 1, "g").events)
     assert rep.range_m == pytest.approx(4.0)
     assert [v.system_id for v in ing.stats(1).vehicles] == [3]
 

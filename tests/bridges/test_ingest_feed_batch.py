@@ -10,7 +10,7 @@ import pytest
 from bridges.codec import x25_crc
 from bridges.emulator import EmulatorConfig, Swarm
 from bridges.frame_batch import x25_crcs
-from bridges.ingest import Ingest, IngestConfig
+from bridges.ingest import Decoded, Ingest, IngestConfig
 from bridges.mavlink import dialect, packer
 from dcl_gcs.events import RangeColumns, RangeReport
 
@@ -101,7 +101,14 @@ def _mixed_datagrams(rng: np.random.Generator, key: bytes | None = None) -> list
     return out
 
 
-def _both_ways(datagrams: list[bytes], times: list[int], config: IngestConfig | None = None):
+Both = tuple[Ingest, tuple[Ingest, Ingest], list[Decoded], tuple[list[Decoded], list[Decoded]]]
+
+
+def _both_ways(
+    datagrams: list[bytes], times: list[int], config: IngestConfig | None = None
+) -> Both:
+    """Each datagram fed alone, and all of them fed as one batch (per datagram and joined):
+    (the one-by-one Ingest, the two batch Ingests, their results in the same order)."""
     one, many, joined = Ingest(config), Ingest(config), Ingest(config)
     links = ["udp:a" if k % 3 else "udp:b" for k in range(len(datagrams))]
     singly = [one.feed(d, t, lk) for d, t, lk in zip(datagrams, times, links, strict=True)]
@@ -110,7 +117,13 @@ def _both_ways(datagrams: list[bytes], times: list[int], config: IngestConfig | 
     return one, (many, joined), singly, (batched, together)
 
 
-def _assert_same(one, manys, singly, batcheds, now_ns):
+def _assert_same(
+    one: Ingest,
+    manys: tuple[Ingest, Ingest],
+    singly: list[Decoded],
+    batcheds: tuple[list[Decoded], list[Decoded]],
+    now_ns: int,
+) -> None:
     for many, batched in zip(manys, batcheds, strict=True):
         assert [b.valid_frames for b in batched] == [s.valid_frames for s in singly]
         assert many.stats(now_ns).as_dict() == one.stats(now_ns).as_dict()
@@ -160,7 +173,9 @@ def test_the_altitude_known_when_a_datagram_came_makes_its_ranges_horizontal():
     ]
     one, many, singly, batched = _both_ways(datagrams, [0, 1, 2, 3, 4, 5, 6, 7])
     _assert_same(one, many, singly, batched, 7)
-    assert [round(e.range_m, 6) for e in batched[0][2].events] == [4.0, 5.0]
+    ranges = [e for e in batched[0][2].events if isinstance(e, RangeReport)]
+    assert len(ranges) == len(batched[0][2].events)
+    assert [round(e.range_m, 6) for e in ranges] == [4.0, 5.0]
     for config in (IngestConfig(altitude_std_m=0.1), IngestConfig(altitude_std_m=2.0)):
         _assert_same(*_both_ways(datagrams, [0, 1, 2, 3, 4, 5, 6, 7], config), 7)
 

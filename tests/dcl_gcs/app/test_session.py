@@ -6,7 +6,8 @@ import pytest
 
 from dcl_gcs.app.session import Session
 from dcl_gcs.engine import Localizer
-from dcl_gcs.events import Control, RangeReport, VehicleSeen
+from dcl_gcs.events import Control, Estimate, RangeReport, VehicleSeen
+from dcl_gcs.scoring import Scored
 
 
 def test_a_heartbeat_alone_makes_no_robot_until_the_vehicle_ranges() -> None:
@@ -112,8 +113,12 @@ def test_runs_of_datagrams_fed_together_give_what_feeding_each_gives(tmp_path, r
         path = tmp_path / f"{batched}.mcap"
         rec = Recorder(path, {}) if record else None
         s = Session(Localizer(EngineConfig(radius_m=0.3)), Ingest(), rec, views=False)
-        ests = []
-        s.subscribers.append(lambda est, _score, ests=ests: ests.append(est))
+        ests: list[Estimate] = []
+
+        def keep(est: Estimate, _score: Scored | None, ests: list[Estimate] = ests) -> None:
+            ests.append(est)
+
+        s.subscribers.append(keep)
         events = synthetic_events(Swarm(cfg, signing_t0_unix_ns=T0_NS), 3.0)
         drive(s, [s.start_control(T0_NS), *events], batch_frames=batched)
         if rec is not None:
@@ -129,5 +134,7 @@ def test_runs_of_datagrams_fed_together_give_what_feeding_each_gives(tmp_path, r
     for x, y in zip(ea, eb, strict=True):
         assert x.robot_ids == y.robot_ids and (x.position_m == y.position_m).all()
     assert a.counters == b.counters and a.counters.ranges > 1000
-    assert a.report(T0_NS + 3 * 10**9).as_dict() == b.report(T0_NS + 3 * 10**9).as_dict()
+    report_a, report_b = a.report(T0_NS + 3 * 10**9), b.report(T0_NS + 3 * 10**9)
+    assert report_a is not None and report_b is not None  # both have an ingest
+    assert report_a.as_dict() == report_b.as_dict()
     assert ta == tb
