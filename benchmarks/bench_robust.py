@@ -22,7 +22,10 @@ Targets (issue 12; the best of central and dcl-mds): uwb median <= 1.1x, p90 <= 
 Gaussian within 2% of the plain loss; recall >= 90%, false alarms <= 30%; ellipses hold
 90-98% (Gaussian) and >= 85% (uwb). Every target is printed PASS or FAIL; exit 1 if any fails.
 
-    .venv/bin/python benchmarks/bench_robust.py [--seeds 50] [--methods central,dcl-mds]
+    .venv/bin/python benchmarks/bench_robust.py [--seeds 50] [--first-seed 0] [--methods ...]
+
+A change to the flags or the uncertainty is chosen on `--first-seed 50` (seeds 50-99), and
+only then reported on seeds 0-49, so that no cut is tuned to the seeds the figures quote.
 """
 
 from __future__ import annotations
@@ -36,13 +39,19 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dcl_gcs.error_models import ErrorModel, Uwb
-from dcl_gcs.localizability import LOCALIZED, UNCERTAIN, assess_problem, mark_uncertain
+from dcl_gcs.localizability import (
+    LOCALIZED,
+    TOLERANCE_SIGMAS,
+    UNCERTAIN,
+    assess_problem,
+    mark_uncertain,
+)
 from dcl_gcs.methods import get_method
 from dcl_gcs.metrics import align_rigid, crlb_rmse
 from dcl_gcs.scenario import Scenario, make_scenario
 from dcl_gcs.solver import SolverConfig
 from dcl_gcs.trials import initial_estimates, measured_graph, scenario_problem
-from dcl_gcs.uncertainty import covariances, coverage, range_sigma, std_from_cov
+from dcl_gcs.uncertainty import coverage, range_sigma, std_from_cov, trusted_covariances
 
 SIGMA_M = 0.15
 
@@ -87,7 +96,9 @@ def errors_aligned_on(truth: np.ndarray, est: np.ndarray, on: np.ndarray) -> np.
     return np.asarray(np.linalg.norm(aligned - truth, axis=1))
 
 
-def run(method_name: str, scenarios: list[Scenario], cfg: SolverConfig) -> tuple[Tally, float]:
+def run(
+    method_name: str, scenarios: list[Scenario], cfg: SolverConfig, local_dof: float | None = None
+) -> tuple[Tally, float]:
     """A method's tally over the scenarios: statuses by `assess_problem`, then
     `mark_uncertain` from the covariances the ellipses use."""
     method = get_method(method_name)
@@ -102,7 +113,9 @@ def run(method_name: str, scenarios: list[Scenario], cfg: SolverConfig) -> tuple
         ei, ej, z = p.edge_i[keep], p.edge_j[keep], p.target_m[keep]
         sigma = range_sigma(x, ei, ej, z, 2 * int(loc.rigid.sum()) - 3)
         w = None if res.edge_weight is None else res.edge_weight[keep]
-        cov = covariances(x, ei, ej, sigma, w, loc.rigid)
+        ok = np.array([s == LOCALIZED for s in loc.status])
+        tol = TOLERANCE_SIGMAS * SIGMA_M
+        cov = trusted_covariances(x, ei, ej, z, sigma, w, loc.rigid, ok, tol, local_dof)
         loc = mark_uncertain(loc, std_from_cov(cov), SIGMA_M)
         ok = np.array([s == LOCALIZED for s in loc.status])
         t.statuses.append(loc.status)
@@ -110,7 +123,7 @@ def run(method_name: str, scenarios: list[Scenario], cfg: SolverConfig) -> tuple
         t.rmse_localized.append(rmse(sc.truth_m, x, ok))
         t.errors.append(errors_aligned_on(sc.truth_m, x, ok))
         t.flagged.append(~ok)
-        t.inside.append(coverage(sc.truth_m, x, cov)[ok])
+        t.inside.append(coverage(sc.truth_m, x, cov, on=ok)[ok])
     return t, time.perf_counter() - t0
 
 
@@ -125,7 +138,16 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument(
+        "--first-seed", type=int, default=0, help="seeds first..first+seeds-1 (choose on 50-99)"
+    )
     ap.add_argument("--methods", default="central,dcl-mds")
+    ap.add_argument(
+        "--local-dof",
+        type=float,
+        default=None,
+        help="local variance factors with this many prior dof (off by default)",
+    )
     args = ap.parse_args()
     names = [m.strip() for m in args.methods.split(",") if m.strip()]
     failed: list[str] = []
@@ -136,7 +158,7 @@ def main() -> int:
     for label, model, noise in models:
         scenarios = [
             make_scenario("random", 25, 20.0, 8.0, noise, "boundary", seed=s, errors=model)
-            for s in range(args.seeds)
+            for s in range(args.first_seed, args.first_seed + args.seeds)
         ]
         ref = [rmse(sc.truth_m, reference_fit(sc)) for sc in scenarios]
         ref_med, ref_p90 = float(np.median(ref)), float(np.quantile(ref, 0.9))
@@ -149,7 +171,7 @@ def main() -> int:
         )
         figs: dict[str, dict[str, float]] = {}
         for name in names:
-            tally, secs = run(name, scenarios, SolverConfig())
+            tally, secs = run(name, scenarios, SolverConfig(), args.local_dof)
             med = float(np.median(tally.rmse))
             p90_all = float(np.quantile(tally.rmse, 0.9))
             p90_loc = float(np.nanquantile(tally.rmse_localized, 0.9))

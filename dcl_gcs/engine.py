@@ -20,7 +20,13 @@ from dcl_gcs.edges import MAX_ID, EdgeStore
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeColumns, RangeReport
 from dcl_gcs.graph import RangeGraph, S1Cache
-from dcl_gcs.localizability import assess_problem, mark_uncertain, warm_up
+from dcl_gcs.localizability import (
+    LOCALIZED,
+    TOLERANCE_SIGMAS,
+    assess_problem,
+    mark_uncertain,
+    warm_up,
+)
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig
 from dcl_gcs.uncertainty import robot_std
@@ -424,8 +430,17 @@ class Localizer:
         self._status_key = key
         self._std_m = None
         if len(self._ids) <= MAX_STD_ROBOTS:
-            self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
-            self._status = mark_uncertain(loc, self._std_m, sigma or loc.sigma_m).status
+            scale = sigma or loc.sigma_m
+            self._std_m = robot_std(
+                problem,
+                self._pos,
+                loc.rigid,
+                sigma,
+                self._measured_weight,
+                candidates=np.array([s == LOCALIZED for s in loc.status]),
+                tolerance_m=TOLERANCE_SIGMAS * scale,
+            )
+            self._status = mark_uncertain(loc, self._std_m, scale).status
 
     def _keep_edge_weights(self, problem: Problem, weight: np.ndarray | None) -> None:
         """Keep the robust loss's weight of each measured edge; the mapping by robot ids is

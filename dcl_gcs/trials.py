@@ -15,7 +15,13 @@ import numpy as np
 
 from dcl_gcs.errors import DivergenceError
 from dcl_gcs.graph import RangeGraph, measure
-from dcl_gcs.localizability import Localizability, assess_problem, mark_uncertain
+from dcl_gcs.localizability import (
+    LOCALIZED,
+    TOLERANCE_SIGMAS,
+    Localizability,
+    assess_problem,
+    mark_uncertain,
+)
 from dcl_gcs.methods import Method, build_problem, get_method
 from dcl_gcs.metrics import ale, aligned_rmse
 from dcl_gcs.scenario import Scenario
@@ -220,5 +226,14 @@ def trial_quality(
     loc = assess_problem(problem, result.estimate_m, uav=scenario.emitter, sigma_m=sigma or None)
     if problem.n_nodes > STD_MAX_ROBOTS:
         return loc, np.full(problem.n_nodes, np.nan)
-    std = robot_std(problem, result.estimate_m, loc.rigid, sigma or None)
-    return mark_uncertain(loc, std, sigma or loc.sigma_m), std
+    scale = sigma or loc.sigma_m
+    localized = np.array([s == LOCALIZED for s in loc.status])
+    std = robot_std(
+        problem,
+        result.estimate_m,
+        loc.rigid,
+        sigma or None,
+        candidates=localized,
+        tolerance_m=TOLERANCE_SIGMAS * scale,
+    )
+    return mark_uncertain(loc, std, scale), std

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from dcl_gcs.reliability import datum_covariances, fit_datum, local_variance_factors, redundancy
 from dcl_gcs.robust import robust_sigma
 from dcl_gcs.solver import Problem
 
@@ -63,28 +64,24 @@ def range_sigma(
     return robust_sigma(r) * math.sqrt(m / dof) * tail_factor(r)
 
 
-def covariances(
-    x_m: np.ndarray,
+def _fisher(
+    x: np.ndarray,
     edge_i: np.ndarray,
     edge_j: np.ndarray,
     sigma_m: float | np.ndarray,
-    edge_weight: np.ndarray | None = None,
-    members: np.ndarray | None = None,
-) -> np.ndarray:
-    """(n, 2, 2) covariance of each robot at estimate x_m (n, 2).
-
-    edge_*: (m,) measured edges; sigma_m: range std, scalar or (m,); edge_weight: (m,) IRLS
-    weights or None; members: (n,) bool, the rigid body to fix the gauge on (default all).
-    Robots outside `members` get an infinite covariance.
-    """
-    x = np.asarray(x_m, dtype=float)
+    edge_weight: np.ndarray | None,
+    members: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(fim (2k, 2k), idx (k,) the members' indices, keep (m,) the edges among them, their
+    local ends ei, ej, unit vectors u (m_k, 2) and information info (m_k,) = w / sigma^2).
+    k < 2 or no edge: an empty fim."""
     n = x.shape[0]
-    out = np.full((n, 2, 2), np.inf)
     inside = np.ones(n, dtype=bool) if members is None else np.asarray(members, dtype=bool)
     keep = inside[edge_i] & inside[edge_j]
     idx = np.flatnonzero(inside)
     if idx.size < 2 or not keep.any():
-        return out
+        e = np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 0)), idx, keep, e, e, np.zeros((0, 2)), np.zeros(0)
     local = np.full(n, -1, dtype=np.int64)
     local[idx] = np.arange(idx.size)
     ei, ej = local[edge_i[keep]], local[edge_j[keep]]
@@ -100,9 +97,74 @@ def covariances(
         for r in range(2):
             for c in range(2):
                 np.add.at(fim, (2 * a + r, 2 * b + c), sign * blocks[:, r, c])
+    return fim, idx, keep, ei, ej, u, info
+
+
+def covariances(
+    x_m: np.ndarray,
+    edge_i: np.ndarray,
+    edge_j: np.ndarray,
+    sigma_m: float | np.ndarray,
+    edge_weight: np.ndarray | None = None,
+    members: np.ndarray | None = None,
+) -> np.ndarray:
+    """(n, 2, 2) covariance of each robot at estimate x_m (n, 2), in the gauge that moves the
+    members least (the pseudo-inverse of the Fisher information).
+
+    edge_*: (m,) measured edges; sigma_m: range std, scalar or (m,); edge_weight: (m,) IRLS
+    weights or None; members: (n,) bool, the rigid body to fix the gauge on (default all).
+    Robots outside `members` get an infinite covariance.
+    """
+    x = np.asarray(x_m, dtype=float)
+    out = np.full((x.shape[0], 2, 2), np.inf)
+    fim, idx, _, _, _, _, _ = _fisher(x, edge_i, edge_j, sigma_m, edge_weight, members)
+    if fim.size == 0:
+        return out
     cov = np.linalg.pinv(fim, hermitian=True)
-    for t in range(k):
+    for t in range(idx.size):
         out[idx[t]] = cov[2 * t : 2 * t + 2, 2 * t : 2 * t + 2]
+    return out
+
+
+def trusted_covariances(
+    x_m: np.ndarray,
+    edge_i: np.ndarray,
+    edge_j: np.ndarray,
+    range_m: np.ndarray,
+    sigma_m: float | np.ndarray,
+    edge_weight: np.ndarray | None = None,
+    members: np.ndarray | None = None,
+    candidates: np.ndarray | None = None,
+    tolerance_m: float | None = None,
+    local_prior_dof: float | None = None,
+) -> np.ndarray:
+    """(n, 2, 2) `covariances` relative to the datum (`dcl_gcs.reliability`): the
+    `candidates` (n,) bool (default: the members; e.g. the robots `localized`), less, with a
+    tolerance_m, those whose 2-sigma radius exceeds it (`reliability.fit_datum`).
+
+    local_prior_dof: if given, each robot's rows are first scaled by the square root of its
+    local variance factor (from its own ranges' residuals, range_m (m,) the measured ranges,
+    with this many prior degrees of freedom). Off by default: on the held-out seeds of
+    benchmarks/bench_robust.py it added false alarms and no recall (docs/BENCHMARKS.md)."""
+    x = np.asarray(x_m, dtype=float)
+    out = np.full((x.shape[0], 2, 2), np.inf)
+    fim, idx, keep, ei, ej, u, info = _fisher(x, edge_i, edge_j, sigma_m, edge_weight, members)
+    if fim.size == 0:
+        return out
+    cov = np.linalg.pinv(fim, hermitian=True)
+    if local_prior_dof is not None:
+        r = np.linalg.norm(x[edge_j[keep]] - x[edge_i[keep]], axis=1) - np.asarray(range_m)[keep]
+        red = redundancy(cov, ei, ej, u, info)
+        f = local_variance_factors(idx.size, ei, ej, info * r * r, red, local_prior_dof)
+        scale = np.repeat(np.sqrt(f), 2)
+        cov = scale[:, None] * cov * scale[None, :]
+    cand = np.ones(x.shape[0], dtype=bool) if candidates is None else np.asarray(candidates)
+    datum = cand.astype(bool)[idx]
+    if tolerance_m is not None and tolerance_m > 0:
+        blocks, _ = fit_datum(cov, x[idx], datum, tolerance_m)
+    else:
+        blocks = datum_covariances(cov, x[idx], datum)
+    out[idx] = blocks
     return out
 
 
@@ -112,15 +174,23 @@ def std_from_cov(cov: np.ndarray) -> np.ndarray:
 
 
 def coverage(
-    truth_m: np.ndarray, estimate_m: np.ndarray, cov: np.ndarray, chi2: float = ELLIPSE_CHI2
+    truth_m: np.ndarray,
+    estimate_m: np.ndarray,
+    cov: np.ndarray,
+    chi2: float = ELLIPSE_CHI2,
+    on: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n,) True where the robot's error, after the best rigid alignment of the estimate to
-    the truth, lies inside its ellipse e^T C^-1 e <= chi2 (C rotated with the estimate).
-    Robots with an infinite covariance count as inside."""
+    the truth (fitted on the robots `on` (n,) bool, default all: the datum the covariances
+    are relative to), lies inside its ellipse e^T C^-1 e <= chi2 (C rotated with the
+    estimate). Robots with an infinite covariance count as inside."""
     t = np.asarray(truth_m, dtype=float)
     e = np.asarray(estimate_m, dtype=float)
-    mt, me = t.mean(axis=0), e.mean(axis=0)
-    u, _, vt = np.linalg.svd((e - me).T @ (t - mt))
+    sel = np.ones(t.shape[0], dtype=bool) if on is None else np.asarray(on, dtype=bool)
+    if sel.sum() < 3:
+        sel = np.ones(t.shape[0], dtype=bool)
+    mt, me = t[sel].mean(axis=0), e[sel].mean(axis=0)
+    u, _, vt = np.linalg.svd((e[sel] - me).T @ (t[sel] - mt))
     rot = u @ vt  # row vectors: aligned = (e - me) @ rot + mt
     err = (e - me) @ rot + mt - t
     inside = np.ones(t.shape[0], dtype=bool)
@@ -142,12 +212,17 @@ def robot_std(
     members: np.ndarray,
     sigma_m: float | None = None,
     edge_weight: np.ndarray | None = None,
+    candidates: np.ndarray | None = None,
+    tolerance_m: float | None = None,
 ) -> np.ndarray:
-    """(n,) position std of each robot on a Problem's measured edges at x_m (n, 2).
+    """(n,) position std of each robot on a Problem's measured edges at x_m (n, 2), from
+    `trusted_covariances`.
 
     members: (n,) the rigid body (`Localizability.rigid`); sigma_m: the reported range std
     (times the residuals' `tail_factor`; None: `range_sigma`); edge_weight: (m_measured,)
-    IRLS weights or None.
+    IRLS weights or None; candidates: (n,) bool, the robots the datum may hold (the
+    `localized` ones; None: the members); tolerance_m: the 2-sigma radius beyond which a
+    robot leaves the datum (`mark_uncertain`'s tolerance; None: no robot leaves).
     """
     keep = ~problem.gated
     ei, ej, z = problem.edge_i[keep], problem.edge_j[keep], problem.target_m[keep]
@@ -155,4 +230,7 @@ def robot_std(
         sigma_m = range_sigma(x_m, ei, ej, z, max(2 * int(np.sum(members)) - 3, 0))
     else:
         sigma_m = sigma_m * tail_factor(np.linalg.norm(x_m[ej] - x_m[ei], axis=1) - z)
-    return std_from_cov(covariances(x_m, ei, ej, sigma_m, edge_weight, members))
+    cov = trusted_covariances(
+        x_m, ei, ej, z, sigma_m, edge_weight, members, candidates, tolerance_m
+    )
+    return std_from_cov(cov)
