@@ -92,13 +92,11 @@ def datum_covariances(cov: np.ndarray, x_m: np.ndarray, datum: np.ndarray) -> np
     m = np.linalg.solve(gd.T @ g, gd.T)  # (3, 2k): the rigid motion fitted on the datum
     mc = m @ cov  # (3, 2k)
     mcm = mc @ m.T  # (3, 3)
-    out = np.empty((k, 2, 2))
-    for t in range(k):
-        s = slice(2 * t, 2 * t + 2)
-        gt = g[s]  # (2, 3)
-        cross = gt @ mc[:, s]  # (2, 2)
-        out[t] = cov[s, s] - cross - cross.T + gt @ mcm @ gt.T
-    return out
+    t = np.arange(k)
+    diag = cov.reshape(k, 2, k, 2)[t, :, t, :]  # (k, 2, 2)
+    gt = g.reshape(k, 2, 3)
+    cross = gt @ mc.reshape(3, k, 2).transpose(1, 0, 2)  # (k, 2, 2)
+    return np.asarray(diag - cross - cross.transpose(0, 2, 1) + gt @ mcm @ gt.transpose(0, 2, 1))
 
 
 def fit_datum(
