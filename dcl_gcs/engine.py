@@ -20,7 +20,13 @@ from dcl_gcs.edges import MAX_ID, EdgeStore
 from dcl_gcs.errors import ConfigError, DivergenceError, UnknownRobotError
 from dcl_gcs.events import MAX_RANGE_M, Estimate, RangeColumns, RangeReport
 from dcl_gcs.graph import RangeGraph, S1Cache
-from dcl_gcs.localizability import assess_problem, mark_uncertain, warm_up
+from dcl_gcs.localizability import (
+    LOCALIZED,
+    TOLERANCE_SIGMAS,
+    assess_problem,
+    mark_uncertain,
+    warm_up,
+)
 from dcl_gcs.methods import build_problem, get_method
 from dcl_gcs.solver import Problem, SolverConfig, SolveResult
 from dcl_gcs.staggered_status import StaggeredStatus, advance_status
@@ -437,8 +443,17 @@ class Localizer:
         self._std_m = None
         if len(self._ids) <= MAX_STD_ROBOTS:
             self._read_weights()
-            self._std_m = robot_std(problem, self._pos, loc.rigid, sigma, self._measured_weight)
-            self._status = mark_uncertain(loc, self._std_m, sigma or loc.sigma_m).status
+            scale = sigma or loc.sigma_m
+            self._std_m = robot_std(
+                problem,
+                self._pos,
+                loc.rigid,
+                sigma,
+                self._measured_weight,
+                candidates=np.array([s == LOCALIZED for s in loc.status]),
+                tolerance_m=TOLERANCE_SIGMAS * scale,
+            )
+            self._status = mark_uncertain(loc, self._std_m, scale).status
 
     def _status_inputs(self) -> tuple[int | None, float | None]:
         """The UAV's index (the main component's) and the range sigma (the median stated

@@ -121,6 +121,7 @@ def _gross_range_case():
     method = get_method("central")
     cfg = SolverConfig()
     p = scenario_problem(sc, method, cfg)
+    assert p.emitter_edge is not None  # build_problem marks the UAV's edges
     e = int(np.flatnonzero(~p.gated & ((p.edge_i == 12) | (p.edge_j == 12)) & ~p.emitter_edge)[0])
     target = p.target_m.copy()
     target[e] += 3.0

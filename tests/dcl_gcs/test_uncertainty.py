@@ -36,7 +36,7 @@ def test_robots_outside_the_rigid_body_get_no_bound():
 
 
 def test_two_sigma_ellipses_hold_about_95_percent_on_gaussian_noise():
-    inside = []
+    inside: list[bool] = []
     cfg = SolverConfig()
     method = get_method("central")
     for seed in range(40):
