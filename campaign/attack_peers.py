@@ -13,6 +13,7 @@ from collections import defaultdict
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -50,13 +51,31 @@ def _drain(s: socket.socket, out: list[bytes]) -> None:
             return
 
 
+def udp_receive_drops(ports: set[int]) -> dict[int, int]:
+    """The kernel's receive drops (a full socket buffer) of the UDP sockets bound to `ports`
+    on 127.0.0.1, by port, from /proc/net/udp ({} where it cannot be read)."""
+    try:
+        lines = Path("/proc/net/udp").read_text().splitlines()[1:]
+    except OSError:
+        return {}
+    out: dict[int, int] = {}
+    for line in lines:
+        f = line.split()
+        port = int(f[1].split(":")[1], 16)
+        if port in ports:
+            out[port] = int(f[-1])
+    return out
+
+
 def vehicles_beside_junk(
     emu: EmulatorConfig, port: int, duration_s: float, junk_sources: int
 ) -> dict[str, Any]:
     """Every emulated system sends from its own UDP socket (frames split by system id) to
     127.0.0.1:port in real time; first, `junk_sources` other sockets send one junk byte
     each. Returns what came back: per system id the (t_us, x, y) of each
-    VISION_POSITION_ESTIMATE, frames of other messages, and the junk sockets' datagrams."""
+    VISION_POSITION_ESTIMATE and the datagrams the kernel dropped at its socket (a full
+    receive buffer, counted by the kernel), frames of other messages, and the junk
+    sockets' datagrams."""
     swarm = Swarm(emu, signing_t0_unix_ns=time.time_ns())
     dest = ("127.0.0.1", port)
     junk = [_udp() for _ in range(junk_sources)]
@@ -103,10 +122,13 @@ def vehicles_beside_junk(
     for j in junk:
         _drain(j, junk_back)
         j.close()
+    port_of = {sid: s.getsockname()[1] for sid, s in socks.items()}
+    drops = udp_receive_drops(set(port_of.values()))
     for s in socks.values():
         s.close()
     return {
         "estimates": dict(got),
+        "receive_drops": {sid: drops.get(port, 0) for sid, port in port_of.items()},
         "other_frames": dict(other),
         "junk_datagrams_back": len(junk_back),
         "junk_bytes_back": sum(len(b) for b in junk_back),

@@ -298,13 +298,19 @@ async def _reflector(sizes: Sizes) -> dict[str, Any]:
         want = sum(n for k, n in routed.items() if k & 0xFF == sid and (k >> 8) <= cut_us)
         per_vehicle[sid] = (mine, want)
     expected = sum(n for k, n in routed.items() if (k >> 8) <= cut_us)
+    # a datagram the kernel dropped at a vehicle's own socket (its buffer full while the
+    # vehicles' process was busy) was sent by the service: counted, not held against it
+    kernel_drops = {int(s): int(n) for s, n in got.get("receive_drops", {}).items()}
     return {
         "junk_sources": sizes.junk_sources,
         "junk_datagrams_back": got["junk_datagrams_back"],
         "vehicles": len(per_vehicle),
         "own_estimates_received": own,
         "own_estimates_expected": expected,
-        "vehicles_short": sorted(s for s, (m, w) in per_vehicle.items() if m != w),
+        "vehicles_short": sorted(
+            s for s, (m, w) in per_vehicle.items() if m > w or m + kernel_drops.get(s, 0) < w
+        ),
+        "vehicle_socket_drops": sum(kernel_drops.values()),
         "misrouted": misrouted,
         "other_frames_to_vehicles": sum(got["other_frames"].values()),
         "downlink_sent": downlink.sent if isinstance(downlink, Downlink) else None,
@@ -328,7 +334,8 @@ def reflector(sizes: Sizes) -> Row:
     if f["vehicles"] < 25 or f["vehicles_short"] or f["own_estimates_expected"] == 0:
         failed.append(
             f"{f['vehicles']} vehicles heard back; short: {f['vehicles_short']} "
-            f"({f['own_estimates_received']} of {f['own_estimates_expected']}; the link "
+            f"({f['own_estimates_received']} of {f['own_estimates_expected']}, "
+            f"{f['vehicle_socket_drops']} dropped by the kernel at the vehicles' sockets; the link "
             f"dropped {f['downlink_dropped_full_socket']}, send errors "
             f"{f['downlink_send_errors']})"
         )
@@ -343,7 +350,8 @@ def reflector(sizes: Sizes) -> Row:
         f"{f['seconds']:g} s, {f['ticks']} ticks, {f['own_estimates_expected']} estimates due",
         f"{f['junk_datagrams_back']} datagrams to the junk sources; {f['misrouted']} estimates "
         f"misrouted; {f['own_estimates_received']} of {f['own_estimates_expected']} own "
-        "estimates received",
+        f"estimates received ({f['vehicle_socket_drops']} dropped by the kernel at the "
+        "vehicles' own sockets)",
         failed,
         f,
         sizes.long,

@@ -80,3 +80,24 @@ def test_every_case_runs_tiny_and_holds() -> None:
     assert by["junk_disk"].figures["extra_mb_per_10_min"] < 1.0
     peaks = by["mcap_bombs"].figures["peak_mb"]
     assert len(peaks) == 4 and max(v for p in peaks.values() for v in p.values()) < 200
+
+
+def test_the_kernels_receive_drops_are_read_per_socket() -> None:
+    """What the reflector case forgives: drops the kernel counted at a full socket."""
+    import socket
+
+    from campaign.attack_peers import udp_receive_drops
+
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+    rx.bind(("127.0.0.1", 0))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    port = rx.getsockname()[1]
+    try:
+        assert udp_receive_drops({port}) == {port: 0}
+        for _ in range(200):  # never read: the buffer fills, the kernel drops the rest
+            tx.sendto(b"x" * 100, ("127.0.0.1", port))
+        assert udp_receive_drops({port})[port] > 0
+    finally:
+        rx.close()
+        tx.close()
