@@ -114,6 +114,17 @@ def robot_id(node_id: int) -> int:
     return int(node_id)
 
 
+def _heard(v: VehicleStats, ls: LinkStats, t_ns: int, packets: int, lost: int) -> None:
+    """Count `packets` valid packets of vehicle v on link ls at t_ns, `lost` lost before them."""
+    for st in (v, ls):
+        st.packets += packets
+        st.lost += lost
+        if st.first_ns < 0:
+            st.first_ns = t_ns
+        st.last_ns = t_ns
+        st.rate.hit_many(t_ns, packets)
+
+
 @dataclass(frozen=True)
 class IngestConfig:
     """signing_key: 32 bytes; when set, unsigned, wrongly signed and replayed frames are
@@ -326,18 +337,7 @@ class Ingest:
                 seq.lost += inner_lost
                 seq.last_seq[comp] = seqs[1]
                 gap += inner_lost
-        v.packets += n
-        v.lost += gap
-        ls.packets += n
-        ls.lost += gap
-        if v.first_ns < 0:
-            v.first_ns = t_ns
-        if ls.first_ns < 0:
-            ls.first_ns = t_ns
-        v.last_ns = t_ns
-        ls.last_ns = t_ns
-        v.rate.hit_many(t_ns, n)
-        ls.rate.hit_many(t_ns, n)
+        _heard(v, ls, t_ns, n, gap)
         return v, ls
 
     def forget(self, link: str, peer: Peer = None) -> None:
@@ -515,18 +515,7 @@ class Ingest:
             # number of times, so the gap says nothing about loss; count afresh from here
             seq.last_seq.clear()
         gap = seq.see(f.component_id, f.seq)
-        v.packets += 1
-        v.lost += gap
-        ls.packets += 1
-        ls.lost += gap
-        if v.first_ns < 0:
-            v.first_ns = t_ns
-        if ls.first_ns < 0:
-            ls.first_ns = t_ns
-        v.last_ns = t_ns
-        ls.last_ns = t_ns
-        v.rate.hit(t_ns)
-        ls.rate.hit(t_ns)
+        _heard(v, ls, t_ns, 1, gap)
         mid = f.msg_id
         if mid == _RANGE.msg_id:
             self._range(f, v, t_ns, link, ls, out)

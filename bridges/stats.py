@@ -25,12 +25,7 @@ class RateCounter:
     buckets: deque[list[int]] = field(default_factory=lambda: deque(maxlen=RATE_WINDOW_S + 1))
 
     def hit(self, t_ns: int) -> None:
-        sec = t_ns // NS
-        b = self.buckets
-        if b and b[-1][0] == sec:
-            b[-1][1] += 1
-        else:
-            b.append([sec, 1])
+        self.hit_many(t_ns, 1)
 
     def hit_many(self, t_ns: int, n: int) -> None:
         """`hit(t_ns)` n times."""
